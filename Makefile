@@ -2,7 +2,7 @@
 PYTHON ?= python3
 CARGO ?= cargo
 
-.PHONY: help install build-dev test test-rust test-python lint bench golden
+.PHONY: help install build-dev test test-rust test-python lint format clean bench
 
 help: ## Show this help
 	@grep -E '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*?## "}; {printf "  %-12s %s\n", $$1, $$2}'
@@ -21,11 +21,23 @@ test-rust: ## Rust tests of the core (golden vectors included)
 test-python: ## Python tests through the bindings and the CLI
 	$(PYTHON) -m pytest
 
-lint: ## rustfmt, clippy, ruff and mypy
+lint: ## rustfmt, clippy, ruff (lint and format), mypy and stubtest of the extension's stub
 	$(CARGO) fmt --all -- --check
 	$(CARGO) clippy --workspace --all-targets -- -D warnings
 	$(PYTHON) -m ruff check python cli tests
+	$(PYTHON) -m ruff format --check python cli tests
 	$(PYTHON) -m mypy
+	$(PYTHON) -m mypy.stubtest flagellum._core
+
+format: ## Reformat the Python (ruff format) and the Rust (cargo fmt) sources
+	$(PYTHON) -m ruff format python cli tests
+	$(CARGO) fmt --all
+
+clean: ## Remove build products and caches (never results or data)
+	rm -rf target build dist cli/build
+	rm -f python/flagellum/*.so python/flagellum/*.pyd
+	rm -rf .pytest_cache .mypy_cache .ruff_cache
+	find python cli tests benches examples docs -type d -name __pycache__ -prune -exec rm -rf {} +
 
 bench: ## Benchmarks: criterion for the core, then the end-to-end Python script
 	$(CARGO) bench -p flagellum-core
