@@ -15,7 +15,13 @@ from flagellum import bench
 from flagellum.bench import beam as beam_mod
 from flagellum.bench import synth
 from flagellum.bench import thrust as thrust_mod
-from flagellum.bench.segments import block_means, detect_motor_on, moving_average, pelt
+from flagellum.bench.segments import (
+    block_means,
+    detect_motor_on,
+    moving_average,
+    pelt,
+    refine_step,
+)
 
 SIM = flagellum.similitude()
 SMALL_BEAM = bench.SynthConfig(masses=(0.024, 0.030, 0.036, 0.043), beam_cycles=3)
@@ -257,3 +263,229 @@ def test_import_flagellum_stays_light() -> None:
             "print(any(m in sys.modules for m in ('matplotlib', 'click', 'flagellum.bench')))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+# --- Change points: ruptures against a reference PELT and an exhaustive search ---------------
+
+
+def reference_pelt(values, penalty: float, min_size: int = 2) -> list[int]:
+    """The hand-written PELT the pipeline used before ruptures (cumulative-sum cost, K = 0)."""
+    x = np.asarray(values, dtype=np.float64)
+    n = x.size
+    if n < 2 * min_size:
+        return []
+    c1 = np.concatenate(([0.0], np.cumsum(x)))
+    c2 = np.concatenate(([0.0], np.cumsum(x * x)))
+
+    def cost(s, t):
+        total = c1[t] - c1[s]
+        return (c2[t] - c2[s]) - total * total / (t - s)
+
+    best = np.full(n + 1, np.inf)
+    best[0] = -penalty
+    last = np.zeros(n + 1, dtype=np.int64)
+    candidates = np.array([0], dtype=np.int64)
+    for t in range(min_size, n + 1):
+        eligible = candidates[t - candidates >= min_size]
+        if eligible.size:
+            totals = best[eligible] + cost(eligible, t) + penalty
+            k = int(np.argmin(totals))
+            best[t], last[t] = totals[k], eligible[k]
+            keep = (t - candidates < min_size) | (best[candidates] + cost(candidates, t) <= best[t])
+            candidates = candidates[keep]
+        if t <= n - min_size:
+            candidates = np.append(candidates, t)
+    points, t = [], n
+    while t > 0:
+        s = int(last[t])
+        if s > 0:
+            points.append(s)
+        t = s
+    return sorted(points)
+
+
+def exhaustive_segmentation(values, penalty: float, min_size: int = 2) -> tuple[list[int], float]:
+    """Optimal partitioning by dynamic programming over every segment (no pruning), and its cost."""
+    x = np.asarray(values, dtype=np.float64)
+    n = x.size
+    best = [0.0] + [math.inf] * n
+    last = [0] * (n + 1)
+    for t in range(min_size, n + 1):
+        for s in range(0, t - min_size + 1):
+            if s != 0 and s < min_size:
+                continue
+            seg = x[s:t]
+            total = best[s] + float(np.sum((seg - seg.mean()) ** 2)) + (penalty if s > 0 else 0.0)
+            if total < best[t]:
+                best[t], last[t] = total, s
+    points, t = [], n
+    while t > 0:
+        points.append(last[t])
+        t = last[t]
+    return sorted(p for p in points if p > 0), best[n]
+
+
+def segmentation_cost(values, points: list[int], penalty: float) -> float:
+    x = np.asarray(values, dtype=np.float64)
+    bounds = [0, *points, x.size]
+    return sum(float(np.sum((x[a:b] - x[a:b].mean()) ** 2)) for a, b in zip(bounds, bounds[1:])) \
+        + penalty * len(points)
+
+
+def random_steps(rng: np.random.Generator, n: int, n_changes: int, noise: float):
+    true = sorted(rng.choice(np.arange(8, n - 8), n_changes, replace=False).tolist())
+    while np.any(np.diff([0, *true, n]) < 8):
+        true = sorted(rng.choice(np.arange(8, n - 8), n_changes, replace=False).tolist())
+    levels = np.cumsum(rng.choice([-1.0, 1.0], n_changes + 1) * rng.uniform(2.0, 5.0, n_changes + 1))
+    x = np.repeat(levels, np.diff([0, *true, n])) + rng.normal(0, noise, n)
+    return x, true
+
+
+def test_pelt_is_the_exact_optimum_and_agrees_with_the_reference_pelt() -> None:
+    rng = np.random.default_rng(7)
+    for trial in range(12):
+        noise = 0.5
+        x, true = random_steps(rng, 70, int(rng.integers(1, 5)), noise)
+        x = x + (1e4 if trial % 3 == 0 else 0.0)  # a large offset must not change the answer
+        penalty = 3 * noise**2 * math.log(x.size)
+        found = pelt(x, penalty, 2)
+        optimum, optimal_cost = exhaustive_segmentation(x, penalty, 2)
+        assert segmentation_cost(x, found, penalty) == pytest.approx(optimal_cost, rel=1e-9)
+        assert found == optimum
+        assert found == reference_pelt(x - x.mean(), penalty, 2)
+        assert len(found) == len(true)
+        assert max(abs(a - b) for a, b in zip(found, true)) <= 2
+
+
+def test_pelt_finds_the_true_change_points_of_a_long_record() -> None:
+    rng = np.random.default_rng(3)
+    x, true = random_steps(rng, 600, 9, 0.4)
+    penalty = 3 * 0.16 * math.log(x.size)
+    found = pelt(x, penalty, 2)
+    assert found == reference_pelt(x, penalty, 2)
+    assert len(found) == len(true)
+    assert max(abs(a - b) for a, b in zip(found, true)) <= 2
+    with pytest.raises(flagellum.InvalidParameterError, match="penalty"):
+        pelt(x, -1.0)
+
+
+def test_the_cumulative_cost_is_ruptures_l2_cost() -> None:
+    import ruptures
+
+    from flagellum.bench.segments import _l2_cost
+
+    x = 35.0 + np.random.default_rng(0).normal(0, 0.02, 300)
+    ours = _l2_cost()().fit(x)
+    theirs = ruptures.costs.CostL2().fit(x)
+    for start, end in ((0, 300), (10, 11), (17, 250), (299, 300), (5, 105)):
+        assert ours.error(start, end) == pytest.approx(theirs.error(start, end), rel=1e-9, abs=1e-15)
+
+
+def test_refine_step_is_the_best_single_split() -> None:
+    rng = np.random.default_rng(5)
+    for _ in range(10):
+        x = np.concatenate([np.zeros(int(rng.integers(5, 40))), np.ones(int(rng.integers(5, 40)))])
+        x = x + rng.normal(0, 0.3, x.size)
+        costs = [float(np.sum((x[:k] - x[:k].mean()) ** 2) + np.sum((x[k:] - x[k:].mean()) ** 2))
+                 for k in range(1, x.size)]
+        assert refine_step(np.concatenate([np.zeros(3), x]), 3, 3 + x.size) == 3 + 1 + int(np.argmin(costs))
+
+
+def test_detect_motor_on_is_the_least_squares_optimum_with_drift() -> None:
+    rng = np.random.default_rng(11)
+    n, m = 36, 3
+    i = np.arange(n, dtype=np.float64)
+    y = 50.0 + 0.02 * i - 1.5 * ((i >= 11) & (i < 24)) + rng.normal(0, 0.2, n)
+    best, best_rss = None, math.inf
+    for s in range(m, n - 2 * m + 1):
+        for e in range(2 * m, n - m + 1):
+            if e - s < m:
+                continue
+            design = np.column_stack([np.ones(n), i, ((i >= s) & (i < e)).astype(float)])
+            coef, rss, *_ = np.linalg.lstsq(design, y, rcond=None)
+            if float(rss[0]) < best_rss:
+                best, best_rss = (s, e, float(coef[2])), float(rss[0])
+    step = detect_motor_on(y, m)
+    assert (step.start_block, step.stop_block) == best[:2] == (11, 24)
+    assert step.step == pytest.approx(best[2], rel=1e-9)
+
+
+# --- Fit covariances on an ill-conditioned design, against exact rational arithmetic ---------
+
+
+def exact_least_squares(design, values):
+    """β, s² and (XᵀX)⁻¹ of the float inputs, in exact rational arithmetic."""
+    from fractions import Fraction
+
+    x = [[Fraction(float(v)) for v in row] for row in np.asarray(design)]
+    y = [Fraction(float(v)) for v in values]
+    n, p = len(x), len(x[0])
+    gram = [[sum(x[k][i] * x[k][j] for k in range(n)) for j in range(p)] for i in range(p)]
+    aug = [gram[i] + [Fraction(int(i == j)) for j in range(p)] for i in range(p)]
+    for c in range(p):
+        pivot = next(r for r in range(c, p) if aug[r][c] != 0)
+        aug[c], aug[pivot] = aug[pivot], aug[c]
+        aug[c] = [v / aug[c][c] for v in aug[c]]
+        for r in range(p):
+            if r != c and aug[r][c] != 0:
+                f = aug[r][c]
+                aug[r] = [a - f * b for a, b in zip(aug[r], aug[c])]
+    inverse = [row[p:] for row in aug]
+    xty = [sum(x[k][i] * y[k] for k in range(n)) for i in range(p)]
+    beta = [sum(inverse[i][j] * xty[j] for j in range(p)) for i in range(p)]
+    resid = [y[k] - sum(x[k][i] * beta[i] for i in range(p)) for k in range(n)]
+    s2 = sum(r * r for r in resid) / (n - p)
+    return beta, s2, inverse
+
+
+def as_float(matrix) -> np.ndarray:
+    return np.array([[float(v) for v in row] for row in matrix])
+
+
+def max_rel(a, b) -> float:
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    return float(np.max(np.abs(a - b) / np.abs(b)))
+
+
+def test_curve_fit_covariance_is_exact_for_a_polynomial_in_raw_omega_near_1e3() -> None:
+    omega = 1000.0 + np.linspace(0.0, 1.0, 7)
+    values = 2e-9 * omega**2 - 3e-6 * omega + 1e-3 + 1e-10 * np.array([1, -2, 0.5, 3, -1, 2, -3.5])
+    fit = bench.fit_curve(omega, values, "quadratic", x_scale=1.0)
+    design = np.column_stack([omega**2, omega, np.ones_like(omega)])
+    beta, s2, inverse = exact_least_squares(design, values)
+    exact_cov = as_float([[s2 * v for v in row] for row in inverse])
+    # The normal-matrix formula loses most digits here; the QR covariance keeps them.
+    assert max_rel(float(s2) * np.linalg.inv(design.T @ design), exact_cov) > 1e-3
+    assert max_rel(fit.covariance, exact_cov) < 1e-6
+    assert max_rel(fit.standard_errors, np.sqrt(np.diag(exact_cov))) < 1e-6
+    assert fit.residual_std == pytest.approx(math.sqrt(float(s2)), rel=1e-6)
+    assert max_rel(fit.coefficients, [float(b) for b in beta]) < 1e-6
+
+
+def test_baseline_and_beam_covariances_are_exact_on_ill_conditioned_designs() -> None:
+    from fractions import Fraction
+
+    from flagellum.bench.torque import fit_baseline
+
+    rng = np.random.default_rng(0)
+    rpm = 1e6 + np.linspace(0.0, 1.0, 6)
+    torque = 3e-3 + 1e-7 * rpm + rng.normal(0, 1e-6, rpm.size)
+    line = fit_baseline(rpm, torque)
+    design = np.column_stack([rpm, np.ones_like(rpm)])
+    _, s2, inverse = exact_least_squares(design, torque)
+    exact_cov = as_float([[s2 * v for v in row] for row in inverse])
+    assert max_rel(float(s2) * np.linalg.inv(design.T @ design), exact_cov) > 1e-4
+    assert max_rel(line.covariance, exact_cov) < 1e-6
+
+    net = 1e6 + np.linspace(0.0, 1.0, 6)
+    cell = 35.0 + 28.8 * net + rng.normal(0, 1.0, net.size)
+    points = [bench.BeamPoint("x", 0.0, True, float(f), float(c), 0.0, 0.0, 1.0)
+              for f, c in zip(net, cell)]
+    beam = bench.fit_beam_line(points)
+    (a, b), s2, inverse = exact_least_squares(np.column_stack([np.ones_like(net), net]), cell)
+    cov_ab = [[s2 * v for v in row] for row in inverse]
+    jac = [[Fraction(0), -1 / b**2], [-1 / b, a / b**2]]
+    exact = [[sum(jac[i][k] * cov_ab[k][m] * jac[j][m] for k in range(2) for m in range(2))
+              for j in range(2)] for i in range(2)]
+    assert max_rel(beam.covariance, as_float(exact)) < 1e-6
+    assert beam.slope == pytest.approx(float(1 / b), rel=1e-9)

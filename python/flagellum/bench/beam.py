@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
-from flagellum.bench._stats import CONFIDENCE, coverage_factor
+from flagellum.bench._stats import CONFIDENCE, coverage_factor, least_squares
 from flagellum.bench._units import bench_table
 from flagellum.bench.io import (
     STANDARD_GRAVITY,
@@ -473,13 +473,15 @@ def fit_beam_line(
             source or "beam records", f"too few plateaus for a fit: {len(pts)} point(s) at "
             f"{np.unique(net).size} distinct tip load(s); need >= 3 points at >= 2 loads"
         )
-    design = np.column_stack([np.ones_like(net), net])
-    coef, *_ = np.linalg.lstsq(design, cell, rcond=None)
-    a, b = float(coef[0]), float(coef[1])
-    residual_cell = cell - design @ coef
-    dof = len(pts) - 2
-    s2 = float(residual_cell @ residual_cell) / dof if dof > 0 else 0.0
-    cov_ab = s2 * np.linalg.inv(design.T @ design)
+    try:
+        fit = least_squares(np.column_stack([np.ones_like(net), net]), cell)
+    except ValueError:
+        raise BenchDataError(source or "beam records", f"the tip loads {np.unique(net).tolist()} N "
+                             "cannot determine a line") from None
+    a, b = float(fit.coefficients[0]), float(fit.coefficients[1])
+    residual_cell = fit.residuals
+    dof = fit.dof
+    cov_ab = fit.covariance
     if b == 0.0:
         raise BenchDataError(source or "beam records", "the load cell does not respond to the masses")
     jac = np.array([[0.0, -1.0 / b**2], [-1.0 / b, a / b**2]])

@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
-from flagellum.bench._stats import CONFIDENCE, coverage_factor
+from flagellum.bench._stats import CONFIDENCE, coverage_factor, least_squares
 from flagellum.bench._units import bench_table
 from flagellum.errors import InvalidParameterError
 
@@ -165,12 +165,14 @@ def fit_curve(
             f"{np.unique(w).size} rate(s) for a {model} fit; need more than {len(powers)}")
     x = w / x_scale
     basis = np.column_stack([x**p for p in powers])
-    coef, *_ = np.linalg.lstsq(basis, y, rcond=None)
-    fitted = basis @ coef
-    resid = y - fitted
-    dof = y.size - len(powers)
-    s2 = float(resid @ resid) / dof
-    cov = s2 * np.linalg.inv(basis.T @ basis)
+    try:
+        fit = least_squares(basis, y)
+    except ValueError:
+        raise InvalidParameterError(
+            f"invalid parameter `omega` ({tail or quantity}): the rates "
+            f"{np.unique(w).tolist()} cannot determine a {model} fit") from None
+    coef, resid, dof, s2 = fit.coefficients, fit.residuals, fit.dof, fit.residual_variance
+    cov = fit.covariance
     se = np.sqrt(np.diag(cov))
     k = coverage_factor(dof)
     ss_tot = float(np.sum((y - y.mean()) ** 2))

@@ -1,13 +1,15 @@
 """Smoothing, change-point detection and steady-segment statistics for bench records.
 
 * :func:`moving_average` — the thesis's centred N-point moving average (N = 100).
-* :func:`pelt` — PELT (Killick, Fearnhead & Eckley 2012): the exact minimiser of the least-squares
-  cost of a piecewise-constant mean plus a penalty per change point, for the on/off plateaus of a
-  beam characterisation record.
+* :func:`pelt` — the exact minimiser of the least-squares cost of a piecewise-constant mean plus a
+  penalty per change point (PELT, Killick, Fearnhead & Eckley 2012, as implemented by
+  ``ruptures``), for the on/off plateaus of a beam characterisation record.
+* :func:`refine_step` — the best single change point of a short stretch (``ruptures``' binary
+  segmentation with one break, which is exact for one break).
 * :func:`detect_motor_on` — the off → on → off ("epidemic") change-point model with a linear
   drift of the baseline, fitted exactly by least squares over all pairs of change points
   (Levin & Kline 1985), with a significance test so that a record without a motor-on step is an
-  error, not a guess.
+  error, not a guess. ``ruptures`` has neither the drift term nor the test, so this one is here.
 * :func:`settling_index` — end of a transient: where the smoothed signal enters, for good, a band
   of a few noise standard deviations about its steady level.
 * :func:`mean_with_uncertainty` — a segment mean and its standard error from the windowed
@@ -15,14 +17,20 @@
 
 Detection works on block means of the raw signal (blocks of ``window // 5`` samples), which are
 close to independent and make the searches cheap; boundaries are then refined sample by sample.
+``ruptures`` comes with the ``bench`` extra (``pip install 'flagellum[bench]'``).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+
+from flagellum.bench._deps import require
+from flagellum.errors import InvalidParameterError
 
 __all__ = [
     "MotorOnStep",
@@ -76,21 +84,54 @@ def robust_noise_std(values: npt.ArrayLike) -> float:
     return float(np.median(np.abs(d - np.median(d))) * 1.482602218505602 / np.sqrt(2.0))
 
 
-def _segment_cost(c1: FloatArray, c2: FloatArray, s: npt.NDArray[np.int64], t: int) -> FloatArray:
-    n = t - s
-    total = c1[t] - c1[s]
-    return (c2[t] - c2[s]) - total * total / n
+def _l2_cost() -> Any:
+    """ruptures' least-squares ("l2") segment cost, evaluated in O(1) from cumulative sums.
+
+    The value is ruptures' ``CostL2`` (``n·var`` of the segment) of a one-dimensional signal; the
+    signal is centred first so the cumulative sums do not cancel for a large offset.
+    """
+    global _L2_COST
+    if _L2_COST is None:
+        rpt = require("ruptures", "change-point detection")
+
+        class CostL2Cumulative(rpt.base.BaseCost):  # type: ignore[misc, name-defined]
+            model = "l2_cumulative"
+            min_size = 1
+
+            def fit(self, signal: FloatArray) -> CostL2Cumulative:
+                x = np.asarray(signal, dtype=np.float64).ravel()
+                self.signal = x.reshape(-1, 1)
+                d = x - x.mean()
+                # Python floats: the search calls error() thousands of times per record.
+                self._c1 = [0.0, *np.cumsum(d).tolist()]
+                self._c2 = [0.0, *np.cumsum(d * d).tolist()]
+                return self
+
+            def error(self, start: int, end: int) -> float:
+                if end - start < self.min_size:
+                    raise rpt.costs.NotEnoughPoints
+                total = self._c1[end] - self._c1[start]
+                return float(self._c2[end] - self._c2[start] - total * total / (end - start))
+
+        _L2_COST = CostL2Cumulative
+    return _L2_COST
+
+
+_L2_COST: Any = None
 
 
 def pelt(values: npt.ArrayLike, penalty: float, min_size: int = 2) -> list[int]:
     """Optimal change points of a piecewise-constant mean (least squares + ``penalty`` each).
+
+    ``ruptures.Pelt`` with the least-squares cost, every sample a candidate (``jump = 1``).
 
     Parameters
     ----------
     values : array_like
         The series (e.g. block means).
     penalty : float
-        Cost added per change point, in the units of the squared signal (e.g. ``β σ² log n``).
+        Cost added per change point, in the units of the squared signal (e.g. ``β σ² log n``);
+        finite and > 0.
     min_size : int
         Shortest segment.
 
@@ -99,39 +140,18 @@ def pelt(values: npt.ArrayLike, penalty: float, min_size: int = 2) -> list[int]:
     list of int
         Indices where new segments start (sorted; neither 0 nor ``len(values)``).
     """
+    if not (math.isfinite(penalty) and penalty > 0):
+        raise InvalidParameterError(
+            f"invalid parameter `penalty` = {penalty}: expected a finite cost > 0 per change point")
     x = np.asarray(values, dtype=np.float64)
     n = x.size
     min_size = max(1, int(min_size))
     if n < 2 * min_size:
         return []
-    c1 = np.concatenate(([0.0], np.cumsum(x)))
-    c2 = np.concatenate(([0.0], np.cumsum(x * x)))
-    best = np.full(n + 1, np.inf)
-    best[0] = -penalty
-    last = np.zeros(n + 1, dtype=np.int64)
-    candidates = np.array([0], dtype=np.int64)
-    for t in range(min_size, n + 1):
-        eligible = candidates[t - candidates >= min_size]
-        if eligible.size:
-            totals = best[eligible] + _segment_cost(c1, c2, eligible, t) + penalty
-            k = int(np.argmin(totals))
-            best[t] = totals[k]
-            last[t] = eligible[k]
-            # Pruning (the cost is additive with K = 0): drop starts that can never win again.
-            keep = (t - candidates < min_size) | (
-                best[candidates] + _segment_cost(c1, c2, candidates, t) <= best[t]
-            )
-            candidates = candidates[keep]
-        if t <= n - min_size:
-            candidates = np.append(candidates, t)
-    points = []
-    t = n
-    while t > 0:
-        s = int(last[t])
-        if s > 0:
-            points.append(s)
-        t = s
-    return sorted(points)
+    rpt = require("ruptures", "change-point detection")
+    search = rpt.Pelt(custom_cost=_l2_cost()(), min_size=min_size, jump=1)
+    breaks = search.fit(x).predict(pen=float(penalty))
+    return [int(b) for b in breaks if 0 < b < n]
 
 
 @dataclass(frozen=True)
@@ -165,24 +185,22 @@ def detect_motor_on(values: npt.ArrayLike, min_blocks: int = 3) -> MotorOnStep:
     n = y.size
     i_axis = np.arange(n, dtype=np.float64)
     t = (i_axis - i_axis.mean()) / max(n, 1)
-    design = np.column_stack([np.ones(n), t])
-    gram_inv = np.linalg.inv(design.T @ design)
-    resid = y - design @ (gram_inv @ (design.T @ y))
-    cy = np.concatenate(([0.0], np.cumsum(resid)))
-    ct = np.concatenate(([0.0], np.cumsum(t)))
     starts = np.arange(min_blocks, n - 2 * min_blocks + 1)
     stops = np.arange(2 * min_blocks, n - min_blocks + 1)
     if starts.size == 0 or stops.size == 0:
         return MotorOnStep(0, 0, 0.0, 0.0)
+    # Orthonormal basis of the baseline a + b·t: the residual of y, and the part of every box
+    # regressor [s ≤ i < e] the baseline explains (‖Qᵀbox‖², from cumulative sums of Q's rows).
+    basis, _ = np.linalg.qr(np.column_stack([np.ones(n), t]))
+    resid = y - basis @ (basis.T @ y)
+    cy = np.concatenate(([0.0], np.cumsum(resid)))
+    cq = np.concatenate((np.zeros((1, 2)), np.cumsum(basis, axis=0)))
     s, e = np.meshgrid(starts, stops, indexing="ij")
     valid = e - s >= min_blocks
     count = (e - s).astype(np.float64)
-    sum_t = ct[e] - ct[s]
     sum_y = cy[e] - cy[s]
-    projected = (
-        gram_inv[0, 0] * count * count + 2 * gram_inv[0, 1] * count * sum_t
-        + gram_inv[1, 1] * sum_t * sum_t
-    )
+    explained = cq[e] - cq[s]
+    projected = np.sum(explained * explained, axis=-1)
     q = np.where(valid, count - projected, np.nan)
     with np.errstate(invalid="ignore", divide="ignore"):
         reduction = np.where(valid & (q > 0), sum_y * sum_y / q, -np.inf)
@@ -198,16 +216,14 @@ def refine_step(values: FloatArray, lo: int, hi: int) -> int:
     """Sample index in ``[lo, hi)`` that best splits ``values[lo:hi]`` into two constant means."""
     lo = max(0, lo)
     hi = min(values.size, hi)
-    seg = values[lo:hi]
+    seg = np.asarray(values[lo:hi], dtype=np.float64)
     n = seg.size
     if n < 3:
         return lo + n // 2
-    c1 = np.cumsum(seg)
-    k = np.arange(1, n)
-    left = c1[:-1]
-    right = c1[-1] - left
-    gain = left * left / k + right * right / (n - k)
-    return lo + int(k[int(np.argmax(gain))])
+    rpt = require("ruptures", "change-point detection")
+    search = rpt.Binseg(custom_cost=_l2_cost()(), min_size=1, jump=1)
+    breaks = search.fit(seg).predict(n_bkps=1)
+    return lo + int(breaks[0])
 
 
 def settling_index(smoothed: FloatArray, start: int, stop: int, level: float, band: float,

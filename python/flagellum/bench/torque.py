@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
-from flagellum.bench._stats import CONFIDENCE, coverage_factor
+from flagellum.bench._stats import CONFIDENCE, coverage_factor, least_squares
 from flagellum.bench._units import bench_table
 from flagellum.bench.io import (
     BadFile,
@@ -194,12 +194,12 @@ def fit_baseline(motor_rpm: FloatArray, torque: FloatArray, source: str = "") ->
         raise BenchDataError(
             source, f"too few no-tail (baseline) runs for the baseline fit: {x.size} run(s); "
             "need >= 3 at >= 2 speeds")
-    design = np.column_stack([x, np.ones_like(x)])
-    coef, *_ = np.linalg.lstsq(design, y, rcond=None)
-    dof = x.size - 2
-    resid = y - design @ coef
-    s2 = float(resid @ resid) / dof if dof > 0 else 0.0
-    cov = s2 * np.linalg.inv(design.T @ design)
+    try:
+        fit = least_squares(np.column_stack([x, np.ones_like(x)]), y)
+    except ValueError:
+        raise BenchDataError(source, f"the no-tail (baseline) runs at motor speeds "
+                             f"{np.unique(x).tolist()} rpm cannot determine a line") from None
+    coef, dof, s2, cov = fit.coefficients, fit.dof, fit.residual_variance, fit.covariance
     return BaselineFit(
         (float(coef[0]), float(coef[1])),
         ((float(cov[0, 0]), float(cov[0, 1])), (float(cov[1, 0]), float(cov[1, 1]))),
