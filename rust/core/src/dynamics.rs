@@ -22,12 +22,15 @@
 //! The crank and links then share one dense 6n × 6n regularized-Stokeslet resistance R
 //! ([`crate::stokeslet::piece_resistance`], about each piece's centre), and with J the stacked
 //! 6n-row Jacobian of the tail pieces, the tail contributes Jᵀ R J to the balance; the fluid
-//! wrench on piece k is −Σ_l R_kl J_l u. The body keeps its exact block-diagonal resistance
-//! (body–tail interaction neglected). R is computed in the tail frame (body frame before the
-//! motor rotation), where the configuration depends only on the joint angles, and rotated to
-//! the world, R_world = G R Gᵀ with G = blockdiag(B·Rz(−hθ)). It is cached per assembly and
-//! recomputed when a joint angle has moved by more than `solver.resistance_tolerance` from the
-//! angles of the cached matrix ([`Assembly::resistance_evals`] counts the computations).
+//! wrench on piece k is −Σ_l R_kl J_l u. By default the body keeps its exact block-diagonal
+//! resistance, uncoupled; with `couple_body` a spherical body's surface points are part of the
+//! same resistance (body–tail interaction included). With walls or the container, R includes
+//! their image systems and is computed at every evaluation. In free space R is computed in the
+//! tail frame (body frame before the motor rotation), where the configuration depends only on
+//! the joint angles, and rotated to the world, R_world = G R Gᵀ with G = blockdiag(B·Rz(−hθ)).
+//! It is cached per assembly and recomputed when a joint angle has moved by more than
+//! `solver.resistance_tolerance` from the angles of the cached matrix
+//! ([`Assembly::resistance_evals`] counts the computations).
 
 use crate::drag::{sphere_resistance, Boundary, LinkResistance, PieceDrag};
 use crate::elastic::{spring_laws, SpringLaw};
@@ -332,12 +335,20 @@ impl Assembly {
         let mut assembly = assembly;
         // a rigid tail has no stiff joint block: the cheaper steps of ROS34PW2 win there
         assembly.method = model.solver.method.resolved(assembly.n_joint > 0 && assembly.analytic_jacobian_available());
-        // Refuse a wall that is too close already in the start configuration.
+        // Refuse a start pose inside the body, and a wall that is too close already at the start.
         if let Err(stop) = assembly.evaluate_vector(0.0, &assembly.initial_state()) {
-            return Err(match stop.status {
-                Status::WallContact => CoreError::ModelValidity(stop.message),
-                _ => CoreError::Solver(stop.message),
-            });
+            if stop.status == Status::BodyContact {
+                return Err(CoreError::invalid(
+                    "tail.start",
+                    serde_json::to_string(&model.tail.start).unwrap_or_default(),
+                    &format!(
+                        "a start pose outside the body ({}); change crank.tilt, crank.length, crank.attachment \
+                         or tail.start",
+                        stop.message
+                    ),
+                ));
+            }
+            return Err(stop.into());
         }
         Ok((assembly, warnings))
     }
@@ -533,6 +544,7 @@ impl Assembly {
             return Err(Stop { status: Status::NonFinite, message: format!("non-finite state at t = {time}") });
         }
         let wp = self.world_pose(y);
+        self.check_body_contact(&wp)?;
         let x = wp.body_centre;
         let nb = self.body_free.len();
         let nq = self.n_joint;
@@ -908,6 +920,36 @@ impl Assembly {
         self.balance(time, state, None, false, dydt, false).map(|_| ())
     }
 
+    /// A spherical body must not contain any point of a link or the crank's end (the crank
+    /// starts on the body's surface): the distance from the centre to every link segment is at
+    /// least the radius, to a relative 1e-9.
+    fn check_body_contact(&self, wp: &WorldPose) -> std::result::Result<(), Stop> {
+        let BodySpec::Sphere { radius } = self.model.body else {
+            return Ok(());
+        };
+        let limit = radius * (1.0 - 1e-9);
+        let c = wp.body_centre;
+        let inside = |d: f64, what: String| Stop {
+            status: Status::BodyContact,
+            message: format!("{what} is inside the body: {d:.4e} m from its centre, radius {radius:.4e} m"),
+        };
+        let d0 = (wp.points[0] - c).norm();
+        if d0 < limit {
+            return Err(inside(d0, "the crank's end".to_string()));
+        }
+        for i in 0..wp.points.len() - 1 {
+            let (a, b) = (wp.points[i] - c, wp.points[i + 1] - c);
+            let ab = b - a;
+            let len2 = ab.norm_squared();
+            let s = if len2 > 0.0 { (-a.dot(&ab) / len2).clamp(0.0, 1.0) } else { 0.0 };
+            let d = (a + s * ab).norm();
+            if d < limit {
+                return Err(inside(d, format!("link {i}")));
+            }
+        }
+        Ok(())
+    }
+
     /// Points of the chain in the world for state `y`: crank base, crank end, then the end of
     /// every link (N + 2 points).
     pub fn link_points(&self, y: &[f64]) -> Vec<[f64; 3]> {
@@ -1086,10 +1128,7 @@ pub fn evaluate(model: &Model, state: &State) -> Result<Evaluation> {
             &format!("{} joint coordinates", assembly.joint_coordinates()),
         ));
     }
-    assembly.evaluate_vector(state.time, &y).map_err(|s| match s.status {
-        Status::WallContact => CoreError::ModelValidity(s.message),
-        _ => CoreError::Solver(s.message),
-    })
+    Ok(assembly.evaluate_vector(state.time, &y)?)
 }
 
 #[cfg(test)]

@@ -1,7 +1,8 @@
 //! One error type for the whole core.
 //!
 //! Every fallible entry point returns [`CoreError`]; the Python binding maps each variant once to
-//! an exception class (`InvalidParameterError`, `SolverError`, `ModelValidityError`).
+//! an exception class (`InvalidParameterError`, `SolverError`, `ModelValidityError`, and
+//! `KeyboardInterrupt` for [`CoreError::Interrupted`]).
 
 use thiserror::Error;
 
@@ -24,6 +25,9 @@ pub enum CoreError {
     /// A numerical method failed (step-size underflow, singular matrix, no convergence).
     #[error("solver failed: {0}")]
     Solver(String),
+    /// The computation was interrupted through [`crate::cancel`] (Ctrl-C, a cancelled batch).
+    #[error("interrupted")]
+    Interrupted,
 }
 
 /// Result alias used across the core.
@@ -36,12 +40,22 @@ impl CoreError {
     }
 }
 
+/// A number as a message shows it: plain between 1e-4 and 1e6, in exponent form outside
+/// (`1e200`, not two hundred digits).
+pub fn number(value: f64) -> String {
+    if value == 0.0 || !value.is_finite() || (1e-4..1e6).contains(&value.abs()) {
+        format!("{value}")
+    } else {
+        format!("{value:e}")
+    }
+}
+
 /// Check that `value` is finite and strictly positive.
 pub fn check_positive(name: &str, value: f64) -> Result<f64> {
     if value.is_finite() && value > 0.0 {
         Ok(value)
     } else {
-        Err(CoreError::invalid(name, value, "a finite number > 0"))
+        Err(CoreError::invalid(name, number(value), "a finite number > 0"))
     }
 }
 
@@ -50,7 +64,7 @@ pub fn check_non_negative(name: &str, value: f64) -> Result<f64> {
     if value.is_finite() && value >= 0.0 {
         Ok(value)
     } else {
-        Err(CoreError::invalid(name, value, "a finite number >= 0"))
+        Err(CoreError::invalid(name, number(value), "a finite number >= 0"))
     }
 }
 
@@ -59,7 +73,7 @@ pub fn check_finite(name: &str, value: f64) -> Result<f64> {
     if value.is_finite() {
         Ok(value)
     } else {
-        Err(CoreError::invalid(name, value, "a finite number"))
+        Err(CoreError::invalid(name, number(value), "a finite number"))
     }
 }
 

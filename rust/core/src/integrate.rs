@@ -1,24 +1,30 @@
-//! The stiff integrator: Shampine's ode23s Rosenbrock W-method of order 2 with a third-order
-//! error estimate (Shampine & Reichelt, "The MATLAB ODE Suite", SIAM J. Sci. Comput. 18 (1997)).
+//! The stiff integrator: linearly implicit Rosenbrock formulas with error control and dense
+//! output.
 //!
-//! With W = I − h·d·J, d = 1/(2 + √2), e₃₂ = 6 + √2 and T ≈ ∂f/∂t:
+//! Three formulas ([`Method`]), each a one-step method that solves linear systems with
+//! W = I − hγJ instead of Newton iterations:
+//! - ROS34PW2 (Rang & Angermann, BIT 45 (2005)): order 3(2), 4 stages, stiffly accurate,
+//!   L-stable, and a W-method — it keeps its order for any matrix J, so the Jacobian may be
+//!   approximate and reused over steps. The models' choice with walls, gravity, Stokeslets and
+//!   rigid tails (`solver.method = "ros34pw2"`, or `"auto"` there).
+//! - RODAS (Hairer & Wanner, Solving ODEs II §VI.4): order 4(3), 6 stages, stiffly accurate,
+//!   L-stable; not a W-method, so it needs J close to the true one — the exact joint Jacobian of
+//!   the balance ([`OdeSystem::jacobian`], [`crate::dynamics::Assembly::joint_jacobian`]) for
+//!   flexible tails in free space, where `"auto"` picks it (`"rodas"`).
+//! - Shampine's ode23s (Shampine & Reichelt, SIAM J. Sci. Comput. 18 (1997)): order 2(3), a
+//!   W-method; kept for the order and agreement tests and for library callers, not selectable from
+//!   a model.
 //!
-//! ```text
-//! F0 = f(t, y)
-//! k1 = W⁻¹ (F0 + h d T)
-//! F1 = f(t + h/2, y + h/2 k1)
-//! k2 = W⁻¹ (F1 − k1) + k1
-//! y₊ = y + h k2
-//! F2 = f(t + h, y₊)
-//! k3 = W⁻¹ (F2 − e₃₂ (k2 − F1) − 2 (k1 − F0) + h d T)
-//! err = h/6 (k1 − 2 k2 + k3)
-//! ```
-//!
-//! The second-order formula keeps its order for any matrix J (a W-method), so the Jacobian may be
-//! approximate: [`OdeSystem::jacobian_columns`] lets a system ask for finite differences in only
-//! some state components (the stiff joint block), the rest of J being taken as zero. The method is
-//! L-stable. Step sizes follow the error estimate with `rtol`/`atol`; step-size underflow,
-//! non-finite values and the step limit end the run with a [`Status`] rather than a silent NaN.
+//! Jacobian: [`OdeSystem::jacobian`] supplies the columns the system can compute exactly, the
+//! other [`OdeSystem::jacobian_columns`] are taken by forward differences, and the rest of J is
+//! zero (allowed by the W-methods; RODAS asks for every column f depends on). The factorization
+//! is reused for `jacobian_reuse` accepted steps while the step size is unchanged. Step sizes
+//! follow a PI controller (Gustafsson 1991) on the embedded error estimate with `rtol`/`atol`.
+//! With `dense_output` the steps run freely and the outputs are interpolated (cubic Hermite on a
+//! step's end values and rates); without it steps are shortened to land on every output time.
+//! Step-size underflow, non-finite values, the step limit, a stop of the system (wall or body
+//! contact) and an interruption ([`crate::cancel`]) end the run with a [`Status`] rather than a
+//! silent NaN.
 
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
@@ -40,6 +46,10 @@ pub enum Status {
     MaxSteps,
     /// A link came closer to a wall than the far-field correction allows.
     WallContact,
+    /// A link entered the body.
+    BodyContact,
+    /// Interrupted through [`crate::cancel`] (Ctrl-C, a cancelled batch).
+    Cancelled,
 }
 
 impl Status {
@@ -52,6 +62,8 @@ impl Status {
             Status::NonFinite => "non_finite",
             Status::MaxSteps => "max_steps",
             Status::WallContact => "wall_contact",
+            Status::BodyContact => "body_contact",
+            Status::Cancelled => "cancelled",
         }
     }
 }
@@ -63,6 +75,20 @@ pub struct Stop {
     pub status: Status,
     /// Human-readable reason.
     pub message: String,
+}
+
+impl From<Stop> for crate::error::CoreError {
+    /// A run that cannot continue, as an error for callers that need one value (the start
+    /// configuration, a steady-state evaluation): contact with a wall or the body is outside the
+    /// model's validity, an interruption stays one, anything else is a solver failure.
+    fn from(stop: Stop) -> Self {
+        use crate::error::CoreError;
+        match stop.status {
+            Status::WallContact | Status::BodyContact => CoreError::ModelValidity(stop.message),
+            Status::Cancelled => CoreError::Interrupted,
+            _ => CoreError::Solver(stop.message),
+        }
+    }
 }
 
 /// A system q̇ = f(q, t).
@@ -339,7 +365,8 @@ fn all_finite(v: &[f64]) -> bool {
 }
 
 /// Integrate from `t0`, `y0` through `output_times` (increasing, ≥ t0), calling `observer` at
-/// each output time with the state there (steps are shortened to land on output times).
+/// each output time with the state there: interpolated when `options.dense_output` is set, else
+/// reached by shortening steps to land on each output time.
 pub fn integrate<S: OdeSystem, F: FnMut(f64, &[f64])>(
     system: &S,
     t0: f64,
@@ -419,6 +446,9 @@ pub fn integrate<S: OdeSystem, F: FnMut(f64, &[f64])>(
     let mut lu: Option<nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>> = None;
     let mut lu_h = f64::NAN;
     loop {
+        if crate::cancel::interrupted() {
+            return finish(Status::Cancelled, format!("interrupted at t = {t:.6e}"), stats, t, y);
+        }
         if stats.steps + stats.rejected >= options.max_steps {
             return finish(
                 Status::MaxSteps,

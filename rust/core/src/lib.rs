@@ -18,14 +18,19 @@
 //! - [`presets`]: named models (the thesis's ADAMS models, its test bench).
 //! - [`geometry`], [`elastic`], [`drag`]: the link chain, joint springs, local resistance.
 //! - [`dynamics`]: the inertialess balance; [`integrate`]: the stiff Rosenbrock integrator.
-//! - [`simulate`], [`batch`]: one run, many runs in parallel.
+//! - [`simulate`]: one transient run; [`outputs`]: derived outputs shared by transient and steady
+//!   summaries.
 //! - [`steady`], [`steady_model`]: fixed points, stability and continuation (SPEC §6).
-//! - [`points`]: design points of any mode reduced to rows (the unit of work of a sweep).
+//! - [`points`]: many design points of any mode in parallel, each reduced to one row (the unit of
+//!   work of a sweep), and the row schema; [`units`]: the unit of every output.
+//! - [`cancel`]: cooperative interruption (Ctrl-C) of long computations.
 //! - [`stokeslet`]: nonlocal resistance of rigid pieces by regularized Stokeslets, with walls.
+//! - [`coefficients`]: local drag coefficients (Cox, Lighthill, Gray–Hancock, ...) of a slender
+//!   segment.
 //! - [`error`]: the one error enum.
 
 pub mod analytic;
-pub mod batch;
+pub mod cancel;
 pub mod coefficients;
 pub mod design;
 pub mod drag;
@@ -35,6 +40,7 @@ pub mod error;
 pub mod geometry;
 pub mod integrate;
 pub mod model;
+pub mod outputs;
 pub mod points;
 pub mod presets;
 pub mod similitude;
@@ -42,8 +48,8 @@ pub mod simulate;
 pub mod steady;
 pub mod steady_model;
 pub mod stokeslet;
+pub mod units;
 
-pub use batch::simulate_batch;
 pub use dynamics::{evaluate, Assembly, Evaluation, State};
 pub use error::{CoreError, Result};
 pub use integrate::{OdeSystem, SolverStats, Status};

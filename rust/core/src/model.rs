@@ -10,7 +10,9 @@
 use crate::analytic::rft::Handedness;
 use crate::coefficients::{CoefficientSet, LocalDrag, BROKAW_GAMMA};
 use crate::design::Helix;
-use crate::error::{CoreError, Result};
+use crate::error::{
+    check_finite as finite, check_non_negative as non_negative, check_positive as positive, CoreError, Result,
+};
 use serde::{Deserialize, Serialize};
 
 /// A Newtonian fluid.
@@ -420,11 +422,14 @@ pub enum Hydrodynamics {
     #[default]
     Local,
     /// Nonlocal regularized-Stokeslet resistance of the crank and links together (every
-    /// link–link interaction; [`crate::stokeslet::piece_resistance`], default options). The body
-    /// keeps its own exact resistance (6πμR, 8πμR³ for a sphere, or `body.matrix`): body–tail
-    /// interaction is neglected. Free space only (no `walls`, no `container`); `drag.law`,
-    /// `drag.scale` and `drag.application` are not used. The resistance is cached in the body
-    /// frame and recomputed when a joint angle moves by `solver.resistance_tolerance`.
+    /// link–link interaction; [`crate::stokeslet::piece_resistance`], default options). By
+    /// default the body keeps its own exact resistance (6πμR, 8πμR³ for a sphere, or
+    /// `body.matrix`), uncoupled from the tail; with `couple_body = true` a spherical body's
+    /// surface points join the same resistance, so body and tail interact. Plane `walls` and the
+    /// `container` enter by image systems (then the resistance is recomputed at every
+    /// evaluation); `drag.law`, `drag.scale` and `drag.application` are not used. In free space
+    /// the resistance is cached in the body frame and recomputed when a joint angle moves by
+    /// `solver.resistance_tolerance`.
     Stokeslet,
 }
 
@@ -600,6 +605,13 @@ pub struct Model {
     pub solver: SolverSpec,
 }
 
+/// The most links a filament may have (the balance costs O(N²) per evaluation).
+pub const MAX_LINKS: usize = 4096;
+/// The longest transient [revolutions].
+pub const MAX_REVOLUTIONS: f64 = 1e5;
+/// The most output values (f64) one transient may store: 2.5e8, 2 GB.
+pub const MAX_OUTPUT_VALUES: usize = 250_000_000;
+
 /// Fields of each JSON object, for the error paths of [`Model::from_json`].
 const TOP_FIELDS: &str =
     "fluid, body, crank, tail, drag, hydrodynamics, couple_body, walls, container, gravity, drive, dof, solver";
@@ -650,7 +662,13 @@ impl Model {
     /// Parse a JSON value (see [`Model::from_json`]).
     pub fn from_value(value: &serde_json::Value) -> Result<Model> {
         match serde_json::from_value::<Model>(value.clone()) {
-            Ok(m) => Ok(m),
+            Ok(mut m) => {
+                // no gravity is written `gravity = [0, 0, 0]` in a file (TOML has no null)
+                if m.gravity == Some([0.0; 3]) {
+                    m.gravity = None;
+                }
+                Ok(m)
+            }
             Err(top) => {
                 if let Some(map) = value.as_object() {
                     let known: Vec<&str> = TOP_FIELDS.split(", ").collect();
@@ -890,8 +908,8 @@ impl Model {
             positive("crank.radius", r)?;
         }
         let t = &self.tail;
-        if t.n_links == 0 {
-            return Err(CoreError::invalid("tail.n_links", 0, "an integer >= 1"));
+        if t.n_links == 0 || t.n_links > MAX_LINKS {
+            return Err(CoreError::invalid("tail.n_links", t.n_links, &format!("an integer in 1..={MAX_LINKS}")));
         }
         positive("tail.wavelength", t.wavelength)?;
         positive("tail.amplitude", t.amplitude)?;
@@ -1030,6 +1048,15 @@ impl Model {
         if self.drive.omega == 0.0 {
             return Err(CoreError::invalid("drive.omega", 0, "a finite non-zero rate [rad/s]"));
         }
+        let fluid = crate::design::Fluid { viscosity: self.fluid.viscosity, density: self.fluid.density };
+        let omega_max = helix.omega_max(&fluid);
+        if self.drive.omega.abs() > omega_max {
+            warnings.push(format!(
+                "|drive.omega| = {:.4} rad/s is above the low-Reynolds-number limit μ/(2ρbαa) = {omega_max:.4} rad/s \
+                 (eq 4.47): inertia of the fluid, which the model neglects, is no longer small",
+                self.drive.omega.abs()
+            ));
+        }
         non_negative("drive.ramp_time", self.drive.ramp_time)?;
         let s = &self.solver;
         if let Some(rtol) = s.rtol {
@@ -1037,6 +1064,13 @@ impl Model {
         }
         positive("solver.atol", s.atol)?;
         positive("solver.revolutions", s.revolutions)?;
+        if s.revolutions > MAX_REVOLUTIONS {
+            return Err(CoreError::invalid(
+                "solver.revolutions",
+                crate::error::number(s.revolutions),
+                &format!("a number in (0, {MAX_REVOLUTIONS:e}]"),
+            ));
+        }
         positive("solver.steady_tolerance", s.steady_tolerance)?;
         non_negative("solver.resistance_tolerance", s.resistance_tolerance)?;
         if s.jacobian_reuse == Some(0) {
@@ -1063,6 +1097,20 @@ impl Model {
         }
         if s.output_per_revolution == 0 {
             return Err(CoreError::invalid("solver.output_per_revolution", 0, "an integer >= 1"));
+        }
+        // every sample stores the N + 2 chain points and a few vectors: bound the output before
+        // anything is allocated
+        let samples = s.revolutions * s.output_per_revolution as f64 + 2.0;
+        let per_sample = 3.0 * (t.n_links as f64 + 2.0) + t.n_links as f64 * t.joint.coordinates() as f64 + 24.0;
+        if samples * per_sample > MAX_OUTPUT_VALUES as f64 {
+            return Err(CoreError::invalid(
+                "solver.output_per_revolution",
+                format!("{} (× solver.revolutions = {} → {samples:.3e} samples of {per_sample} values)", s.output_per_revolution, s.revolutions),
+                &format!(
+                    "at most {MAX_OUTPUT_VALUES:.1e} output values in all (about {:.0} MB): fewer revolutions or samples per revolution",
+                    MAX_OUTPUT_VALUES as f64 * 8e-6
+                ),
+            ));
         }
         Ok(warnings)
     }
@@ -1137,27 +1185,6 @@ impl Model {
     }
 }
 
-fn positive(name: &str, v: f64) -> Result<()> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(CoreError::invalid(name, v, "a finite number > 0"))
-    }
-}
-fn non_negative(name: &str, v: f64) -> Result<()> {
-    if v.is_finite() && v >= 0.0 {
-        Ok(())
-    } else {
-        Err(CoreError::invalid(name, v, "a finite number >= 0"))
-    }
-}
-fn finite(name: &str, v: f64) -> Result<()> {
-    if v.is_finite() {
-        Ok(())
-    } else {
-        Err(CoreError::invalid(name, v, "a finite number"))
-    }
-}
 fn vector(name: &str, v: &[f64], n: usize, positive_entries: bool) -> Result<()> {
     if v.len() != n {
         return Err(CoreError::invalid(name, format!("{} values", v.len()), &format!("{n} values (one per link)")));

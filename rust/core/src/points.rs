@@ -17,16 +17,105 @@ use rayon::prelude::*;
 use serde_json::{json, Map, Value};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Arc;
 use std::time::Instant;
 
-/// Modes a point can be evaluated in.
-pub const MODES: &[&str] = &["simulate", "steady", "rft", "lighthill"];
+/// Modes a point can be evaluated in, with the body freedoms each accepts.
+pub const MODES: &[(&str, &[u8])] =
+    &[("simulate", &[0, 2, 6]), ("steady", &[0, 2, 6]), ("rft", &[0, 2]), ("lighthill", &[2])];
+
+/// The type of an output column.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ColumnKind {
+    /// A float (null when undefined for the row).
+    Float,
+    /// A boolean.
+    Bool,
+    /// An integer.
+    Int,
+    /// A list of floats (one per joint coordinate).
+    FloatList,
+}
+
+/// One output column of a mode: its name, type and unit (SI, angles in rad).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct OutputColumn {
+    /// Column name (as in the row).
+    pub name: &'static str,
+    /// Type.
+    pub kind: ColumnKind,
+    /// Unit, from [`crate::units`].
+    pub unit: &'static str,
+}
+
+fn check_mode(mode: &str) -> Result<&'static [u8]> {
+    MODES.iter().find(|(m, _)| *m == mode).map(|(_, d)| *d).ok_or_else(|| {
+        let names: Vec<&str> = MODES.iter().map(|(m, _)| *m).collect();
+        CoreError::invalid("mode", mode, &format!("one of {}", names.join(", ")))
+    })
+}
+
+/// The body freedoms (`dof`) a mode accepts.
+pub fn mode_dofs(mode: &str) -> Result<&'static [u8]> {
+    check_mode(mode)
+}
+
+/// The output columns of `mode` at `dof`, in order: every row of that mode has exactly these
+/// keys (plus `status`, `message`, `within_validity` and `wall_time`). The one definition of the
+/// row schema.
+pub fn output_columns(mode: &str, dof: u8) -> Result<Vec<OutputColumn>> {
+    let dofs = check_mode(mode)?;
+    if !dofs.contains(&dof) {
+        return Err(CoreError::invalid("dof", dof, &format!("one of {dofs:?} for mode {mode}")));
+    }
+    use ColumnKind::*;
+    let names: Vec<(&'static str, ColumnKind)> = match mode {
+        "rft" if dof == 0 => vec![("propulsive_force", Float), ("motor_torque", Float)],
+        "rft" => vec![
+            ("propulsive_force", Float),
+            ("motor_torque", Float),
+            ("swimming_speed", Float),
+            ("body_rotation_rate", Float),
+            ("efficiency", Float),
+        ],
+        "lighthill" => vec![
+            ("swimming_speed", Float),
+            ("body_rotation_rate", Float),
+            ("propulsive_force", Float),
+            ("motor_torque", Float),
+            ("efficiency", Float),
+            ("chi", Float),
+            ("a1", Float),
+        ],
+        _ => {
+            let mut v = vec![
+                ("propulsive_force", Float),
+                ("motor_torque", Float),
+                ("lateral_force", Float),
+                ("swimming_speed", Float),
+                ("body_rotation_rate", Float),
+                ("efficiency", Float),
+                ("helix_error", Float),
+                ("joint_angles", FloatList),
+            ];
+            if mode == "simulate" {
+                v.push(("revolutions_to_steady", Float));
+            } else {
+                v.extend([("converged", Bool), ("stable", Bool), ("iterations", Int), ("residual", Float)]);
+            }
+            v
+        }
+    };
+    Ok(names.into_iter().map(|(name, kind)| OutputColumn { name, kind, unit: crate::units::unit_of(name) }).collect())
+}
 
 fn status_of(err: &CoreError) -> &'static str {
     match err {
         CoreError::InvalidParameter { .. } => "invalid",
         CoreError::ModelValidity(_) => "outside_validity",
         CoreError::Solver(_) => "solver_error",
+        CoreError::Interrupted => "cancelled",
     }
 }
 
@@ -38,19 +127,6 @@ fn analytic_inputs(model: &Model) -> Result<(Helix, Fluid, f64)> {
     let helix = Helix::new(model.tail.wavelength, model.tail.amplitude, model.tail.filament_radius)?;
     let fluid = Fluid::new(model.fluid.viscosity, model.fluid.density)?;
     Ok((helix, fluid, model.body.radius()))
-}
-
-/// Evaluate one point.
-pub fn evaluate_point(mode: &str, text: &str) -> Value {
-    evaluate_source(mode, PointSource::Text(text))
-}
-
-/// Where a point's model comes from.
-enum PointSource<'a> {
-    /// A whole model as JSON text.
-    Text(&'a str),
-    /// A base model and dotted-path overrides (`{"drive.omega": 6.28, ...}`).
-    Overrides(&'a Value, &'a str),
 }
 
 /// Set `path` (dotted) in a JSON object to `value`, creating tables on the way.
@@ -66,6 +142,11 @@ fn set_path(root: &mut Value, path: &str, value: Value) -> Result<()> {
             ));
         };
         if i + 1 == parts.len() {
+            // a new variant of a tagged table (`body.kind`, `tail.stiffness.kind`, ...) replaces
+            // the table: the old variant's fields do not belong to the new one
+            if *part == "kind" && map.get("kind").is_some_and(|old| *old != value) {
+                map.clear();
+            }
             map.insert((*part).to_string(), value);
             return Ok(());
         }
@@ -77,153 +158,165 @@ fn set_path(root: &mut Value, path: &str, value: Value) -> Result<()> {
     Ok(())
 }
 
-fn model_of(source: &PointSource<'_>) -> Result<Model> {
-    match source {
-        PointSource::Text(text) => Model::from_json(text),
-        PointSource::Overrides(base, overrides) => {
-            let changes: Map<String, Value> = serde_json::from_str(overrides)
-                .map_err(|e| CoreError::invalid("overrides", e, "a JSON object of dotted paths and values"))?;
-            let mut value = (*base).clone();
-            for (path, v) in changes {
-                set_path(&mut value, &path, v)?;
-            }
-            Model::from_value(&value)
-        }
+/// The model of one point: `base` with the dotted-path `overrides` (a JSON object) applied.
+fn model_of(base: &Value, overrides: &str) -> Result<Model> {
+    let changes: Map<String, Value> = serde_json::from_str(overrides)
+        .map_err(|e| CoreError::invalid("overrides", e, "a JSON object of dotted paths and values"))?;
+    let mut value = base.clone();
+    // variants first, so that the fields given for a new variant land in its fresh table
+    let (kinds, fields): (Vec<_>, Vec<_>) = changes.into_iter().partition(|(p, _)| p.ends_with(".kind"));
+    for (path, v) in kinds.into_iter().chain(fields) {
+        set_path(&mut value, &path, v)?;
     }
+    Model::from_value(&value)
 }
 
-fn evaluate_source(mode: &str, source: PointSource<'_>) -> Value {
+/// Every output a mode computed, by name; [`output_columns`] picks the row from it.
+type Outputs = Vec<(&'static str, Value)>;
+
+/// A mode's outputs, status, message and validation warnings.
+type Evaluated = (Outputs, &'static str, String, Vec<String>);
+
+fn simulate_outputs(model: &Model) -> Result<Evaluated> {
+    let s = simulate(model)?;
+    let m = &s.summary;
+    let outputs = vec![
+        ("propulsive_force", json!(m.propulsive_force)),
+        ("motor_torque", json!(m.motor_torque)),
+        ("lateral_force", json!(m.lateral_force)),
+        ("swimming_speed", json!(m.swimming_speed)),
+        ("body_rotation_rate", json!(m.body_rotation_rate)),
+        ("efficiency", json!(m.efficiency)),
+        ("helix_error", json!(m.helix_error)),
+        ("joint_angles", json!(m.joint_angles)),
+        ("revolutions_to_steady", json!(m.revolutions_to_steady)),
+    ];
+    Ok((outputs, s.status.name(), s.message, s.warnings))
+}
+
+fn steady_outputs(model: &Model) -> Result<Evaluated> {
+    let s = steady(model, None)?;
+    let outputs = vec![
+        ("propulsive_force", json!(s.propulsive_force)),
+        ("motor_torque", json!(s.motor_torque)),
+        ("lateral_force", json!(s.lateral_force)),
+        ("swimming_speed", json!(s.swimming_speed)),
+        ("body_rotation_rate", json!(s.body_rotation_rate)),
+        ("efficiency", json!(s.efficiency)),
+        ("helix_error", json!(s.helix_error)),
+        ("residual", json!(s.residual)),
+        ("joint_angles", json!(s.joint_angles)),
+        ("converged", json!(s.converged)),
+        ("stable", json!(s.stable)),
+        ("iterations", json!(s.iterations)),
+    ];
+    let (status, message) = if !s.converged {
+        (
+            "not_converged",
+            format!(
+                "no steady state found: {} stopped at joint rates {:.3e} rad/s; the tail may not settle (a \
+                 periodic or drifting shape): run `simulate` to see it",
+                crate::steady_model::fallback_description(),
+                s.residual
+            ),
+        )
+    } else if !s.stable {
+        ("unstable", "the fixed point is linearly unstable".to_string())
+    } else {
+        ("ok", String::new())
+    };
+    Ok((outputs, status, message, s.warnings))
+}
+
+fn rft_outputs(model: &Model) -> Result<Evaluated> {
+    let warnings = model.validate()?;
+    let (helix, fluid, body_radius) = analytic_inputs(model)?;
+    let rft = RftModel {
+        helix,
+        fluid,
+        body_radius,
+        waves: 1.0,
+        coefficients: model.drag.coefficient_set(),
+        handedness: model.tail.handedness.handedness(),
+        motion: Motion::Prokaryotic,
+    };
+    let omega = model.drive.omega;
+    let outputs = match model.dof {
+        Dof::Fixed => {
+            let r = rft.fixed(omega)?;
+            vec![("propulsive_force", json!(r.propulsive_force)), ("motor_torque", json!(r.motor_torque))]
+        }
+        Dof::Axial => {
+            let r = rft.free(omega)?;
+            vec![
+                ("propulsive_force", json!(r.propulsive_force)),
+                ("motor_torque", json!(r.motor_torque)),
+                ("swimming_speed", json!(r.swimming_speed)),
+                ("body_rotation_rate", json!(r.body_rotation_rate)),
+                ("efficiency", json!(r.efficiency)),
+            ]
+        }
+        Dof::Free => return Err(CoreError::invalid("dof", 6, "0 or 2 for mode rft")),
+    };
+    Ok((outputs, "ok", String::new(), warnings))
+}
+
+fn lighthill_outputs(model: &Model) -> Result<Evaluated> {
+    let warnings = model.validate()?;
+    let (helix, fluid, body_radius) = analytic_inputs(model)?;
+    if model.dof != Dof::Axial {
+        return Err(CoreError::ModelValidity(
+            "Lighthill's helical-Stokeslet model is a 2 DOF model (no fixed-body thrust)".into(),
+        ));
+    }
+    let l = LighthillModel {
+        helix,
+        fluid,
+        body_radius,
+        waves: 1.0,
+        handedness: model.tail.handedness.handedness(),
+        chi: THESIS_REFERENCE_CHI,
+    };
+    let r = l.free(model.drive.omega)?;
+    let outputs = vec![
+        ("swimming_speed", json!(r.swimming_speed)),
+        ("body_rotation_rate", json!(r.body_rotation_rate)),
+        ("propulsive_force", json!(r.propulsive_force)),
+        ("motor_torque", json!(r.motor_torque)),
+        ("efficiency", json!(r.efficiency)),
+        ("chi", json!(r.chi)),
+        ("a1", json!(r.a1)),
+    ];
+    Ok((outputs, "ok", String::new(), warnings))
+}
+
+fn evaluate_point(mode: &str, base: &Value, overrides: &str) -> Value {
     let clock = Instant::now();
     let outcome = catch_unwind(AssertUnwindSafe(|| -> Result<Value> {
-        let model = model_of(&source)?;
+        let model = model_of(base, overrides)?;
         // simulate and steady validate while assembling and return the warnings with the
         // result; the analytic modes validate here
-        let mut warnings = Vec::new();
+        let (outputs, status, message, warnings) = match mode {
+            "simulate" => simulate_outputs(&model)?,
+            "steady" => steady_outputs(&model)?,
+            "rft" => rft_outputs(&model)?,
+            "lighthill" => lighthill_outputs(&model)?,
+            other => return Err(check_mode(other).err().unwrap_or_else(|| CoreError::invalid("mode", other, "a mode"))),
+        };
         let mut row = Map::new();
-        match mode {
-            "simulate" => {
-                let s = simulate(&model)?;
-                warnings.clone_from(&s.warnings);
-                let m = &s.summary;
-                row.insert("propulsive_force".into(), json!(m.propulsive_force));
-                row.insert("motor_torque".into(), json!(m.motor_torque));
-                row.insert("lateral_force".into(), json!(m.lateral_force));
-                row.insert("swimming_speed".into(), json!(m.swimming_speed));
-                row.insert("body_rotation_rate".into(), json!(m.body_rotation_rate));
-                row.insert("efficiency".into(), json!(m.efficiency));
-                row.insert("helix_error".into(), json!(m.helix_error));
-                row.insert("joint_angles".into(), json!(m.joint_angles));
-                row.insert("revolutions_to_steady".into(), json!(m.revolutions_to_steady));
-                row.insert("status".into(), json!(s.status.name()));
-                row.insert("message".into(), json!(s.message));
-            }
-            "steady" => {
-                let s = steady(&model, None)?;
-                warnings.clone_from(&s.warnings);
-                for (k, v) in [
-                    ("propulsive_force", s.propulsive_force),
-                    ("motor_torque", s.motor_torque),
-                    ("lateral_force", s.lateral_force),
-                    ("swimming_speed", s.swimming_speed),
-                    ("body_rotation_rate", s.body_rotation_rate),
-                    ("efficiency", s.efficiency),
-                    ("helix_error", s.helix_error),
-                    ("residual", s.residual),
-                ] {
-                    row.insert(k.into(), json!(v));
-                }
-                row.insert("joint_angles".into(), json!(s.joint_angles));
-                row.insert("converged".into(), json!(s.converged));
-                row.insert("stable".into(), json!(s.stable));
-                row.insert("iterations".into(), json!(s.iterations));
-                let (status, message) = if !s.converged {
-                    (
-                        "not_converged",
-                        format!(
-                            "no steady state found: Newton from the design helix, the start position, along ω \
-                             and from a 12-revolution transient stopped at joint rates {:.3e} rad/s; the tail may \
-                             not settle (a periodic or drifting shape): run `simulate` to see it",
-                            s.residual
-                        ),
-                    )
-                } else if !s.stable {
-                    ("unstable", "the fixed point is linearly unstable".to_string())
-                } else {
-                    ("ok", String::new())
-                };
-                row.insert("status".into(), json!(status));
-                row.insert("message".into(), json!(message));
-            }
-            "rft" => {
-                warnings = model.validate()?;
-                let (helix, fluid, body_radius) = analytic_inputs(&model)?;
-                let rft = RftModel {
-                    helix,
-                    fluid,
-                    body_radius,
-                    waves: 1.0,
-                    coefficients: model.drag.coefficient_set(),
-                    handedness: model.tail.handedness.handedness(),
-                    motion: Motion::Prokaryotic,
-                };
-                let omega = model.drive.omega;
-                match model.dof {
-                    Dof::Fixed => {
-                        let r = rft.fixed(omega)?;
-                        row.insert("propulsive_force".into(), json!(r.propulsive_force));
-                        row.insert("motor_torque".into(), json!(r.motor_torque));
-                    }
-                    Dof::Axial => {
-                        let r = rft.free(omega)?;
-                        row.insert("propulsive_force".into(), json!(r.propulsive_force));
-                        row.insert("motor_torque".into(), json!(r.motor_torque));
-                        row.insert("swimming_speed".into(), json!(r.swimming_speed));
-                        row.insert("body_rotation_rate".into(), json!(r.body_rotation_rate));
-                        row.insert("efficiency".into(), json!(r.efficiency));
-                    }
-                    Dof::Free => return Err(CoreError::invalid("dof", 6, "0 or 2 for mode rft")),
-                }
-                row.insert("status".into(), json!("ok"));
-                row.insert("message".into(), json!(""));
-            }
-            "lighthill" => {
-                warnings = model.validate()?;
-                let (helix, fluid, body_radius) = analytic_inputs(&model)?;
-                if model.dof != Dof::Axial {
-                    return Err(CoreError::ModelValidity(
-                        "Lighthill's helical-Stokeslet model is a 2 DOF model (no fixed-body thrust)".into(),
-                    ));
-                }
-                let l = LighthillModel {
-                    helix,
-                    fluid,
-                    body_radius,
-                    waves: 1.0,
-                    handedness: model.tail.handedness.handedness(),
-                    chi: THESIS_REFERENCE_CHI,
-                };
-                let r = l.free(model.drive.omega)?;
-                for (k, v) in [
-                    ("swimming_speed", r.swimming_speed),
-                    ("body_rotation_rate", r.body_rotation_rate),
-                    ("propulsive_force", r.propulsive_force),
-                    ("motor_torque", r.motor_torque),
-                    ("efficiency", r.efficiency),
-                    ("chi", r.chi),
-                    ("a1", r.a1),
-                ] {
-                    row.insert(k.into(), json!(v));
-                }
-                row.insert("status".into(), json!("ok"));
-                row.insert("message".into(), json!(""));
-            }
-            other => return Err(CoreError::invalid("mode", other, "one of simulate, steady, rft, lighthill")),
+        for column in output_columns(mode, model.dof.into())? {
+            let value = outputs.iter().find(|(k, _)| *k == column.name).map_or(Value::Null, |(_, v)| v.clone());
+            row.insert(column.name.to_string(), value);
         }
-        if !warnings.is_empty() {
-            let msg = row.get("message").and_then(Value::as_str).unwrap_or("").to_string();
-            let joined = warnings.join("; ");
-            row.insert("message".into(), json!(if msg.is_empty() { joined } else { format!("{msg}; {joined}") }));
-        }
+        // every validation warning is about the model's validity: the row says so twice
+        let message = match (message.is_empty(), warnings.is_empty()) {
+            (_, true) => message,
+            (true, false) => warnings.join("; "),
+            (false, false) => format!("{message}; {}", warnings.join("; ")),
+        };
+        row.insert("status".into(), json!(status));
+        row.insert("message".into(), json!(message));
+        row.insert("within_validity".into(), json!(warnings.is_empty()));
         Ok(Value::Object(row))
     }));
     let wall_time = clock.elapsed().as_secs_f64();
@@ -241,62 +334,33 @@ fn evaluate_source(mode: &str, source: PointSource<'_>) -> Value {
     row
 }
 
-/// Like [`run_points`], but every point is the `base` model (JSON) with the dotted-path
-/// `overrides` of that point (one JSON object per point) applied inside the parallel region.
+/// Evaluate every point — the `base` model (JSON) with the dotted-path `overrides` of that point
+/// (one JSON object per point) — in `mode` on a local pool of `threads` threads; order is
+/// preserved. `cancel` stops the points (those not started get status `cancelled`; a running one
+/// stops at its next check, [`crate::cancel`]); `progress` counts finished points.
 pub fn run_point_overrides(
     mode: &str,
     base: &str,
     overrides: &[String],
     threads: usize,
-    cancel: &AtomicBool,
+    cancel: &Arc<AtomicBool>,
     progress: &AtomicUsize,
 ) -> Result<Vec<String>> {
     let base: Value = serde_json::from_str(base).map_err(|e| CoreError::invalid("model", e, "a JSON object"))?;
-    run_sources(mode, overrides.len(), threads, cancel, progress, |i| PointSource::Overrides(&base, &overrides[i]))
-}
-
-/// Evaluate `models` (JSON texts) in `mode` on a local pool of `threads` threads; order is
-/// preserved. `cancel` stops points not yet started (their rows get status `cancelled`);
-/// `progress` counts finished points.
-pub fn run_points(
-    mode: &str,
-    models: &[String],
-    threads: usize,
-    cancel: &AtomicBool,
-    progress: &AtomicUsize,
-) -> Result<Vec<String>> {
-    run_sources(mode, models.len(), threads, cancel, progress, |i| PointSource::Text(&models[i]))
-}
-
-fn run_sources<'a, F>(
-    mode: &str,
-    count: usize,
-    threads: usize,
-    cancel: &AtomicBool,
-    progress: &AtomicUsize,
-    source: F,
-) -> Result<Vec<String>>
-where
-    F: Fn(usize) -> PointSource<'a> + Sync,
-{
-    if !MODES.contains(&mode) {
-        return Err(CoreError::invalid("mode", mode, "one of simulate, steady, rft, lighthill"));
-    }
-    if threads == 0 {
-        return Err(CoreError::invalid("threads", threads, "an integer >= 1"));
-    }
+    check_mode(mode)?;
+    check_threads(threads)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
         .map_err(|e| CoreError::Solver(format!("cannot start a thread pool: {e}")))?;
     let rows = pool.install(|| {
-        (0..count)
-            .into_par_iter()
-            .map(|i| {
+        overrides
+            .par_iter()
+            .map(|point| {
                 let row = if cancel.load(Ordering::Relaxed) {
                     json!({"status": "cancelled", "message": "cancelled before it started", "wall_time": 0.0})
                 } else {
-                    evaluate_source(mode, source(i))
+                    crate::cancel::with_flag(cancel, || evaluate_point(mode, &base, point))
                 };
                 progress.fetch_add(1, Ordering::Relaxed);
                 row.to_string()
@@ -304,4 +368,14 @@ where
             .collect()
     });
     Ok(rows)
+}
+
+/// The most threads a batch may ask for.
+pub const MAX_THREADS: usize = 1024;
+
+fn check_threads(threads: usize) -> Result<()> {
+    if threads == 0 || threads > MAX_THREADS {
+        return Err(CoreError::invalid("threads", threads, &format!("an integer in 1..={MAX_THREADS}")));
+    }
+    Ok(())
 }

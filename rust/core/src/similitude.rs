@@ -5,7 +5,7 @@
 //! ratios F_B/F_A = (ρ_B/ρ_A)(ω_B/ω_A)²(L_B/L_A)⁴ and M_B/M_A = (ρ_B/ρ_A)(ω_B/ω_A)²(L_B/L_A)⁵.
 
 use crate::design::Fluid;
-use crate::error::{check_positive, Result};
+use crate::error::{check_positive, CoreError, Result};
 use std::f64::consts::PI;
 
 /// Π₁ = μ/(ρωL²) [-].
@@ -41,7 +41,20 @@ pub fn similitude(fluid_a: &Fluid, fluid_b: &Fluid, scale: f64) -> Result<Simili
     Fluid::new(fluid_b.viscosity, fluid_b.density)?;
     let omega_ratio = (fluid_a.density / fluid_b.density) * (fluid_b.viscosity / fluid_a.viscosity) / (scale * scale);
     let force_ratio = (fluid_b.density / fluid_a.density) * omega_ratio * omega_ratio * scale.powi(4);
-    Ok(Similitude { scale, omega_ratio, force_ratio, torque_ratio: force_ratio * scale })
+    let torque_ratio = force_ratio * scale;
+    for (name, ratio) in [("ω_B/ω_A", omega_ratio), ("F_B/F_A", force_ratio), ("M_B/M_A", torque_ratio)] {
+        if !(ratio.is_finite() && ratio > 0.0) {
+            return Err(CoreError::invalid(
+                "scale",
+                crate::error::number(scale),
+                &format!(
+                    "a scale L_B/L_A whose ratios are representable numbers ({name} = {ratio:e} over- or underflows \
+                     with these fluids)"
+                ),
+            ));
+        }
+    }
+    Ok(Similitude { scale, omega_ratio, force_ratio, torque_ratio })
 }
 
 /// Shell Tellus 100 at 20 °C, the thesis's test-bench oil (ρ = 875 kg/m³, μ = 0.299 Pa·s).

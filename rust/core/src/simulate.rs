@@ -4,7 +4,7 @@
 //! failure during the run is data: [`Simulation::status`] and [`Simulation::message`].
 
 use crate::dynamics::{Assembly, Evaluation, JOINT_OFFSET, MOTOR_INDEX};
-use crate::error::Result;
+use crate::error::{CoreError, Result};
 use crate::integrate::{integrate, Options, SolverStats, Status};
 use crate::model::{Dof, JointKind, Model};
 use serde::{Deserialize, Serialize};
@@ -29,8 +29,8 @@ pub struct Summary {
     pub body_drag_force: f64,
     /// Body torque M_R = D_b Ω (8πμR³Ω for a sphere) [N·m]; 0 for 0 DOF.
     pub body_drag_torque: f64,
-    /// η = F_R U/(M_R ω) [-]; 0 for 0 DOF.
-    pub efficiency: f64,
+    /// η = F_R U/(M_R ω) [-]; None for 0 DOF (undefined).
+    pub efficiency: Option<f64>,
     /// Direction of the net body displacement over the last revolution (6 DOF), unit vector.
     pub travel_direction: Option<[f64; 3]>,
     /// Joint coordinates at the end [rad].
@@ -101,10 +101,14 @@ fn output_times(model: &Model) -> Vec<f64> {
     times
 }
 
-/// Run `model`.
+/// Run `model`. An interruption ([`crate::cancel`]) is `Err(CoreError::Interrupted)`.
 pub fn simulate(model: &Model) -> Result<Simulation> {
     let (assembly, warnings) = Assembly::new(model)?;
-    Ok(run(&assembly, warnings))
+    let sim = run(&assembly, warnings);
+    if sim.status == Status::Cancelled {
+        return Err(CoreError::Interrupted);
+    }
+    Ok(sim)
 }
 
 fn run(assembly: &Assembly, warnings: Vec<String>) -> Simulation {
@@ -163,9 +167,18 @@ fn run(assembly: &Assembly, warnings: Vec<String>) -> Simulation {
     }
     sim.summary = summarize(assembly, &sim, period);
     sim.summary.wall_time = wall_time;
-    if sim.status == Status::Ok && sim.summary.revolutions_to_steady.is_none() && !locked {
+    if sim.status == Status::Ok && model.solver.revolutions < 1.0 {
+        sim.status = Status::NotSteady;
         sim.message = format!(
-            "no steady state within solver.steady_tolerance = {:e} rad over {} revolutions",
+            "the run is shorter than one revolution (solver.revolutions = {}): the summary averages over the \
+             whole run, not over a revolution of a settled motion",
+            model.solver.revolutions
+        );
+    } else if sim.status == Status::Ok && sim.summary.revolutions_to_steady.is_none() && !locked {
+        sim.status = Status::NotSteady;
+        sim.message = format!(
+            "no steady state within solver.steady_tolerance = {:e} rad over {} revolutions: the summary is the \
+             mean over the last revolution of a motion still changing; run longer or use `steady`",
             model.solver.steady_tolerance, model.solver.revolutions
         );
     }
@@ -204,13 +217,10 @@ fn summarize(assembly: &Assembly, sim: &Simulation, period: f64) -> Summary {
     } else {
         &sim.joint_angles[n - 1]
     });
-    let design = model.design_angles();
-    s.helix_error = (bending.iter().zip(&design).map(|(b, d)| ((b - d) / d).powi(2)).sum::<f64>()
-        / design.len().max(1) as f64)
-        .sqrt();
+    s.helix_error = crate::outputs::helix_error(&bending, &model.design_angles());
     // Body motion.
     let start = sim.time.iter().position(|t| *t >= from - 1e-12).unwrap_or(0);
-    let (a_b, d_b) = body_drag(assembly);
+    let (a_b, d_b) = crate::outputs::body_axial_resistance(model);
     match model.dof {
         Dof::Fixed => {}
         Dof::Axial => {
@@ -266,10 +276,7 @@ fn summarize(assembly: &Assembly, sim: &Simulation, period: f64) -> Summary {
     if model.dof != Dof::Fixed {
         s.body_drag_force = a_b * s.swimming_speed;
         s.body_drag_torque = d_b * s.body_rotation_rate;
-        let omega = model.drive.omega;
-        if s.body_drag_torque != 0.0 {
-            s.efficiency = s.body_drag_force * s.swimming_speed / (s.body_drag_torque * omega);
-        }
+        s.efficiency = crate::outputs::efficiency(model, s.swimming_speed, s.body_rotation_rate);
     }
     // Steady state.
     let per = model.solver.output_per_revolution;
@@ -299,15 +306,4 @@ fn summarize(assembly: &Assembly, sim: &Simulation, period: f64) -> Summary {
         }
     }
     s
-}
-
-/// Axial translational and rotational drag of the body (A_b, D_b) from its resistance matrix.
-fn body_drag(assembly: &Assembly) -> (f64, f64) {
-    match &assembly.model.body {
-        crate::model::BodySpec::Sphere { radius } => {
-            let mu = assembly.model.fluid.viscosity;
-            (6.0 * std::f64::consts::PI * mu * radius, 8.0 * std::f64::consts::PI * mu * radius.powi(3))
-        }
-        crate::model::BodySpec::Resistance { matrix } => (matrix[2][2], matrix[5][5]),
-    }
 }

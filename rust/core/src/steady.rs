@@ -154,6 +154,7 @@ where
     let mut current: Option<DMatrix<f64>> = None;
     let mut refresh = true;
     while !converged && iterations < options.max_iterations {
+        crate::cancel::check()?;
         iterations += 1;
         if refresh || current.is_none() {
             current = Some(jacobian_at(&mut f, &x, &fx, &mut evaluations)?);
@@ -336,6 +337,7 @@ where
     }];
     let mut ds = options.initial_step;
     while points.len() < options.max_points {
+        crate::cancel::check()?;
         // predictor
         let predicted: Vec<f64> = y.iter().zip(&tangent).map(|(a, t)| a + ds * t).collect();
         // does this step cross p_end? then land exactly on it with a natural-parameter solve
@@ -362,6 +364,7 @@ where
             newton(&mut aug, &predicted, &options.newton).map(|r| (r.x.clone(), r.residual, r.iterations, r.converged))
         };
         match corrected {
+            Err(CoreError::Interrupted) => return Err(CoreError::Interrupted),
             Ok((y_new, residual, iterations, true)) => {
                 let jy_new = jacobian(&mut g, &y_new, options.newton.fd_step, &mut evaluations)?;
                 let t_new = new_tangent(&jy_new, &tangent)?;

@@ -34,8 +34,8 @@ pub struct SteadyState {
     pub body_drag_force: f64,
     /// Body torque M_R = 8πμR³Ω [N·m] (sphere) or D_b Ω.
     pub body_drag_torque: f64,
-    /// η = F_R U/(M_R ω) [-].
-    pub efficiency: f64,
+    /// η = F_R U/(M_R ω) [-]; None for 0 DOF (undefined).
+    pub efficiency: Option<f64>,
     /// RMS relative deviation of the bending angles from the design deflections [-].
     pub helix_error: f64,
     /// Newton converged.
@@ -145,7 +145,7 @@ impl Residual {
     pub fn evaluate(&self, q: &[f64]) -> Result<Evaluation> {
         self.assembly
             .evaluate_vector(self.time, &self.state(q))
-            .map_err(|stop| CoreError::Solver(format!("evaluation failed: {}", stop.message)))
+            .map_err(CoreError::from)
     }
 
     /// Joint rates at `q` [rad/s].
@@ -154,7 +154,7 @@ impl Residual {
         let mut dydt = vec![0.0; y.len()];
         self.assembly
             .rates(self.time, &y, &mut dydt)
-            .map_err(|stop| CoreError::Solver(format!("evaluation failed: {}", stop.message)))?;
+            .map_err(CoreError::from)?;
         dydt.drain(..JOINT_OFFSET);
         Ok(dydt)
     }
@@ -167,7 +167,7 @@ impl Residual {
         let mut full = nalgebra::DMatrix::<f64>::zeros(n, n);
         match self.assembly.joint_jacobian(self.time, &y, &mut full) {
             None => Ok(None),
-            Some(Err(stop)) => Err(CoreError::Solver(format!("evaluation failed: {}", stop.message))),
+            Some(Err(stop)) => Err(stop.into()),
             Some(Ok(())) => {
                 let m = q.len();
                 Ok(Some(full.view((JOINT_OFFSET, JOINT_OFFSET), (m, m)).into_owned()))
@@ -198,18 +198,10 @@ fn summarise(model: &Model, res: &Residual, q: &[f64], jac: &nalgebra::DMatrix<f
     let ev = eigenvalues(jac);
     let stable = is_stable(&ev);
     let (u, w) = screw_velocities(model, &e);
-    let (ab, db) = body_drag(model);
-    let f_r = ab * u;
-    let m_r = db * w;
-    let omega = model.drive.omega;
-    let efficiency = if model.dof == Dof::Fixed || omega == 0.0 || m_r == 0.0 { 0.0 } else { f_r * u / (m_r * omega) };
-    let design = model.design_angles();
-    let bend = res.assembly().chain.bending_angles(q);
-    let helix_error = {
-        let n = bend.len().min(design.len()).max(1);
-        let s: f64 = bend.iter().zip(&design).map(|(b, d)| ((b - d) / d).powi(2)).sum();
-        (s / n as f64).sqrt()
-    };
+    let (ab, db) = crate::outputs::body_axial_resistance(model);
+    let (f_r, m_r) = (ab * u, db * w);
+    let efficiency = crate::outputs::efficiency(model, u, w);
+    let helix_error = crate::outputs::helix_error(&res.assembly().chain.bending_angles(q), &model.design_angles());
     Ok(SteadyState {
         joint_angles: q.to_vec(),
         propulsive_force: e.propulsive_force,
@@ -226,17 +218,6 @@ fn summarise(model: &Model, res: &Residual, q: &[f64], jac: &nalgebra::DMatrix<f
         warnings: res.warnings.clone(),
         ..SteadyState::default()
     })
-}
-
-/// Axial drag and rotational drag of the body along and about the motor axis.
-fn body_drag(model: &Model) -> (f64, f64) {
-    match &model.body {
-        BodySpec::Sphere { radius } => {
-            let mu = model.fluid.viscosity;
-            (6.0 * std::f64::consts::PI * mu * radius, 8.0 * std::f64::consts::PI * mu * radius.powi(3))
-        }
-        BodySpec::Resistance { matrix } => (matrix[2][2], matrix[5][5]),
-    }
 }
 
 /// Forward speed and body rotation rate about the screw axis of the steady motion.
@@ -272,12 +253,28 @@ fn screw_velocities(model: &Model, e: &Evaluation) -> (f64, f64) {
     }
 }
 
+/// Fractions of the drive rate at which the ω-homotopy fallback solves on its way to ω.
+pub const HOMOTOPY_FRACTIONS: [f64; 3] = [0.25, 0.5, 0.75];
+/// Revolutions of the transient whose end the last fallback polishes with Newton.
+pub const FALLBACK_TRANSIENT_REVOLUTIONS: f64 = 12.0;
+
+/// The fallback schedule of [`steady`] in words (for messages), generated from the constants.
+pub fn fallback_description() -> String {
+    let fractions: Vec<String> = HOMOTOPY_FRACTIONS.iter().map(|f| format!("{f}")).collect();
+    format!(
+        "Newton from the design helix, from the start position, along ω (through {} of it) and from the end of a \
+         {FALLBACK_TRANSIENT_REVOLUTIONS}-revolution transient",
+        fractions.join(", ")
+    )
+}
+
 /// Solve for the steady state of `model`.
 ///
 /// With `guess`, Newton starts there. Without, it starts from the design helix (φ₁ = φ/2,
 /// φ₂..N = φ: the shape the tail is designed to form) and, if that does not converge, from the
-/// model's start position, then along the drive rate from ω/4 (natural continuation), and, if
-/// none converges, from the end of a 12-revolution transient (the attracting state a simulation
+/// model's start position, then along the drive rate through [`HOMOTOPY_FRACTIONS`] of it
+/// (natural continuation), and, if none converges, from the end of a
+/// [`FALLBACK_TRANSIENT_REVOLUTIONS`]-revolution transient (the attracting state a simulation
 /// reaches); `started_from` says which one gave the answer.
 pub fn steady(model: &Model, guess: Option<&[f64]>) -> Result<SteadyState> {
     let res = Residual::new(model)?;
@@ -323,7 +320,7 @@ pub fn steady(model: &Model, guess: Option<&[f64]>) -> Result<SteadyState> {
         design.tail.start = StartSpec::Named(StartName::Design);
         let mut q = design.start_angles();
         let mut ok = true;
-        for fraction in [0.25, 0.5, 0.75] {
+        for fraction in HOMOTOPY_FRACTIONS {
             let mut stage = model.clone();
             stage.drive.omega = fraction * model.drive.omega;
             let stage_res = Residual::new(&stage)?;
@@ -352,10 +349,14 @@ pub fn steady(model: &Model, guess: Option<&[f64]>) -> Result<SteadyState> {
     // end with Newton: this lands on the attracting state a transient run reaches
     if !best.as_ref().is_some_and(|(_, b)| b.converged) && guess.is_none() {
         let mut transient = model.clone();
-        transient.solver.revolutions = 12.0;
+        transient.solver.revolutions = FALLBACK_TRANSIENT_REVOLUTIONS;
         transient.solver.rtol = Some(transient.solver.rtol.unwrap_or(1e-5).max(1e-5));
         transient.solver.output_per_revolution = 4;
-        if let Ok(sim) = crate::simulate::simulate(&transient) {
+        let transient_run = crate::simulate::simulate(&transient);
+        if matches!(transient_run, Err(CoreError::Interrupted)) {
+            return Err(CoreError::Interrupted);
+        }
+        if let Ok(sim) = transient_run {
             if let Some(end) = sim.joint_angles.last() {
                 let r = newton_with(|q: &[f64]| res.rates(q), |q: &[f64]| res.jacobian(q), end, &options)?;
                 evaluations += r.evaluations + sim.stats.rhs_evals;
@@ -377,6 +378,21 @@ pub fn steady(model: &Model, guess: Option<&[f64]>) -> Result<SteadyState> {
 }
 
 /// A scalar model parameter to continue in, by dotted path.
+/// The scalar model fields [`continue_branch`] can follow a branch in.
+pub const CONTINUATION_PARAMETERS: &[&str] = &[
+    "drive.omega",
+    "tail.stiffness_scale",
+    "tail.taper",
+    "crank.tilt",
+    "crank.length",
+    "fluid.viscosity",
+    "drag.scale",
+    "tail.filament_radius",
+    "tail.amplitude",
+    "tail.wavelength",
+];
+
+/// Set one of [`CONTINUATION_PARAMETERS`] (or `omega` for `drive.omega`).
 pub fn set_parameter(model: &mut Model, path: &str, value: f64) -> Result<()> {
     match path {
         "drive.omega" | "omega" => model.drive.omega = value,
@@ -390,12 +406,7 @@ pub fn set_parameter(model: &mut Model, path: &str, value: f64) -> Result<()> {
         "tail.amplitude" => model.tail.amplitude = value,
         "tail.wavelength" => model.tail.wavelength = value,
         other => {
-            return Err(CoreError::invalid(
-                "param",
-                other,
-                "one of drive.omega, tail.stiffness_scale, tail.taper, crank.tilt, crank.length, fluid.viscosity, \
-                 drag.scale, tail.filament_radius, tail.amplitude, tail.wavelength",
-            ))
+            return Err(CoreError::invalid("param", other, &format!("one of {}", CONTINUATION_PARAMETERS.join(", "))))
         }
     }
     Ok(())
@@ -427,6 +438,9 @@ pub struct Branch {
     pub wall_time: f64,
 }
 
+/// The most points one branch may have.
+pub const MAX_BRANCH_POINTS: usize = 1_000_000;
+
 /// Pseudo-arclength continuation of the steady state of `model` in `parameter` from `from` to
 /// `to`, starting from the steady state at `from` (solved from `guess` or the start position).
 pub fn continue_branch(
@@ -439,6 +453,12 @@ pub fn continue_branch(
     guess: Option<&[f64]>,
 ) -> Result<Branch> {
     let clock = Instant::now();
+    crate::error::check_finite("from", from)?;
+    crate::error::check_finite("to", to)?;
+    if !(1..=MAX_BRANCH_POINTS).contains(&max_points) {
+        return Err(CoreError::invalid("max_points", max_points, &format!("an integer in 1..={MAX_BRANCH_POINTS}")));
+    }
+    crate::error::check_positive("max_step", max_step)?;
     let mut start_model = model.clone();
     set_parameter(&mut start_model, parameter, from)?;
     start_model.validate()?;

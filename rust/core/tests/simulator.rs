@@ -1,5 +1,4 @@
-//! Physics tests of the lumped-link simulator against SPEC §10 and invariants (STYLE: physics
-//! tests). Tolerances are stated at each assertion; numbers are printed with `--nocapture`.
+//! Physics tests of the lumped-link simulator against SPEC §10 and invariants. Tolerances are stated at each assertion; numbers are printed with `--nocapture`.
 
 use flagellum_core::analytic::rft::{Handedness, Motion, RftModel};
 use flagellum_core::coefficients::CoefficientSet;

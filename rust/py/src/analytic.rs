@@ -62,6 +62,22 @@ fn model(
     Ok(m)
 }
 
+/// The most rates one analytic call evaluates.
+const MAX_OMEGAS: usize = 1_000_000;
+
+/// The rates of an analytic call, bounded before anything is allocated for them.
+fn omega_values(omega: &PyReadonlyArray1<'_, f64>) -> PyResult<Vec<f64>> {
+    let n = omega.len()?;
+    if n > MAX_OMEGAS {
+        return Err(crate::errors::to_py(CoreError::invalid(
+            "omega",
+            format!("{n} values"),
+            &format!("at most {MAX_OMEGAS} rates in one call"),
+        )));
+    }
+    Ok(omega.as_slice()?.to_vec())
+}
+
 /// RFT of a rigid helix: a dict of numpy arrays, one value per ω.
 #[pyfunction]
 #[pyo3(signature = (omega, *, dof, wavelength, amplitude, filament_radius, body_radius, viscosity, density,
@@ -86,7 +102,7 @@ fn rft<'py>(
     handedness: &str,
     eukaryotic: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let omega: Vec<f64> = omega.as_slice()?.to_vec();
+    let omega = omega_values(&omega)?;
     let coefficients = coefficients.to_string();
     let handedness = handedness.to_string();
     let columns = run(py, move || {
@@ -211,7 +227,7 @@ fn lighthill<'py>(
     chi: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
     use flagellum_core::analytic::lighthill::LighthillModel;
-    let omega: Vec<f64> = omega.as_slice()?.to_vec();
+    let omega = omega_values(&omega)?;
     let handedness = handedness.to_string();
     let columns = run(py, move || {
         let m = LighthillModel {

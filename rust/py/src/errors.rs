@@ -1,9 +1,12 @@
 //! The exception hierarchy and the one place where core errors become Python exceptions.
 
 use flagellum_core::CoreError;
-use pyo3::exceptions::{PyException, PyRuntimeError, PyValueError};
+use pyo3::exceptions::{PyException, PyKeyboardInterrupt, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
+use std::cell::Cell;
 use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
 
 pyo3::create_exception!(
     flagellum,
@@ -36,24 +39,61 @@ pub fn to_py(err: CoreError) -> PyErr {
         CoreError::InvalidParameter { .. } => InvalidParameterError::new_err(err.to_string()),
         CoreError::ModelValidity(msg) => ModelValidityError::new_err(msg.clone()),
         CoreError::Solver(msg) => SolverError::new_err(msg.clone()),
+        CoreError::Interrupted => PyKeyboardInterrupt::new_err("interrupted"),
     }
 }
 
-/// Run `work` with the GIL released, catching panics and converting errors.
+/// How often a long call looks for Ctrl-C (the signal handlers run when it does).
+const SIGNAL_POLL: Duration = Duration::from_millis(20);
+
+/// Run `work` with the GIL released, catching panics and converting errors. While it runs, the
+/// core's interruption check ([`flagellum_core::cancel`]) takes the GIL every 20 ms to run
+/// Python's signal handlers; an exception they raise (KeyboardInterrupt for Ctrl-C) stops the
+/// work at its next check and is raised here.
 pub fn run<T, F>(py: Python<'_>, work: F) -> PyResult<T>
 where
     T: Send,
     F: FnOnce() -> flagellum_core::Result<T> + Send,
 {
-    let outcome = py.detach(|| catch_unwind(AssertUnwindSafe(work)));
+    let raised: Arc<Mutex<Option<PyErr>>> = Arc::new(Mutex::new(None));
+    let slot = raised.clone();
+    let outcome = py.detach(move || {
+        let last = Cell::new(Instant::now());
+        let interrupted = move || {
+            if let Ok(guard) = slot.lock() {
+                if guard.is_some() {
+                    return true;
+                }
+            }
+            if last.get().elapsed() < SIGNAL_POLL {
+                return false;
+            }
+            last.set(Instant::now());
+            match Python::attach(|py| py.check_signals()) {
+                Ok(()) => false,
+                Err(err) => {
+                    if let Ok(mut guard) = slot.lock() {
+                        *guard = Some(err);
+                    }
+                    true
+                }
+            }
+        };
+        catch_unwind(AssertUnwindSafe(|| flagellum_core::cancel::with_check(interrupted, work)))
+    });
+    let pending = raised.lock().ok().and_then(|mut g| g.take());
     match outcome {
         Ok(Ok(value)) => Ok(value),
+        Ok(Err(CoreError::Interrupted)) => Err(pending.unwrap_or_else(|| PyKeyboardInterrupt::new_err("interrupted"))),
         Ok(Err(err)) => Err(to_py(err)),
-        Err(panic) => {
-            let what = flagellum_core::error::panic_message(&*panic);
-            Err(InternalError::new_err(format!("flagellum core panicked: {what}")))
-        }
+        Err(panic) => Err(panic_error(&*panic)),
     }
+}
+
+/// The exception for a caught panic: `InternalError`, never pyo3's `PanicException`.
+pub fn panic_error(payload: &(dyn std::any::Any + Send)) -> PyErr {
+    let what = flagellum_core::error::panic_message(payload);
+    InternalError::new_err(format!("flagellum core panicked: {what} (please report it with the inputs)"))
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {

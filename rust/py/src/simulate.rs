@@ -2,7 +2,6 @@
 
 use crate::errors::{run, to_py};
 use flagellum_core::model::Model;
-use flagellum_core::points::run_points as core_run_points;
 use flagellum_core::simulate::{simulate as core_simulate, Simulation};
 use flagellum_core::{presets, CoreError};
 use numpy::ndarray::{Array2, Array3};
@@ -10,6 +9,7 @@ use numpy::IntoPyArray;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Arc;
 use std::sync::mpsc;
 use std::time::Duration;
 
@@ -35,13 +35,6 @@ fn normalise_model(py: Python<'_>, text: &str) -> PyResult<String> {
         model.validate()?;
         Ok(model.to_json())
     })
-}
-
-/// Warnings the validation gives for a model (e.g. Cox drag with L/a < 10).
-#[pyfunction]
-fn model_warnings(py: Python<'_>, text: &str) -> PyResult<Vec<String>> {
-    let text = text.to_string();
-    run(py, move || Model::from_json(&text)?.validate())
 }
 
 fn simulation_dict<'py>(py: Python<'py>, s: Simulation) -> PyResult<Bound<'py, PyDict>> {
@@ -103,9 +96,9 @@ fn simulate<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyDict>> {
 /// not yet started and re-raises KeyboardInterrupt); rows come back as Python dicts.
 fn run_batch<'py, F>(py: Python<'py>, work: F) -> PyResult<Bound<'py, PyList>>
 where
-    F: FnOnce(&AtomicBool, &AtomicUsize) -> flagellum_core::Result<Vec<String>> + Send,
+    F: FnOnce(&Arc<AtomicBool>, &AtomicUsize) -> flagellum_core::Result<Vec<String>> + Send,
 {
-    let cancel = AtomicBool::new(false);
+    let cancel = Arc::new(AtomicBool::new(false));
     let progress = AtomicUsize::new(0);
     let rows = std::thread::scope(|scope| -> PyResult<Vec<String>> {
         let (tx, rx) = mpsc::channel();
@@ -124,7 +117,7 @@ where
             match received {
                 Ok(Ok(Ok(rows))) => return Ok(rows),
                 Ok(Ok(Err(e))) => return Err(to_py(e)),
-                Ok(Err(_)) => return Err(crate::errors::InternalError::new_err("flagellum core panicked in a batch")),
+                Ok(Err(panic)) => return Err(crate::errors::panic_error(&*panic)),
                 Err(mpsc::RecvTimeoutError::Timeout) => {
                     if let Err(err) = py.check_signals() {
                         cancel.store(true, Ordering::Relaxed);
@@ -153,16 +146,10 @@ where
 }
 
 /// Evaluate many design points (`mode` = simulate | steady | rft | lighthill) on `threads`
-/// threads; returns one dict of summary outputs per point (with `status`, `message`,
-/// `wall_time`). Ctrl-C cancels the points not started and raises KeyboardInterrupt.
-#[pyfunction]
-fn run_points<'py>(py: Python<'py>, mode: &str, models: Vec<String>, threads: usize) -> PyResult<Bound<'py, PyList>> {
-    let mode = mode.to_string();
-    run_batch(py, move |cancel, progress| core_run_points(&mode, &models, threads, cancel, progress))
-}
-
-/// Like `run_points`, with every point given as dotted-path overrides (a JSON object each) of
-/// one base model (JSON); the overrides are applied in parallel in the core.
+/// threads, every point given as dotted-path overrides (a JSON object each) of one base model
+/// (JSON), applied in parallel in the core; returns one dict of summary outputs per point (with
+/// `status`, `message`, `within_validity`, `wall_time`). Ctrl-C stops the points (running ones at
+/// their next check) and raises KeyboardInterrupt.
 #[pyfunction]
 fn run_point_overrides<'py>(
     py: Python<'py>,
@@ -178,13 +165,40 @@ fn run_point_overrides<'py>(
     })
 }
 
+/// The output columns of `mode` at `dof`: (name, kind, unit) with kind one of float, bool, int,
+/// float_list — the row schema of a sweep.
+#[pyfunction]
+fn output_columns(mode: &str, dof: u8) -> PyResult<Vec<(String, String, String)>> {
+    let columns = flagellum_core::points::output_columns(mode, dof).map_err(to_py)?;
+    Ok(columns
+        .into_iter()
+        .map(|c| {
+            let kind = serde_json::to_value(c.kind).ok().and_then(|v| v.as_str().map(String::from)).unwrap_or_default();
+            (c.name.to_string(), kind, c.unit.to_string())
+        })
+        .collect())
+}
+
+/// The point modes and the body freedoms (`dof`) each accepts.
+#[pyfunction]
+fn point_modes() -> Vec<(&'static str, Vec<u32>)> {
+    flagellum_core::points::MODES.iter().map(|(m, d)| (*m, d.iter().map(|&x| u32::from(x)).collect())).collect()
+}
+
+/// (name, unit) of every output quantity (SI, angles in rad, "1" dimensionless).
+#[pyfunction]
+fn units() -> Vec<(&'static str, &'static str)> {
+    flagellum_core::units::UNITS.to_vec()
+}
+
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(preset_names, m)?)?;
     m.add_function(wrap_pyfunction!(preset, m)?)?;
     m.add_function(wrap_pyfunction!(normalise_model, m)?)?;
-    m.add_function(wrap_pyfunction!(model_warnings, m)?)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
-    m.add_function(wrap_pyfunction!(run_points, m)?)?;
+    m.add_function(wrap_pyfunction!(output_columns, m)?)?;
+    m.add_function(wrap_pyfunction!(point_modes, m)?)?;
+    m.add_function(wrap_pyfunction!(units, m)?)?;
     m.add_function(wrap_pyfunction!(run_point_overrides, m)?)?;
     Ok(())
 }

@@ -62,7 +62,14 @@ fn rotating_frame_rates(py: Python<'_>, text: &str, joint_angles: Vec<f64>) -> P
     })
 }
 
+/// The scalar model fields a branch can be continued in.
+#[pyfunction]
+fn continuation_parameters() -> Vec<&'static str> {
+    flagellum_core::steady_model::CONTINUATION_PARAMETERS.to_vec()
+}
+
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(continuation_parameters, m)?)?;
     m.add_function(wrap_pyfunction!(rotating_frame_rates, m)?)?;
     m.add_function(wrap_pyfunction!(steady, m)?)?;
     m.add_function(wrap_pyfunction!(continue_branch_json, m)?)?;

@@ -167,13 +167,17 @@ impl RftModel {
         let ab = 6.0 * PI * mu * self.body_radius;
         let db = 8.0 * PI * mu * self.body_radius.powi(3);
         let a_tot = p.axial_drag + ab;
-        let denom = p.rotational_drag + db - p.coupling * p.coupling / a_tot;
+        // every resistance is divided by A + A_b before it is combined, so that no product of two
+        // resistances is formed: the speeds do not depend on μ, and this keeps them right for any
+        // representable viscosity (B² overflows near μ = 1e155 Pa·s otherwise)
+        let coupling = p.coupling / a_tot;
+        let denom = (p.rotational_drag + db) / a_tot - coupling * coupling;
         let drive = match self.motion {
             Motion::Prokaryotic => db,
             Motion::Eukaryotic => db + p.spin_drag,
-        };
+        } / a_tot;
         let omega_e = drive * omega / denom;
-        let u = p.coupling * omega_e / a_tot;
+        let u = coupling * omega_e;
         let big_omega = omega - omega_e;
         let f = ab * u;
         let m = db * big_omega;

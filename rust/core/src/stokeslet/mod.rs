@@ -19,8 +19,8 @@
 //! * Filaments: ε = √e · a ≈ 1.649 a ([`EpsilonRule::SlenderBody`]). A continuous line of these
 //!   regularized Stokeslets reproduces, term by term, the local slender-body operator of a
 //!   cylinder of radius a (tangential 2 ln(2ℓ/a) − 1 and normal ln(2ℓ/a) + ½ over 4πμ both match
-//!   exactly at ε = a·e^{1/2}); points are spaced h = ε / `points_per_epsilon` (default 1, for
-//!   which the point sum equals the line integral to ~0.2 %). The spin of a filament about its
+//!   exactly at ε = a·e^{1/2}); points are spaced h = ε / `points_per_epsilon` (at 1 point per ε
+//!   the point sum equals the line integral to ~0.2 %). The spin of a filament about its
 //!   own centreline, which centreline Stokeslets cannot carry, is added locally: 4πμa² per unit
 //!   length (thesis eq 4.9), as in RFT. Default spacing h = ε/2: doubling the points then
 //!   changes a helix's A, B, D by < 1 % (the remaining error is the O(h/L) end effect).
@@ -506,7 +506,9 @@ pub fn resistance(d: &Discretisation, viscosity: f64, options: &StokesletOptions
     let boundaries = Boundaries::new(options)?;
     let n = d.len();
     let np = d.pieces();
+    crate::cancel::check()?;
     let g = scaled_grand_mobility(d, &boundaries);
+    crate::cancel::check()?;
     // Rigid-body kinematics K (3N × 6n).
     let mut k = DMatrix::zeros(3 * n, 6 * np);
     let arm = |i: usize| v3(d.points[i]) - v3(d.references[d.piece[i]]);
@@ -534,6 +536,7 @@ pub fn resistance(d: &Discretisation, viscosity: f64, options: &StokesletOptions
             )
         })?,
     };
+    crate::cancel::check()?;
     let mut r = k.transpose() * x;
     r *= 8.0 * PI * viscosity;
     // Local spin drag of filaments about their own centreline.
