@@ -41,10 +41,12 @@ chunk_size = 3
 """
 
 
-# 24 transient runs, one per shard: slow enough to interrupt a sweep of it part-way
+# 24 transient runs, one per shard: slow enough to interrupt a sweep of it part-way (a loose
+# steady tolerance, so that every run settles within its revolutions: status ok, exit 0)
 SLOW_GRID = (STEADY_GRID.replace('"drive.omega" = [3.0, 6.0, 9.0, 12.0]',
                                  '"drive.omega" = [3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0]')
-             .replace("chunk_size = 3", "chunk_size = 1").replace('mode = "steady"', 'mode = "simulate"'))
+             .replace("chunk_size = 3", 'chunk_size = 1\n[overrides]\n"solver.steady_tolerance" = 5e-2')
+             .replace('mode = "steady"', 'mode = "simulate"'))
 
 
 def _without_timing(table):

@@ -8,6 +8,8 @@ A grid is described in TOML::
     dof  = 0
     chunk_size = 1024                 # points per Parquet shard (optional; default by mode:
                                       # 32 for simulate, 1024 for steady, 4096 for rft/lighthill)
+    threads = 4                       # optional: default thread count of a sweep of this grid
+    description = "what the grid asks" # optional: kept in _grid.json, the manifest and read()
     [overrides]                       # fixed changes to the base model
     "solver.revolutions" = 12
     [axes]                            # the Cartesian product of these
@@ -21,10 +23,16 @@ A grid is described in TOML::
 Axis paths are model fields (``flagellum.Model.paths()``) or the derived axis
 ``tail.slenderness`` (L_i/a: sets ``tail.filament_radius`` from the link length). Points are
 generated lazily, so a grid of a million points costs no memory until it is run.
+
+Sizes are bounded before anything is allocated: at most ``MAX_AXIS_VALUES`` values per axis or
+zip, ``MAX_POINTS`` points, ``MAX_CHUNK_SIZE`` points per shard and ``MAX_CHUNKS`` shards. A field
+named twice (``"drive.omega"`` and ``[axes.drive] omega``, or in ``[overrides]`` and ``[axes]``)
+and a NaN or infinite axis value are refused, naming the field.
 """
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 import sys
@@ -34,14 +42,15 @@ from pathlib import Path
 from typing import Any
 
 from flagellum.errors import InvalidParameterError
-from flagellum.model import Model, preset_names
+from flagellum.model import Model, _walk, preset_names
 
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = ["Grid", "MODES", "DERIVED_AXES", "default_grid_path"]
+__all__ = ["Grid", "MODES", "DERIVED_AXES", "MAX_AXIS_VALUES", "MAX_CHUNKS", "MAX_CHUNK_SIZE",
+           "MAX_POINTS", "MAX_THREADS", "default_grid_path"]
 
 MODES = ("steady", "simulate", "rft", "lighthill")
 """What each point computes."""
@@ -56,6 +65,18 @@ DERIVED_AXES = {
 #: interrupted sweep loses little.
 DEFAULT_CHUNK_SIZE = {"simulate": 32, "steady": 1024, "rft": 4096, "lighthill": 4096}
 
+MAX_AXIS_VALUES = 1_000_000
+"""Values of one axis or zip group (a ``{start, stop, num}`` table is refused above this before
+its values are made)."""
+MAX_POINTS = 1_000_000_000
+"""Points of a grid (the product of its axis lengths)."""
+MAX_CHUNK_SIZE = 100_000
+"""Points per shard: one shard's points and results are held in memory at once."""
+MAX_CHUNKS = 1_000_000
+"""Shards of a grid (one file each): raise ``chunk_size`` for a larger grid."""
+MAX_THREADS = 1024
+"""Threads per chunk (local) or per Dask worker. ``None`` means all cores; 0 is refused."""
+
 _TOP_KEYS = {"base", "mode", "dof", "chunk_size", "axes", "zip", "overrides", "description", "threads"}
 
 
@@ -68,8 +89,8 @@ def _bad(where: str, value: Any, expected: str) -> InvalidParameterError:
     return InvalidParameterError(f"invalid parameter `{where}` = {value!r}: expected {expected}")
 
 
-def _axis_values(path: str, spec: Any) -> list[Any]:
-    where = f"axes.{path}"
+def _axis_values(path: str, spec: Any, where: str | None = None) -> list[Any]:
+    where = where or f"axes.{path}"
     if isinstance(spec, Mapping):
         unknown = set(spec) - {"start", "stop", "num", "scale"}
         if unknown:
@@ -81,8 +102,8 @@ def _axis_values(path: str, spec: Any) -> list[Any]:
         for name, v in (("start", start), ("stop", stop)):
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise _bad(f"{where}.{name}", v, "a finite number")
-        if isinstance(num, bool) or not isinstance(num, int) or num < 1:
-            raise _bad(f"{where}.num", num, "an integer >= 1")
+        if isinstance(num, bool) or not isinstance(num, int) or not 1 <= num <= MAX_AXIS_VALUES:
+            raise _bad(f"{where}.num", num, f"an integer from 1 to {MAX_AXIS_VALUES:,}")
         scale = spec.get("scale", "linear")
         if scale not in ("linear", "log"):
             raise _bad(f"{where}.scale", scale, "`linear` or `log`")
@@ -100,8 +121,33 @@ def _axis_values(path: str, spec: Any) -> list[Any]:
         for v in spec:
             if isinstance(v, (list, dict)):
                 raise _bad(where, v, "scalar values (numbers, strings or booleans)")
+            _check_finite(where, v)
         return list(spec)
     raise _bad(where, spec, "a list of values or a {start, stop, num} table")
+
+
+def _check_finite(where: str, value: Any) -> None:
+    if isinstance(value, float) and not math.isfinite(value):
+        raise _bad(where, value, "finite numbers (a NaN or an infinity is not a design point)")
+
+
+def _plain(value: Any) -> Any:
+    """A numpy scalar as the Python scalar it holds (axis values may come from numpy)."""
+    item = getattr(value, "item", None)
+    return item() if callable(item) and not isinstance(value, (list, dict, str)) else value
+
+
+def _unique(pairs: Iterator[tuple[str, Any]], where: str) -> dict[str, Any]:
+    """A dict of (path, value) pairs that refuses a path given twice (e.g. ``"drive.omega"``
+    and ``[axes.drive] omega`` in one table)."""
+    out: dict[str, Any] = {}
+    for path, value in pairs:
+        if path in out:
+            raise InvalidParameterError(
+                f"invalid parameter `{where}.{path}`: the field is given twice (as a dotted key and "
+                "in a sub-table, e.g. `\"drive.omega\" = ...` and `[axes.drive] omega = ...`); keep one")
+        out[path] = value
+    return out
 
 
 @dataclass(frozen=True)
@@ -109,7 +155,10 @@ class Grid:
     """A design grid: ``base`` model, ``mode``, body ``dof`` and axes.
 
     ``axes`` maps a dotted path to its values (Cartesian product); ``zips`` is a list of groups,
-    each a mapping of paths to equal-length value lists that vary together.
+    each a mapping of paths to equal-length value lists that vary together. ``threads`` is the
+    default thread count of a sweep of the grid (``None``: all cores; a count given to
+    :func:`flagellum.sweep` wins) and ``description`` a free text kept with the dataset; neither
+    changes the data nor the grid's fingerprint.
     """
 
     base: Model
@@ -121,6 +170,8 @@ class Grid:
     source: str = ""
     """The grid's TOML text (kept in the dataset's metadata)."""
     base_name: str = ""
+    threads: int | None = None
+    description: str = ""
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -131,10 +182,31 @@ class Grid:
             raise _bad("dof", self.dof, f"0 or 2 for mode {self.mode!r}")
         if self.mode == "lighthill" and self.dof == 0:
             raise _bad("dof", self.dof, "2: Lighthill's model gives no fixed-body thrust (use mode rft for 0 DOF)")
-        if isinstance(self.chunk_size, bool) or not isinstance(self.chunk_size, int) or self.chunk_size < 1:
-            raise _bad("chunk_size", self.chunk_size, "an integer >= 1")
+        if (isinstance(self.chunk_size, bool) or not isinstance(self.chunk_size, int)
+                or not 1 <= self.chunk_size <= MAX_CHUNK_SIZE):
+            raise _bad("chunk_size", self.chunk_size, f"an integer from 1 to {MAX_CHUNK_SIZE:,} (points per shard)")
+        if self.threads is not None and (isinstance(self.threads, bool) or not isinstance(self.threads, int)
+                                         or not 1 <= self.threads <= MAX_THREADS):
+            raise _bad("threads", self.threads, f"an integer from 1 to {MAX_THREADS}, or no `threads` key for all cores")
+        if not isinstance(self.description, str):
+            raise _bad("description", self.description, "a string")
         valid = set(self.base.paths()) | set(DERIVED_AXES)
         seen: set[str] = set()
+        # plain lists of Python scalars (numpy arrays and tuples welcome), sizes bounded first
+        plain: list[dict[str, list[Any]]] = []
+        for gi, group in enumerate([self.axes, *self.zips]):
+            if not isinstance(group, Mapping):
+                raise _bad("axes" if gi == 0 else f"zip[{gi - 1}]", group, "a mapping of paths to value lists")
+            plain.append({})
+            for path, values in group.items():
+                where = f"axes.{path}" if gi == 0 else f"zip[{gi - 1}].{path}"
+                if isinstance(values, (str, bytes, Mapping)) or not hasattr(values, "__len__"):
+                    raise _bad(where, values, "a list of values")
+                if len(values) > MAX_AXIS_VALUES:
+                    raise _bad(where, f"<{len(values):,} values>", f"at most {MAX_AXIS_VALUES:,} values")
+                plain[-1][path] = [_plain(v) for v in values]
+        object.__setattr__(self, "axes", plain[0])
+        object.__setattr__(self, "zips", plain[1:])
         groups = [dict((p, v) for p, v in self.axes.items())] + [dict(z) for z in self.zips]
         for gi, group in enumerate(groups):
             for path, values in group.items():
@@ -150,6 +222,9 @@ class Grid:
                     raise _bad(where, values, "a non-empty list")
                 base_value = self.base.get(path)
                 for v in values:
+                    if isinstance(v, (list, dict)):
+                        raise _bad(where, v, "scalar values (numbers, strings or booleans)")
+                    _check_finite(where, v)
                     if isinstance(base_value, (int, float)) and not isinstance(base_value, bool):
                         if isinstance(v, bool) or not isinstance(v, (int, float)):
                             raise _bad(where, v, f"a number like the base value {base_value!r}")
@@ -161,8 +236,12 @@ class Grid:
                     raise InvalidParameterError(
                         f"invalid parameter `zip[{gi - 1}]`: its lists have different lengths {sorted(lengths)}; zipped axes vary together and need equal lengths"
                     )
-        if len(self) > 10**9:
-            raise _bad("axes", len(self), "at most 1e9 points")
+        if len(self) > MAX_POINTS:
+            raise _bad("axes", len(self), f"at most {MAX_POINTS:,} points (the product of the axis lengths)")
+        if self.n_chunks > MAX_CHUNKS:
+            raise _bad("chunk_size", self.chunk_size,
+                       f"at least {math.ceil(len(self) / MAX_CHUNKS):,} for {len(self):,} points "
+                       f"(at most {MAX_CHUNKS:,} shards)")
 
     # construction -------------------------------------------------------------------------
     @classmethod
@@ -206,7 +285,7 @@ class Grid:
         if not isinstance(overrides, Mapping):
             raise _bad("overrides", overrides, "a table of dotted paths and values")
         if overrides:
-            flat = dict(_flatten(overrides))
+            flat = _unique(_walk(overrides), "overrides")
             valid = set(base.paths())
             for path in flat:
                 if path not in valid and path.split(".")[0] not in {p.split(".")[0] for p in valid}:
@@ -218,7 +297,8 @@ class Grid:
         axes_raw = data.get("axes", {})
         if not isinstance(axes_raw, Mapping):
             raise _bad("axes", axes_raw, "a table of dotted paths")
-        axes = {path: _axis_values(path, spec) for path, spec in _flatten_axes(axes_raw)}
+        axes = {path: _axis_values(path, spec)
+                for path, spec in _unique(_flatten_axes(axes_raw), "axes").items()}
         zips_raw = data.get("zip", [])
         if not isinstance(zips_raw, list):
             raise _bad("zip", zips_raw, "an array of tables ([[zip]])")
@@ -227,15 +307,22 @@ class Grid:
             if not isinstance(z, Mapping) or not z:
                 raise _bad(f"zip[{i}]", z, "a non-empty table of paths and value lists")
             group = {}
-            for path, values in _flatten_axes(z):
+            for path, values in _unique(_flatten_axes(z), f"zip[{i}]").items():
                 if not isinstance(values, list):
                     raise _bad(f"zip[{i}].{path}", values, "a list of values")
-                group[path] = _axis_values(path, values)
+                group[path] = _axis_values(path, values, f"zip[{i}].{path}")
             zips.append(group)
+        if overrides:
+            for path in [*axes, *(p for z in zips for p in z)]:
+                if path in flat:
+                    raise InvalidParameterError(
+                        f"invalid parameter `overrides.{path}`: the field is both fixed in [overrides] "
+                        "and varied in [axes] or a [[zip]]; keep one")
         mode = data.get("mode", "steady")
         chunk_size = data.get("chunk_size", DEFAULT_CHUNK_SIZE.get(mode, 64))
         return cls(base=base, mode=mode, dof=dof, axes=axes, zips=zips, chunk_size=chunk_size,
-                   source=source, base_name=str(data["base"]))
+                   source=source, base_name=str(data["base"]), threads=data.get("threads"),
+                   description=data.get("description", ""))
 
     @classmethod
     def default(cls) -> Grid:
@@ -248,15 +335,19 @@ class Grid:
         """Every varied path, axes first then zipped groups."""
         return list(self.axes) + [p for z in self.zips for p in z]
 
-    def _factors(self) -> list[tuple[list[str], list[tuple[Any, ...]]]]:
+    @functools.cached_property
+    def _factor_list(self) -> list[tuple[list[str], list[tuple[Any, ...]]]]:
         factors = [([p], [(v,) for v in vals]) for p, vals in self.axes.items()]
         for z in self.zips:
             paths = list(z)
             factors.append((paths, list(zip(*(z[p] for p in paths)))))
         return factors
 
+    def _factors(self) -> list[tuple[list[str], list[tuple[Any, ...]]]]:
+        return self._factor_list  # built once (the grid is immutable)
+
     def __len__(self) -> int:
-        return math.prod(len(values) for _, values in self._factors()) if self._factors() else 1
+        return math.prod(len(values) for _, values in self._factors())
 
     def point(self, index: int) -> dict[str, Any]:
         """The axis values of point ``index`` (row-major over the factors, last fastest)."""
@@ -328,15 +419,9 @@ class Grid:
             "chunks": self.n_chunks,
             "axes": {p: len(v) for p, v in self.axes.items()},
             "zips": [{p: len(v) for p, v in z.items()} for z in self.zips],
+            "threads": self.threads,
+            "description": self.description,
         }
-
-
-def _flatten(data: Mapping[str, Any], prefix: str = "") -> Iterator[tuple[str, Any]]:
-    for k, v in data.items():
-        if isinstance(v, Mapping):
-            yield from _flatten(v, f"{prefix}{k}.")
-        else:
-            yield f"{prefix}{k}", v
 
 
 def _flatten_axes(data: Mapping[str, Any], prefix: str = "") -> Iterator[tuple[str, Any]]:

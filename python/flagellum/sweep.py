@@ -1,11 +1,28 @@
 """Run a design grid to a Parquet dataset: chunked, resumable, parallel, optionally on Dask.
 
 The dataset is a directory of shards ``part-NNNNN.parquet`` (one per chunk of the grid, written to
-a temporary name and renamed when complete) and a ``_manifest.json`` written last (files starting with ``_`` or ``.`` are skipped by dataset readers). Each row is one
-design point: its index, the grid axes, the resolved scalar inputs, the outputs of the mode,
-``status`` and ``message``, and the wall time of the point. Units, the base model, the grid file,
-package versions and the git revision are in the schema metadata. pyarrow, pandas, polars and
-DuckDB read the directory without flagellum.
+a hidden temporary name and renamed when complete), ``_grid.json`` (the grid's fingerprint and
+description, written first) and ``_manifest.json`` (written last). Files starting with ``_`` or
+``.`` are skipped by dataset readers. Each row is one design point: its index, the grid axes, the
+resolved scalar inputs, the outputs of the mode, ``status`` and ``message``, and the wall time of
+the point. Units, the base model, the grid file, package versions and the git revision are in the
+schema metadata. pyarrow, pandas, polars and DuckDB read the directory without flagellum.
+
+A sweep loses nothing it did not write:
+
+* it holds ``_lock.json`` (pid, host, a random token) while it runs; a second sweep into the same
+  directory is refused, and a lock whose pid no longer runs on this host is stale and taken over;
+* ``overwrite`` deletes only files it can prove a sweep wrote (``_grid.json`` and
+  ``_manifest.json`` records, shards named in the manifest or carrying a recorded fingerprint in
+  their metadata, temporary files carrying the token of a dead sweep's lock); any other file in
+  the directory makes it refuse, naming the files;
+* ``resume`` verifies every shard (readable, this grid's columns, fingerprint, rows and points)
+  and recomputes the ones that fail, after moving them to ``_rejected/`` (never deleting them);
+* :func:`read` says (a warning, and ``expected_points``/``present_points``/``complete`` in the
+  ``flagellum`` schema metadata) when points of the grid are missing.
+
+Statuses: the rows whose ``status`` is in :data:`ANSWER_STATUSES` (``ok``, ``unstable``) answer
+the question; every other status, including ``not_steady``, counts as failed.
 """
 
 from __future__ import annotations
@@ -14,13 +31,20 @@ import functools
 import hashlib
 import json
 import math
+import numbers
 import os
 import platform
+import re
+import secrets
+import socket
 import subprocess
 import sys
 import time
-from collections.abc import Callable, Iterable, Mapping
-from dataclasses import asdict, dataclass
+import warnings
+from collections import Counter
+from collections.abc import Callable, Iterable, Iterator, Mapping
+from contextlib import contextmanager
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -30,13 +54,38 @@ import pyarrow.parquet as pq
 
 from flagellum._tables import unit_of
 from flagellum.errors import InvalidParameterError
-from flagellum.grid import Grid, column_name
+from flagellum.grid import MAX_THREADS, Grid, column_name
 
-__all__ = ["SweepResult", "metadata", "output_columns", "read", "run_chunk", "sweep"]
+__all__ = ["ANSWER_STATUSES", "OUTPUT_STATUSES", "SweepResult", "count_statuses", "failed_points",
+           "metadata", "output_columns", "read", "run_chunk", "sweep"]
 
 MANIFEST = "_manifest.json"
 GRID_FILE = "_grid.json"
+LOCK_FILE = "_lock.json"
+REJECTED_DIR = "_rejected"
 # names starting with "_" or "." are skipped by pyarrow, pandas, polars and DuckDB dataset readers
+_SHARD_NAME = re.compile(r"part-(\d{5,})\.parquet")
+_TOKEN = re.compile(r"[0-9a-f]{12}")
+
+#: Seconds to wait for a Dask scheduler (``address`` or ``scheduler_file``) to answer.
+DASK_CONNECT_TIMEOUT = 10.0
+
+ANSWER_STATUSES = ("ok", "unstable")
+"""Statuses whose row answers the question (an unstable steady state is still a steady state).
+Every other status counts as failed: the sweep's ``failed`` count and the CLI's exit code 3."""
+OUTPUT_STATUSES = (*ANSWER_STATUSES, "not_steady")
+"""Statuses whose row keeps the mode's outputs: the answers, and ``not_steady`` (a transient that
+never settled: the summary is over the last revolution, not an answer)."""
+
+
+def count_statuses(statuses: Iterable[Any]) -> dict[str, int]:
+    """Points per status, most frequent first."""
+    return dict(Counter(str(s) for s in statuses).most_common())
+
+
+def failed_points(counts: Mapping[str, int]) -> int:
+    """Points of ``counts`` (status → points) whose status is not an answer."""
+    return sum(n for status, n in counts.items() if status not in ANSWER_STATUSES)
 
 # Scalar inputs resolved for every row (path → column).
 RESOLVED_INPUTS = {
@@ -231,7 +280,7 @@ def run_chunk(grid: Grid, chunk: int, threads: int = 1, evaluator: Evaluator | N
             base_value = grid.base.get(path)
             columns[col] = [change.get(path, base_value) for change in changes]
     statuses = [str(r.get("status", "error")) for r in results]
-    keep = [s in ("ok", "not_steady", "unstable") for s in statuses]
+    keep = [s in OUTPUT_STATUSES for s in statuses]
     for name in outputs:
         columns[name] = [_finite_or_none(r.get(name)) if k else None for r, k in zip(results, keep)]
     columns["status"] = statuses
@@ -243,7 +292,12 @@ def run_chunk(grid: Grid, chunk: int, threads: int = 1, evaluator: Evaluator | N
 
 @dataclass(frozen=True)
 class SweepResult:
-    """Summary of a sweep."""
+    """Summary of a sweep.
+
+    ``failed`` counts the points whose status is not an answer (:data:`ANSWER_STATUSES`);
+    ``statuses`` counts the points per status; ``rejected`` lists the shards (and records) that
+    ``resume`` found unusable, moved to ``_rejected/`` and recomputed, with the reason.
+    ``points_per_second`` is None when nothing was computed."""
 
     output: str
     rows: int
@@ -251,8 +305,12 @@ class SweepResult:
     chunks: int
     computed_chunks: int
     elapsed: float
-    points_per_second: float
+    points_per_second: float | None
     versions: dict[str, str]
+    statuses: dict[str, int] = field(default_factory=dict)
+    rejected: list[dict[str, str]] = field(default_factory=list)
+    threads: int | None = None
+    description: str = ""
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict."""
@@ -263,16 +321,359 @@ def _shard(out: Path, chunk: int) -> Path:
     return out / f"part-{chunk:05d}.parquet"
 
 
-def _write_shard(out: Path, chunk: int, table: pa.Table) -> None:
+def _temp(final: Path, token: str) -> Path:
+    """The hidden temporary name of ``final`` for the sweep holding lock ``token``."""
+    return final.with_name(f".{final.name}.{token}.tmp")
+
+
+def _write_shard(out: Path, chunk: int, table: pa.Table, token: str | None = None) -> None:
     final = _shard(out, chunk)
-    tmp = final.with_name("." + final.name + ".tmp")
-    pq.write_table(table, tmp, compression="zstd")
-    os.replace(tmp, final)
+    tmp = _temp(final, token or secrets.token_hex(6))
+    try:
+        pq.write_table(table, tmp, compression="zstd")
+        if final.exists() or final.is_symlink():
+            raise FileExistsError(f"{final}: a file appeared in a shard's place during the sweep; "
+                                  "it is left alone and the sweep stops")
+        os.replace(tmp, final)
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
-def _failed(table: pa.Table) -> int:
-    status = table.column("status").to_pylist()
-    return sum(1 for s in status if s not in ("ok",))
+def _write_json(path: Path, data: Mapping[str, Any], token: str) -> None:
+    tmp = _temp(path, token)
+    try:
+        tmp.write_text(json.dumps(data, indent=2, default=str))
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def _remove_temps(out: Path, token: str) -> None:
+    """Delete the temporary files of the sweep whose lock held ``token`` (and only those)."""
+    if not _TOKEN.fullmatch(token):
+        return
+    for tmp in out.glob(f".*.{token}.tmp"):
+        if tmp.is_file() and not tmp.is_symlink():
+            tmp.unlink(missing_ok=True)
+
+
+# the lock -----------------------------------------------------------------------------------
+def _process_start(pid: int) -> str | None:
+    """The start time of process ``pid`` (Linux /proc), to tell a reused pid from its owner."""
+    try:
+        text = Path(f"/proc/{pid}/stat").read_text()
+        return text.rsplit(")", 1)[1].split()[19]
+    except (OSError, IndexError):
+        return None
+
+
+def _pid_running(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OSError):
+        return True  # someone else's process
+    return True
+
+
+def _read_lock(lock: Path) -> dict[str, Any] | None:
+    try:
+        info = json.loads(lock.read_text())
+    except (OSError, ValueError):
+        return None
+    ok = (isinstance(info, dict) and isinstance(info.get("pid"), int) and info["pid"] > 0
+          and isinstance(info.get("host"), str) and isinstance(info.get("token"), str))
+    return info if ok else None
+
+
+def _lock_is_stale(info: Mapping[str, Any]) -> bool:
+    """True for a lock of a process of this host that no longer runs (or whose pid now belongs
+    to another process)."""
+    if info["host"] != socket.gethostname():
+        return False  # cannot tell
+    pid = int(info["pid"])
+    if not _pid_running(pid):
+        return True
+    started = info.get("process_start")
+    return started is not None and _process_start(pid) not in (None, started)
+
+
+@contextmanager
+def _directory_guard(out: Path) -> Iterator[None]:
+    """Serialise lock taking between processes of this host (flock on the directory, where the
+    platform and file system have it)."""
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover
+        yield
+        return
+    try:
+        fd = os.open(out, os.O_RDONLY)
+    except OSError:  # pragma: no cover
+        yield
+        return
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX)
+        except OSError:  # pragma: no cover (e.g. a file system without flock)
+            pass
+        yield
+    finally:
+        os.close(fd)  # releases the flock
+
+
+def _acquire(out: Path) -> str:
+    """Take ``out/_lock.json`` and return this sweep's token; refuse a directory another sweep
+    is writing."""
+    lock = out / LOCK_FILE
+    token = secrets.token_hex(6)
+    info = {"pid": os.getpid(), "host": socket.gethostname(), "token": token,
+            "process_start": _process_start(os.getpid()),
+            "created": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+    with _directory_guard(out):
+        for _ in range(3):
+            try:
+                fd = os.open(lock, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+            except FileExistsError:
+                held = _read_lock(lock)
+                if held is None:
+                    raise InvalidParameterError(
+                        f"invalid parameter `output` = {str(out)!r}: its lock file {str(lock)!r} is "
+                        "not a sweep's lock (unreadable); if no sweep is writing this directory, "
+                        "delete the lock file and rerun") from None
+                if not _lock_is_stale(held):
+                    here = held["host"] == socket.gethostname()
+                    raise InvalidParameterError(
+                        f"invalid parameter `output` = {str(out)!r}: another sweep is writing this "
+                        f"directory (pid {held['pid']} on host {held['host']!r}, since "
+                        f"{held.get('created', '?')}; lock file {str(lock)!r}); wait for it to "
+                        "finish or choose another directory"
+                        + ("" if here else "; that host cannot be checked from here: if no sweep "
+                           "runs there, delete the lock file")) from None
+                # a sweep of this host that no longer runs: its temporary files go, its lock too
+                _remove_temps(out, str(held["token"]))
+                lock.unlink(missing_ok=True)
+                continue
+            with os.fdopen(fd, "w") as f:
+                json.dump(info, f)
+            return token
+    raise InvalidParameterError(  # pragma: no cover (the lock changed hands three times)
+        f"invalid parameter `output` = {str(out)!r}: could not take the lock {str(lock)!r}")
+
+
+def _release(out: Path, token: str) -> None:
+    lock = out / LOCK_FILE
+    held = _read_lock(lock)
+    if held is not None and held.get("token") == token:
+        lock.unlink(missing_ok=True)
+
+
+# what is in the directory -------------------------------------------------------------------
+def _json_record(path: Path) -> tuple[dict[str, Any] | None, str | None]:
+    """A ``_grid.json``/``_manifest.json`` record written by a sweep (a JSON object with a
+    ``fingerprint``), else None and why not."""
+    try:
+        data = json.loads(path.read_text())
+    except FileNotFoundError:
+        return None, "missing"
+    except (OSError, ValueError) as err:
+        return None, f"not valid JSON ({err})"
+    if not isinstance(data, dict) or not isinstance(data.get("fingerprint"), str):
+        return None, "not a sweep's record (no fingerprint)"
+    return data, None
+
+
+def _shard_fingerprint(path: Path) -> str | None:
+    try:
+        raw = (pq.read_schema(path).metadata or {}).get(b"flagellum")
+        meta = json.loads(raw) if raw else {}
+    except (pa.ArrowInvalid, OSError, ValueError):
+        return None
+    fp = meta.get("fingerprint") if isinstance(meta, dict) and meta.get("kind") == "sweep" else None
+    return fp if isinstance(fp, str) else None
+
+
+def _is_plain_file(path: Path) -> bool:
+    return path.is_file() and not path.is_symlink()
+
+
+def _names(paths: list[Path], out: Path) -> str:
+    shown = [str(p.relative_to(out)) + ("/" if p.is_dir() and not p.is_symlink() else "") for p in sorted(paths)]
+    more = f" and {len(shown) - 10} more" if len(shown) > 10 else ""
+    return ", ".join(shown[:10]) + more
+
+
+def _plan_overwrite(out: Path, fingerprint: str) -> list[Path]:
+    """The dataset files a sweep wrote in ``out`` (to delete); refuse if anything else is
+    there."""
+    grid_rec, _ = _json_record(out / GRID_FILE)
+    manifest, _ = _json_record(out / MANIFEST)
+    fingerprints = {fingerprint} | {r["fingerprint"] for r in (grid_rec, manifest) if r}
+    listed = manifest.get("shards") if manifest else None
+    listed = {n for n in listed if isinstance(n, str)} if isinstance(listed, list) else set()
+    ours: list[Path] = []
+    foreign: list[Path] = []
+    for entry in out.iterdir():
+        name = entry.name
+        if name == LOCK_FILE:
+            continue
+        if not _is_plain_file(entry):
+            foreign.append(entry)
+        elif (name == GRID_FILE and grid_rec) or (name == MANIFEST and manifest):
+            ours.append(entry)
+        elif _SHARD_NAME.fullmatch(name) and (name in listed or _shard_fingerprint(entry) in fingerprints):
+            ours.append(entry)
+        else:
+            foreign.append(entry)
+    if foreign:
+        raise InvalidParameterError(
+            f"invalid parameter `output` = {str(out)!r}: overwrite deletes only the files a sweep "
+            f"wrote there, and the directory also holds {len(foreign)} other "
+            f"{'entry' if len(foreign) == 1 else 'entries'}: {_names(foreign, out)}; move or delete "
+            "them, or choose another directory")
+    return ours
+
+
+def _chunk_rows(grid: Grid, chunk: int) -> tuple[int, int]:
+    start = chunk * grid.chunk_size
+    return start, min(len(grid), start + grid.chunk_size)
+
+
+def _verify_shard(path: Path, grid: Grid, chunk: int, schema: pa.Schema,
+                  fingerprint: str) -> tuple[str | None, dict[str, int]]:
+    """Why the shard of ``chunk`` cannot be kept (None if it can), and its status counts."""
+    if not _is_plain_file(path):
+        return "not a regular file", {}
+    try:
+        shard = pq.ParquetFile(path)
+        found = shard.schema_arrow
+    except (pa.ArrowInvalid, OSError) as err:
+        return f"not a readable Parquet file ({str(err).splitlines()[0]})", {}
+    try:
+        raw = (found.metadata or {}).get(b"flagellum")
+        fp = json.loads(raw).get("fingerprint") if raw else None
+    except (ValueError, AttributeError):
+        fp = None
+    if fp != fingerprint:
+        return (f"written for another grid (fingerprint {fp}, this grid's {fingerprint})" if fp
+                else "not a shard of a flagellum sweep (no fingerprint in its metadata)"), {}
+    if not found.equals(schema, check_metadata=False):
+        return "its columns differ from this grid's", {}
+    start, stop = _chunk_rows(grid, chunk)
+    if shard.metadata.num_rows != stop - start:
+        return f"{shard.metadata.num_rows} rows where the chunk has {stop - start}", {}
+    try:
+        table = shard.read()
+    except (pa.ArrowInvalid, OSError) as err:
+        return f"its data cannot be read ({str(err).splitlines()[0]})", {}
+    if table.column("point").to_pylist() != list(range(start, stop)):
+        return f"its points are not {start} … {stop - 1}", {}
+    return None, count_statuses(table.column("status").to_pylist())
+
+
+def _move_aside(out: Path, path: Path) -> Path:
+    """Move ``path`` into ``out/_rejected/`` under an unused name; return the new path."""
+    folder = out / REJECTED_DIR
+    folder.mkdir(exist_ok=True)
+    target = folder / path.name
+    n = 1
+    while target.exists() or target.is_symlink():
+        target = folder / f"{path.name}.{n}"
+        n += 1
+    os.replace(path, target)
+    return target
+
+
+def _plan_resume(out: Path, grid: Grid, fingerprint: str,
+                 schema: pa.Schema) -> tuple[dict[int, dict[str, int]], list[tuple[Path, str]], list[Path]]:
+    """Inspect ``out`` for resuming ``grid`` (changing nothing): the kept chunks with their
+    status counts, the entries to move aside with the reason, the records of this grid to drop."""
+    rejected: list[tuple[Path, str]] = []
+    drop: list[Path] = []
+    foreign: list[Path] = []
+    for name in (GRID_FILE, MANIFEST):
+        path = out / name
+        if not (path.exists() or path.is_symlink()):
+            continue
+        if not _is_plain_file(path):
+            foreign.append(path)
+            continue
+        record, why = _json_record(path)
+        if record is None:
+            rejected.append((path, str(why)))
+        elif record["fingerprint"] != fingerprint:
+            raise InvalidParameterError(
+                f"invalid parameter `output` = {str(out)!r}: it holds a dataset of another grid "
+                f"({name} has fingerprint {record['fingerprint']}, this grid {fingerprint}); "
+                "choose another directory or pass overwrite")
+        elif name == MANIFEST:
+            drop.append(path)  # rewritten last; until then the dataset is not complete
+    names = {_shard(out, c).name: c for c in range(grid.n_chunks)}
+    done: dict[int, dict[str, int]] = {}
+    for entry in sorted(out.iterdir()):
+        name = entry.name
+        if name in (LOCK_FILE, GRID_FILE, MANIFEST, REJECTED_DIR):
+            continue
+        if name in names and _is_plain_file(entry):
+            why, counts = _verify_shard(entry, grid, names[name], schema, fingerprint)
+            if why is None:
+                done[names[name]] = counts
+            else:
+                rejected.append((entry, why))
+        elif not name.startswith((".", "_")):
+            foreign.append(entry)  # dataset readers would mix it in
+    if foreign:
+        raise InvalidParameterError(
+            f"invalid parameter `output` = {str(out)!r}: resume completes a dataset, and the "
+            f"directory holds {len(foreign)} {'entry' if len(foreign) == 1 else 'entries'} that "
+            f"are not this grid's shards: {_names(foreign, out)}; move them out (dataset readers "
+            "would mix them in) or choose another directory")
+    return done, rejected, drop
+
+
+# running -----------------------------------------------------------------------------------
+def _check_threads(threads: Any) -> int | None:
+    if threads is None:
+        return None
+    if isinstance(threads, bool) or not isinstance(threads, numbers.Integral) or not 1 <= threads <= MAX_THREADS:
+        raise InvalidParameterError(
+            f"invalid parameter `threads` = {threads!r}: expected an integer from 1 to "
+            f"{MAX_THREADS} (omit it, None, for all cores)")
+    return int(threads)
+
+
+def max_local_workers() -> int:
+    """The most workers an embedded Dask ``LocalCluster`` may have: 4 × the cores."""
+    return 4 * (os.cpu_count() or 1)
+
+
+def _check_workers(n_workers: Any) -> int:
+    limit = max_local_workers()
+    if isinstance(n_workers, bool) or not isinstance(n_workers, numbers.Integral) or not 1 <= n_workers <= limit:
+        raise InvalidParameterError(
+            f"invalid parameter `n_workers` = {n_workers!r}: expected an integer from 1 to {limit} "
+            "(4 × the cores) for the embedded Dask cluster")
+    return int(n_workers)
+
+
+def _check_scheduler_file(scheduler_file: str | os.PathLike[str]) -> str:
+    path = Path(scheduler_file)
+    if not path.is_file():
+        raise InvalidParameterError(
+            f"invalid parameter `scheduler_file` = {str(path)!r}: no such file (start the scheduler "
+            "with `dask scheduler --scheduler-file PATH` first, or pass its address)")
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError) as err:
+        raise InvalidParameterError(
+            f"invalid parameter `scheduler_file` = {str(path)!r}: not a Dask scheduler file "
+            f"({err})") from None
+    if not isinstance(data, dict) or not isinstance(data.get("address"), str):
+        raise InvalidParameterError(
+            f"invalid parameter `scheduler_file` = {str(path)!r}: not a Dask scheduler file "
+            "(no `address`)")
+    return str(path)
 
 
 def sweep(
@@ -288,6 +689,7 @@ def sweep(
     overwrite: bool = False,
     progress: bool | None = None,
     evaluator: Evaluator | None = None,
+    connect_timeout: float = DASK_CONNECT_TIMEOUT,
 ) -> SweepResult:
     """Run ``grid`` and write the dataset directory ``output``.
 
@@ -296,125 +698,218 @@ def sweep(
     grid : Grid
         The design grid (:meth:`Grid.from_toml`, :meth:`Grid.default`).
     output : path
-        Dataset directory (created).
+        Dataset directory (created). While the sweep runs it holds ``_lock.json``; a second sweep
+        into it is refused (a lock left by a process of this host that no longer runs is taken
+        over).
     threads : int, optional
-        Rust threads per chunk (local) or per Dask worker; default: all cores.
+        Rust threads per chunk (local) or per Dask worker, 1 to ``MAX_THREADS`` (1024); default
+        (None): the grid's ``threads``, else all cores. 0 is refused.
     executor : {"local", "dask"}
         ``dask`` sends chunks as tasks to the scheduler at ``address`` or in ``scheduler_file``,
-        or to an embedded ``LocalCluster`` of ``n_workers`` workers when neither is given.
+        or to an embedded ``LocalCluster`` of ``n_workers`` workers (1 to 4 × the cores) when
+        neither is given.
     resume : bool
-        Keep the shards already on disk (they must come from the same grid) and compute the rest.
+        Keep the verified shards already on disk (readable, this grid's columns, fingerprint,
+        rows and points) and compute the rest. A shard that fails the check is moved to
+        ``_rejected/`` and recomputed, with a warning naming it and the reason.
     overwrite : bool
-        Delete an existing dataset at ``output`` first.
+        Delete an existing dataset at ``output`` first: only files a sweep provably wrote; any
+        other file there makes the sweep refuse, naming it.
     progress : bool, optional
         Progress bar on stderr (default: when stderr is a terminal).
+    connect_timeout : float
+        Seconds to wait for the Dask scheduler (``address``, ``scheduler_file``).
 
     Returns
     -------
     SweepResult
-        Output path, rows, failed rows, chunks, elapsed seconds, points per second, versions.
+        Output path, rows, failed rows (status not in :data:`ANSWER_STATUSES`), points per
+        status, chunks, elapsed seconds, points per second, versions, rejected shards.
 
     Raises
     ------
     InvalidParameterError
-        For an existing output without ``resume``/``overwrite``, or shards from another grid.
+        For bad arguments, an existing output without ``resume``/``overwrite``, a dataset of
+        another grid, foreign files in ``output``, or a directory another sweep is writing.
+    ConnectionError
+        When the Dask scheduler does not answer within ``connect_timeout`` seconds.
+    OSError
+        When ``output`` cannot be created or written.
     KeyboardInterrupt
         After Ctrl-C; every chunk finished before it is on disk and ``resume`` continues.
     """
     out = Path(output)
-    threads = int(threads or os.cpu_count() or 1)
-    if threads < 1:
-        raise InvalidParameterError(f"invalid parameter `threads` = {threads}: expected an integer >= 1")
+    threads = _check_threads(threads)
+    if threads is None:
+        threads = grid.threads or min(os.cpu_count() or 1, MAX_THREADS)
     if executor not in ("local", "dask"):
         raise InvalidParameterError(f"invalid parameter `executor` = {executor!r}: expected `local` or `dask`")
-    fingerprint = _fingerprint(grid)
-    if out.exists() and any(out.iterdir()):
-        if overwrite:
-            for f in out.iterdir():
-                if f.name.startswith("part-") or f.name in (MANIFEST, GRID_FILE):
-                    f.unlink()
-        elif resume:
-            stored = json.loads((out / GRID_FILE).read_text()).get("fingerprint") if (out / GRID_FILE).exists() else None
-            if stored != fingerprint:
-                raise InvalidParameterError(
-                    f"invalid parameter `output` = {str(out)!r}: it holds a dataset of another grid "
-                    "(fingerprints differ); choose another directory or pass overwrite"
-                )
-        else:
+    if resume and overwrite:
+        raise InvalidParameterError(
+            "invalid parameters `resume` and `overwrite`: both given; resume keeps the shards "
+            "on disk, overwrite deletes them; pass one")
+    if executor == "dask":
+        if address is None and scheduler_file is None:
+            _check_workers(n_workers)
+        if scheduler_file is not None:
+            scheduler_file = _check_scheduler_file(scheduler_file)
+        if (isinstance(connect_timeout, bool) or not isinstance(connect_timeout, numbers.Real)
+                or not 0 < connect_timeout <= 3600):
             raise InvalidParameterError(
-                f"invalid parameter `output` = {str(out)!r}: the directory is not empty; pass "
-                "resume=True (--resume) to finish it or overwrite=True (--overwrite) to replace it"
-            )
+                f"invalid parameter `connect_timeout` = {connect_timeout!r}: expected seconds in "
+                "(0, 3600]")
+    if out.exists() and not out.is_dir():
+        raise InvalidParameterError(f"invalid parameter `output` = {str(out)!r}: a file, not a directory")
+    fingerprint = _fingerprint(grid)
+    dof = grid.dof if grid.dof is not None else int(grid.base["dof"])
+    created = not out.exists()
     out.mkdir(parents=True, exist_ok=True)
-    (out / GRID_FILE).write_text(json.dumps({"fingerprint": fingerprint, **grid.describe(), "grid": grid.source}, indent=2))
-    for stale in out.glob(".*.tmp"):
-        stale.unlink()
-    done = {c for c in range(grid.n_chunks) if _shard(out, c).exists()} if resume else set()
-    todo = [c for c in range(grid.n_chunks) if c not in done]
-
-    t0 = time.perf_counter()
-    show = sys.stderr.isatty() if progress is None else progress
-    bar = _progress_bar(len(grid), show)
-    for c in done:
-        bar.update(min(grid.chunk_size, len(grid) - c * grid.chunk_size))
-    failed = sum(_failed(pq.read_table(_shard(out, c), columns=["status"])) for c in done)
-    computed_points = 0
+    token = _acquire(out)
     try:
-        for chunk, table in _execute(grid, todo, threads, executor, address, scheduler_file, n_workers, evaluator):
-            _write_shard(out, chunk, table)
-            failed += _failed(table)
-            computed_points += table.num_rows
-            bar.update(table.num_rows)
-            bar.set_postfix(failed=failed, refresh=False)
+        return _sweep_locked(grid, out, token, fingerprint, dof, threads, executor, address,
+                             scheduler_file, n_workers, resume, overwrite, progress, evaluator,
+                             float(connect_timeout))
+    except BaseException:
+        _remove_temps(out, token)
+        _release(out, token)
+        if created:
+            try:
+                out.rmdir()  # made for this sweep and still empty (e.g. the scheduler did not answer)
+            except OSError:
+                pass
+        raise
     finally:
-        bar.close()
+        _remove_temps(out, token)
+        _release(out, token)
+
+
+def _sweep_locked(grid: Grid, out: Path, token: str, fingerprint: str, dof: int, threads: int,
+                  executor: str, address: str | None, scheduler_file: str | None, n_workers: int,
+                  resume: bool, overwrite: bool, progress: bool | None, evaluator: Evaluator | None,
+                  connect_timeout: float) -> SweepResult:
+    # 1. look (change nothing yet)
+    occupied = any(e.name != LOCK_FILE for e in out.iterdir())
+    done: dict[int, dict[str, int]] = {}
+    rejected: list[tuple[Path, str]] = []
+    drop: list[Path] = []
+    if occupied and resume:
+        done, rejected, drop = _plan_resume(out, grid, fingerprint, _schema(grid, dof))
+    elif occupied and overwrite:
+        drop = _plan_overwrite(out, fingerprint)
+    elif occupied:
+        raise InvalidParameterError(
+            f"invalid parameter `output` = {str(out)!r}: the directory is not empty; pass "
+            "resume=True (--resume) to finish it or overwrite=True (--overwrite) to replace it")
+    todo = [c for c in range(grid.n_chunks) if c not in done]
+    with _executor(executor, address, scheduler_file, n_workers, connect_timeout) as client:
+        # 2. change: delete what a sweep wrote and is replaced, set aside what fails, record the grid
+        moved = []
+        for path, why in rejected:
+            target = _move_aside(out, path)
+            moved.append({"file": path.name, "reason": why, "moved_to": str(target.relative_to(out))})
+        for path in drop:
+            path.unlink(missing_ok=True)
+        if moved:
+            warnings.warn(
+                f"resume of {out}: " + "; ".join(f"{m['file']} {m['reason']}: moved to {m['moved_to']}"
+                                                  for m in moved)
+                + (f"; {sum(1 for m in moved if _SHARD_NAME.fullmatch(m['file']))} shard(s) recomputed"),
+                UserWarning, stacklevel=3)
+        _write_json(out / GRID_FILE, {"fingerprint": fingerprint, **grid.describe(), "grid": grid.source}, token)
+
+        # 3. compute
+        t0 = time.perf_counter()
+        show = sys.stderr.isatty() if progress is None else progress
+        bar = _progress_bar(len(grid), show)
+        counts: Counter[str] = Counter()
+        for c, chunk_counts in done.items():
+            start, stop = _chunk_rows(grid, c)
+            bar.update(stop - start)
+            counts.update(chunk_counts)
+        computed_points = 0
+        try:
+            for chunk, table in _run(client, grid, todo, threads, evaluator):
+                _write_shard(out, chunk, table, token)
+                counts.update(table.column("status").to_pylist())
+                computed_points += table.num_rows
+                bar.update(table.num_rows)
+                bar.set_postfix(failed=failed_points(counts), refresh=False)
+        finally:
+            bar.close()
     elapsed = time.perf_counter() - t0
-    rows = len(grid)
+    statuses = dict(counts.most_common())
     result = SweepResult(
-        output=str(out), rows=rows, failed=failed, chunks=grid.n_chunks, computed_chunks=len(todo),
-        elapsed=elapsed, points_per_second=computed_points / elapsed if elapsed > 0 else 0.0,
-        versions=versions(),
+        output=str(out), rows=len(grid), failed=failed_points(statuses), chunks=grid.n_chunks,
+        computed_chunks=len(todo), elapsed=elapsed,
+        points_per_second=computed_points / elapsed if computed_points and elapsed > 0 else None,
+        versions=versions(), statuses=statuses, rejected=moved, threads=threads,
+        description=grid.description,
     )
     manifest = {**result.to_dict(), "fingerprint": fingerprint, "complete": True,
+                "answer_statuses": list(ANSWER_STATUSES),
                 "shards": [_shard(out, c).name for c in range(grid.n_chunks)]}
-    tmp = out / (MANIFEST + ".tmp")
-    tmp.write_text(json.dumps(manifest, indent=2))
-    os.replace(tmp, out / MANIFEST)
+    _write_json(out / MANIFEST, manifest, token)
     return result
 
 
-def _execute(
-    grid: Grid, chunks: list[int], threads: int, executor: str, address: str | None,
-    scheduler_file: str | None, n_workers: int, evaluator: Evaluator | None,
-) -> Iterable[tuple[int, pa.Table]]:
+@contextmanager
+def _executor(executor: str, address: str | None, scheduler_file: str | None, n_workers: int,
+              connect_timeout: float) -> Iterator[Any]:
+    """None for the local executor, else a connected Dask client (closed on exit)."""
     if executor == "local":
-        for c in chunks:
-            yield c, run_chunk(grid, c, threads, evaluator)
+        yield None
         return
     try:
-        from dask.distributed import Client, LocalCluster, as_completed
+        from dask.distributed import Client, LocalCluster
     except ImportError:  # pragma: no cover
         raise InvalidParameterError(
             "invalid parameter `executor` = 'dask': dask.distributed is not installed; "
             "install it with pip install './[dask]'"
         ) from None
     cluster = None
-    if address is None and scheduler_file is None:
-        cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, host="127.0.0.1")
-        client = Client(cluster)
-    elif scheduler_file is not None:
-        client = Client(scheduler_file=scheduler_file)
-    else:
-        client = Client(address)
+    where = (f"`address` = {address!r}" if address is not None
+             else f"`scheduler_file` = {scheduler_file!r}")
     try:
-        futures = {client.submit(run_chunk, grid, c, threads, evaluator, retries=2, pure=False, key=f"flagellum-chunk-{_fingerprint(grid)}-{c}"): c for c in chunks}
-        for future in as_completed(futures):
-            yield futures[future], future.result()
+        if address is None and scheduler_file is None:
+            cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
+                                   dashboard_address=None, host="127.0.0.1")
+            client = Client(cluster)
+        elif scheduler_file is not None:
+            client = Client(scheduler_file=scheduler_file, timeout=connect_timeout)
+        else:
+            client = Client(address, timeout=connect_timeout)
+    except ValueError as err:
+        if cluster is not None:
+            cluster.close()
+        raise InvalidParameterError(f"invalid parameter {where}: {err}") from None
+    except OSError as err:
+        if cluster is not None:
+            cluster.close()
+        raise ConnectionError(
+            f"cannot reach the Dask scheduler at {where} within {connect_timeout:g} s ({err}); "
+            "check that it runs and the address, or raise connect_timeout (--connect-timeout)"
+        ) from None
+    try:
+        yield client
     finally:
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+def _run(client: Any, grid: Grid, chunks: list[int], threads: int,
+         evaluator: Evaluator | None) -> Iterable[tuple[int, pa.Table]]:
+    if client is None:
+        for c in chunks:
+            yield c, run_chunk(grid, c, threads, evaluator)
+        return
+    from dask.distributed import as_completed
+
+    key = _fingerprint(grid)
+    futures = {client.submit(run_chunk, grid, c, threads, evaluator, retries=2, pure=False,
+                             key=f"flagellum-chunk-{key}-{c}"): c for c in chunks}
+    for future in as_completed(futures):
+        yield futures[future], future.result()
 
 
 class _NoBar:
@@ -436,20 +931,87 @@ def _progress_bar(total: int, show: bool) -> Any:
     return tqdm(total=total, unit="pt", file=sys.stderr, dynamic_ncols=True, desc="sweep")
 
 
+# reading -----------------------------------------------------------------------------------
 def read(path: str | Path) -> pa.Table:
-    """Read a sweep dataset (directory) or a single Parquet file, rows in point order."""
+    """Read a sweep dataset (directory) or a single Parquet file, rows in point order.
+
+    For a dataset the ``flagellum`` schema metadata of the result also holds
+    ``expected_points`` (the grid's points, from ``_grid.json``; None when unknown),
+    ``present_points`` (rows read), ``complete`` (every point present; None when unknown) and
+    the grid's ``description``. An incomplete dataset (an interrupted sweep) is read with a
+    :class:`UserWarning` that says how many points are present. A shard that cannot be read or
+    comes from another grid raises :class:`InvalidParameterError` naming it."""
     p = Path(path)
     if p.is_dir():
-        shards = sorted(p.glob("part-*.parquet"))
-        if not shards:
-            raise InvalidParameterError(f"invalid parameter `path` = {str(p)!r}: no part-*.parquet shards in the directory")
-        table = pa.concat_tables([pq.read_table(s) for s in shards])
-    elif p.exists():
+        return _read_dataset(p)
+    if p.exists():
         table = pq.read_table(p)
     else:
         raise InvalidParameterError(f"invalid parameter `path` = {str(p)!r}: no such file or directory")
     if "point" in table.column_names:
         table = table.sort_by("point")
+    return table
+
+
+def _read_dataset(p: Path) -> pa.Table:
+    shards = sorted(e for e in p.iterdir() if _SHARD_NAME.fullmatch(e.name) and e.is_file())
+    if not shards:
+        raise InvalidParameterError(f"invalid parameter `path` = {str(p)!r}: no part-*.parquet shards in the directory")
+    grid_rec, _ = _json_record(p / GRID_FILE)
+    manifest, _ = _json_record(p / MANIFEST)
+    expected_fp = (grid_rec or manifest or {}).get("fingerprint")
+    tables = []
+    for shard in shards:
+        try:
+            table = pq.read_table(shard)
+        except (pa.ArrowInvalid, OSError) as err:
+            raise InvalidParameterError(
+                f"invalid parameter `path` = {str(shard)!r}: not a readable Parquet shard "
+                f"({str(err).splitlines()[0]}); rerun the sweep with --resume to recompute it") from None
+        raw = (table.schema.metadata or {}).get(b"flagellum")
+        try:
+            fp = json.loads(raw).get("fingerprint") if raw else None
+        except (ValueError, AttributeError):
+            fp = None
+        if expected_fp is None and not tables:
+            expected_fp = fp
+        if fp != expected_fp:
+            raise InvalidParameterError(
+                f"invalid parameter `path` = {str(shard)!r}: a shard of another grid (fingerprint "
+                f"{fp}, the dataset's {expected_fp}); rerun the sweep with --resume to recompute it")
+        tables.append(table)
+    try:
+        table = pa.concat_tables(tables)
+    except pa.ArrowInvalid as err:
+        raise InvalidParameterError(
+            f"invalid parameter `path` = {str(p)!r}: its shards have different columns "
+            f"({str(err).splitlines()[0]})") from None
+    if "point" in table.column_names:
+        table = table.sort_by("point")
+    record = grid_rec or manifest or {}
+    expected = record.get("points", record.get("rows"))
+    expected = expected if isinstance(expected, int) and not isinstance(expected, bool) else None
+    present = table.num_rows
+    complete = None if expected is None else present == expected
+    raw = (table.schema.metadata or {}).get(b"flagellum")
+    try:
+        meta = json.loads(raw) if raw else {}
+    except ValueError:
+        meta = {}
+    if isinstance(meta, dict):
+        meta.update(expected_points=expected, present_points=present, complete=complete,
+                    description=record.get("description", ""))
+        table = table.replace_schema_metadata({**(table.schema.metadata or {}),
+                                               b"flagellum": json.dumps(meta, default=str)})
+    if complete is None:
+        warnings.warn(
+            f"the dataset {p} has no _grid.json: {present} points are present, and without the "
+            "grid's size it cannot tell whether the sweep finished", UserWarning, stacklevel=2)
+    elif not complete:
+        warnings.warn(
+            f"the dataset {p} is incomplete: {present} of the grid's {expected} points are present "
+            "(the sweep was interrupted or still runs); finish it with `flagellum sweep GRID -o "
+            f"{p} --resume`", UserWarning, stacklevel=2)
     return table
 
 
