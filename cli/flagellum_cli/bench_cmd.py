@@ -2,28 +2,114 @@
 
 from __future__ import annotations
 
+import functools
+import math
 import sys
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import click
 
 from flagellum_cli.common import emit, handle_errors, json_option
 
+F = TypeVar("F", bound=Callable[..., Any])
+
 RUNS = click.argument("runs", type=click.Path(exists=True, path_type=Path))
+TABLE_SUFFIXES = (".parquet", ".pq", ".csv")
+
+
+def _guard(func: F) -> F:
+    """A missing bench dependency: its message (how to install it) and exit 1, no traceback."""
+
+    @functools.wraps(func)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        from flagellum.bench._deps import MissingDependencyError
+
+        try:
+            return func(*args, **kwargs)
+        except MissingDependencyError as err:
+            click.echo(f"error: {err}", err=True)
+            sys.exit(1)
+
+    return wrapper  # type: ignore[return-value]
+
+
+def _number(low: float | None = None, *, low_open: bool = False, high: float | None = None,
+            what: str = "") -> Callable[[click.Context, click.Parameter, Any], Any]:
+    """Option callback: a finite number in [low, high] (low excluded with ``low_open``)."""
+
+    def check(ctx: click.Context, param: click.Parameter, value: Any) -> Any:
+        if value is None:
+            return value
+        ok = math.isfinite(value)
+        if ok and low is not None:
+            ok = value > low if low_open else value >= low
+        if ok and high is not None:
+            ok = value <= high
+        if not ok:
+            bounds = []
+            if low is not None:
+                bounds.append(f"{'>' if low_open else '>='} {low:g}")
+            if high is not None:
+                bounds.append(f"<= {high:g}")
+            expected = "a finite number" + (" " + " and ".join(bounds) if bounds else "")
+            raise click.BadParameter(f"{value!r}: expected {expected}{what}")
+        return value
+
+    return check
+
+
+POSITIVE = _number(0.0, low_open=True)
+
+
+def _table_output(ctx: click.Context, param: click.Parameter, value: Path | None) -> Path | None:
+    if value is not None and value.suffix.lower() not in TABLE_SUFFIXES:
+        raise click.BadParameter(
+            f"{str(value)!r}: a table is written as Parquet or CSV; the file name must end in one "
+            f"of {', '.join(TABLE_SUFFIXES)}")
+    return value
+
+
+def _reference(ctx: click.Context, param: click.Parameter, value: str | None) -> str | None:
+    if value is None or value == "rft":
+        return value
+    if not Path(value).is_file():
+        raise click.BadParameter(
+            f"{value!r}: expected 'rft' or an existing dataset file (.parquet or .csv with the "
+            "columns omega and the fitted quantity)")
+    return value
+
+
+def _default_quantity(table: Any, path: Path) -> str:
+    """propulsive_force, or motor_torque for torque tables; an error naming the file otherwise."""
+    from flagellum.bench.io import BenchDataError, describe_table
+
+    for name in ("motor_torque", "propulsive_force"):
+        if name in table.column_names:
+            return name
+    raise BenchDataError(
+        path, f"is {describe_table(table)}, not a bench results table from `flagellum bench "
+        "thrust` or `flagellum bench torque`: it has neither propulsive_force nor motor_torque "
+        "(name another column with --quantity)")
 
 
 def _similitude_options(func: Any) -> Any:
     options = [
-        click.option("--scale", type=float, default=20.0, show_default=True, help="L_B/L_A."),
+        click.option("--scale", type=float, default=20.0, show_default=True, callback=POSITIVE,
+                     help="L_B/L_A."),
         click.option("--density-b", type=float, default=875.0, show_default=True,
-                     help="Bench fluid density [kg/m³] (Shell Tellus 100)."),
+                     callback=POSITIVE, help="Bench fluid density [kg/m³] (Shell Tellus 100)."),
         click.option("--viscosity-b", type=float, default=0.299, show_default=True,
-                     help="Bench fluid viscosity [Pa·s]."),
+                     callback=POSITIVE, help="Bench fluid viscosity [Pa·s]."),
     ]
     for option in reversed(options):
         func = option(func)
     return func
+
+
+WINDOW = click.option("--window", type=click.IntRange(min=1), default=100, show_default=True,
+                      help="Moving-average length [samples].")
 
 
 def _fluid(density_b: float, viscosity_b: float) -> Any:
@@ -63,12 +149,12 @@ def bench() -> None:
 
 @bench.command()
 @RUNS
-@click.option("--output", "-o", type=click.Path(path_type=Path), default=None,
+@click.option("--output", "-o", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Write the beam file (JSON) here.")
-@click.option("--window", type=int, default=100, show_default=True,
-              help="Moving-average length [samples].")
+@WINDOW
 @json_option
 @handle_errors
+@_guard
 def characterize(runs: Path, output: Path | None, window: int, as_json: bool) -> None:
     """Beam characterisation (§5.3.1): plateaus of the known-mass records → eq 5.15.
 
@@ -90,18 +176,21 @@ def characterize(runs: Path, output: Path | None, window: int, as_json: bool) ->
 @RUNS
 @click.option("--beam", "beam_file", type=click.Path(path_type=Path), required=True,
               help="Beam file from `flagellum bench characterize`.")
-@click.option("--output", "-o", type=click.Path(path_type=Path), default=None,
-              help="Write the per-run table (.parquet or .csv).")
-@click.option("--window", type=int, default=100, show_default=True,
-              help="Moving-average length [samples].")
+@click.option("--output", "-o", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              callback=_table_output, help="Write the per-run table (.parquet or .csv).")
+@WINDOW
 @click.option("--baseline", type=click.Choice(["mean", "interpolated"]), default="mean",
               show_default=True, help="Off level: thesis mean, or interpolated (removes drift).")
 @click.option("--min-significance", type=float, default=7.0, show_default=True,
-              help="Detection threshold of the motor-on step [standard errors].")
-@click.option("--gear-ratio", type=float, default=64.0, show_default=True, help="G_r.")
+              callback=_number(0.0, low_open=True,
+                               what=" (standard errors of the motor-on step)"),
+              help="Detection threshold of the motor-on step [standard errors], > 0.")
+@click.option("--gear-ratio", type=float, default=64.0, show_default=True, callback=POSITIVE,
+              help="G_r.")
 @_similitude_options
 @json_option
 @handle_errors
+@_guard
 def thrust(runs: Path, beam_file: Path, output: Path | None, window: int, baseline: str,
            min_significance: float, gear_ratio: float, scale: float, density_b: float,
            viscosity_b: float, as_json: bool) -> None:
@@ -126,20 +215,24 @@ def thrust(runs: Path, beam_file: Path, output: Path | None, window: int, baseli
 
 @bench.command()
 @RUNS
-@click.option("--output", "-o", type=click.Path(path_type=Path), default=None,
-              help="Write the per-run table (.parquet or .csv).")
+@click.option("--output", "-o", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              callback=_table_output, help="Write the per-run table (.parquet or .csv).")
 @click.option("--baseline-tail", default="none", show_default=True,
               help="Tail name of the no-tail runs.")
 @click.option("--torque-constant", type=float, default=3.35e-3, show_default=True,
-              help="k_M [N·m/A].")
-@click.option("--motor-efficiency", type=float, default=0.51, show_default=True, help="η_m.")
-@click.option("--gear-ratio", type=float, default=64.0, show_default=True, help="G_r.")
-@click.option("--gear-efficiency", type=float, default=0.7, show_default=True, help="η_g.")
-@click.option("--resistance", type=float, default=1.118, show_default=True,
+              callback=POSITIVE, help="k_M [N·m/A].")
+@click.option("--motor-efficiency", type=float, default=0.51, show_default=True,
+              callback=_number(0.0, low_open=True, high=1.0), help="η_m, in (0, 1].")
+@click.option("--gear-ratio", type=float, default=64.0, show_default=True, callback=POSITIVE,
+              help="G_r.")
+@click.option("--gear-efficiency", type=float, default=0.7, show_default=True,
+              callback=_number(0.0, low_open=True, high=1.0), help="η_g, in (0, 1].")
+@click.option("--resistance", type=float, default=1.118, show_default=True, callback=POSITIVE,
               help="Series resistor R [Ω].")
 @_similitude_options
 @json_option
 @handle_errors
+@_guard
 def torque(runs: Path, output: Path | None, baseline_tail: str, torque_constant: float,
            motor_efficiency: float, gear_ratio: float, gear_efficiency: float, resistance: float,
            scale: float, density_b: float, viscosity_b: float, as_json: bool) -> None:
@@ -162,16 +255,19 @@ def torque(runs: Path, output: Path | None, baseline_tail: str, torque_constant:
 
 
 @bench.command()
-@click.option("--output", "-o", type=click.Path(path_type=Path), required=True,
-              help="Directory to write the records, manifest.csv and truth.json into.")
-@click.option("--seed", type=int, default=0, show_default=True)
-@click.option("--repeats", type=int, default=3, show_default=True, help="Runs per tail and speed.")
+@click.option("--output", "-o", type=click.Path(file_okay=False, path_type=Path), required=True,
+              help="Directory to write the records, manifest.csv and truth.json into (new, empty,"
+                   " or an earlier synthetic bench).")
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
+@click.option("--repeats", type=click.IntRange(min=1), default=3, show_default=True,
+              help="Runs per tail and speed.")
 @click.option("--torque-noise", type=float, default=1.5e-4, show_default=True,
-              help="Run-to-run torque scatter at the gearhead [N·m].")
+              callback=_number(0.0), help="Run-to-run torque scatter at the gearhead [N·m].")
 @click.option("--format", "file_format", type=click.Choice(["csv", "parquet"]), default="csv",
               show_default=True)
 @json_option
 @handle_errors
+@_guard
 def synth(output: Path, seed: int, repeats: int, torque_noise: float, file_format: str,
           as_json: bool) -> None:
     """Write a synthetic run directory with known true values (truth.json)."""
@@ -195,12 +291,13 @@ def synth(output: Path, seed: int, repeats: int, torque_noise: float, file_forma
               help="Column to fit (default: propulsive_force, or motor_torque for torque tables).")
 @click.option("--model", type=click.Choice(["linear", "linear0", "quadratic", "all"]),
               default="all", show_default=True)
-@click.option("--compare", "reference", default=None,
+@click.option("--compare", "reference", default=None, callback=_reference,
               help="'rft' or a dataset file (.parquet/.csv with omega and the quantity).")
-@click.option("--output", "-o", type=click.Path(path_type=Path), default=None,
-              help="Write the fits table (.parquet or .csv).")
+@click.option("--output", "-o", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              callback=_table_output, help="Write the fits table (.parquet or .csv).")
 @json_option
 @handle_errors
+@_guard
 def fit(results: Path, quantity: str | None, model: str, reference: str | None,
         output: Path | None, as_json: bool) -> None:
     """Fits per tail across speeds (Tables A.5, B.1) and comparison with a model."""
@@ -209,15 +306,19 @@ def fit(results: Path, quantity: str | None, model: str, reference: str | None,
 
     table = api.read_results(results)
     if quantity is None:
-        quantity = "motor_torque" if "motor_torque" in table.column_names else "propulsive_force"
+        quantity = _default_quantity(table, results)
     models = ("linear", "linear0", "quadratic") if model == "all" else (model,)
-    fits = api.fit_by_tail(table, quantity, models)
+    fits = api.fit_by_tail(table, quantity, models, source=str(results))
     if output is not None:
         write_table(fits.to_arrow(), output)
-    data: dict[str, Any] = {"quantity": quantity, "fits": [f.to_dict() for f in fits.fits]}
+    data: dict[str, Any] = {"quantity": quantity, "fits": [f.to_dict() for f in fits.fits],
+                            "skipped": [{"tail": t, "model": m, "reason": r}
+                                        for t, m, r in fits.skipped]}
+    for t, m, r in fits.skipped:
+        click.echo(f"warning: no {m} fit for tail {t!r}: {r}", err=True)
     if reference is not None:
         ref: Any = reference if reference == "rft" else Path(reference)
-        data["comparison"] = list(api.compare(table, ref, quantity).rows)
+        data["comparison"] = list(api.compare(table, ref, quantity, source=str(results)).rows)
     if as_json:
         emit(data, True)
         return
@@ -233,6 +334,17 @@ def fit(results: Path, quantity: str | None, model: str, reference: str | None,
 @bench.group()
 def plot() -> None:
     """Figures: raw traces with detected segments, the beam line, results against ω."""
+
+
+def _image_output(output: Path) -> None:
+    """Refuse an image name matplotlib cannot write (after :func:`_matplotlib`)."""
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    formats = FigureCanvasBase.get_supported_filetypes()
+    if output.suffix.lower().lstrip(".") not in formats:
+        raise click.BadParameter(
+            f"{str(output)!r}: the figure format comes from the file name; it must end in one of "
+            f"{', '.join('.' + f for f in sorted(formats))}", param_hint="'--output' / '-o'")
 
 
 def _save(ax: Any, output: Path) -> None:
@@ -254,13 +366,16 @@ def _matplotlib() -> None:
 @plot.command("trace")
 @click.argument("record", type=click.Path(exists=True, dir_okay=False, path_type=Path))
 @click.option("--kind", type=click.Choice(["thrust", "beam"]), default="thrust", show_default=True)
-@click.option("--mass", type=float, default=None, help="Known mass of a beam record [kg].")
-@click.option("--window", type=int, default=100, show_default=True)
-@click.option("--output", "-o", type=click.Path(path_type=Path), required=True)
+@click.option("--mass", type=float, default=None, callback=_number(0.0, what=" [kg]"),
+              help="Known mass of a beam record [kg] (shown in the title; default: unknown).")
+@WINDOW
+@click.option("--output", "-o", type=click.Path(dir_okay=False, path_type=Path), required=True)
 @handle_errors
+@_guard
 def plot_trace(record: Path, kind: str, mass: float | None, window: int, output: Path) -> None:
     """A raw record with its detected segments A–D (Fig. 5.12) or plateaus (Fig. 5.10)."""
     _matplotlib()
+    _image_output(output)
     from flagellum import bench as api
     from flagellum.bench import plots
 
@@ -269,7 +384,7 @@ def plot_trace(record: Path, kind: str, mass: float | None, window: int, output:
         seg = api.detect_thrust_segments(rec.time, rec["force"], window, path=str(record))
         ax = plots.plot_thrust_trace(rec, seg, window)
     else:
-        analysis = api.analyze_beam_record(rec, 1.0 if mass is None else mass, window)
+        analysis = api.analyze_beam_record(rec, math.nan if mass is None else mass, window)
         ax = plots.plot_beam_trace(rec, analysis, window)
     _save(ax, output)
     click.echo(str(output))
@@ -277,15 +392,20 @@ def plot_trace(record: Path, kind: str, mass: float | None, window: int, output:
 
 @plot.command("beam")
 @click.argument("beam_file", type=click.Path(exists=True, dir_okay=False, path_type=Path))
-@click.option("--output", "-o", type=click.Path(path_type=Path), required=True)
+@click.option("--output", "-o", type=click.Path(dir_okay=False, path_type=Path), required=True)
 @handle_errors
+@_guard
 def plot_beam(beam_file: Path, output: Path) -> None:
     """Tip force against load-cell force with the characteristic line (Fig. 5.11)."""
     _matplotlib()
+    _image_output(output)
     from flagellum import bench as api
     from flagellum.bench import plots
 
-    _save(plots.plot_beam_line(api.load_beam(beam_file)), output)
+    beam = api.load_beam(beam_file)
+    if not beam.points:
+        raise api.BenchDataError(beam_file, "the beam file has no plateau points to plot")
+    _save(plots.plot_beam_line(beam), output)
     click.echo(str(output))
 
 
@@ -294,21 +414,25 @@ def plot_beam(beam_file: Path, output: Path) -> None:
 @click.option("--quantity", default=None, help="Column (default: propulsive_force/motor_torque).")
 @click.option("--model", type=click.Choice(["linear", "linear0", "quadratic", "none"]),
               default="linear", show_default=True)
-@click.option("--compare", "reference", default=None, help="'rft' or a dataset file.")
-@click.option("--output", "-o", type=click.Path(path_type=Path), required=True)
+@click.option("--compare", "reference", default=None, callback=_reference,
+              help="'rft' or a dataset file.")
+@click.option("--output", "-o", type=click.Path(dir_okay=False, path_type=Path), required=True)
 @handle_errors
+@_guard
 def plot_omega(results: Path, quantity: str | None, model: str, reference: str | None,
                output: Path) -> None:
     """Thrust (or torque) against ω_A per tail with fits (Figs 5.15, 5.26)."""
     _matplotlib()
+    _image_output(output)
     from flagellum import bench as api
     from flagellum.bench import plots
 
     table = api.read_results(results)
     if quantity is None:
-        quantity = "motor_torque" if "motor_torque" in table.column_names else "propulsive_force"
-    fits = None if model == "none" else api.fit_by_tail(table, quantity, (model,))
+        quantity = _default_quantity(table, results)
+    fits = (None if model == "none"
+            else api.fit_by_tail(table, quantity, (model,), source=str(results)))
     ref: Any = None if reference is None else (reference if reference == "rft" else Path(reference))
-    ax = plots.plot_against_omega(table, quantity, fits, ref, (model,))
+    ax = plots.plot_against_omega(table, quantity, fits, ref, (model,), source=str(results))
     _save(ax, output)
     click.echo(str(output))

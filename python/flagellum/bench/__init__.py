@@ -14,11 +14,14 @@
 * :func:`synthesize` — a synthetic bench with known true values.
 * :mod:`flagellum.bench.plots` — figures (needs matplotlib).
 
-Inputs and outputs are documented in ``docs/bench.md``.
+Inputs and outputs are documented in ``docs/bench.md``. The pipeline needs ``scipy`` and
+``ruptures``, from the ``bench`` extra: ``pip install 'flagellum[bench]'``; without them a function
+that needs one raises :class:`MissingDependencyError` saying so.
 """
 
 from __future__ import annotations
 
+from flagellum.bench._deps import MissingDependencyError
 from flagellum.bench.beam import (
     BEAM_FORMAT,
     BeamCharacterization,
@@ -95,6 +98,7 @@ __all__ = [
     "CurveFits",
     "Manifest",
     "ManifestEntry",
+    "MissingDependencyError",
     "MotorConstants",
     "Plateau",
     "Record",

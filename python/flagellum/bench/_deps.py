@@ -18,12 +18,14 @@ BENCH_INSTALL = "pip install 'flagellum[bench]'"
 class MissingDependencyError(ImportError):
     """A package the bench pipeline needs is not installed; the message says how to install it."""
 
-    def __init__(self, module: str, purpose: str) -> None:
+    def __init__(self, module: str, purpose: str, missing: str | None = None) -> None:
         top = module.split(".")[0]
+        missing = (missing or top).split(".")[0]
+        what = "it is not installed" if missing == top else f"it needs {missing}, which is not installed"
         super().__init__(
-            f"the bench pipeline needs {top} for {purpose}, and it is not installed: "
-            f"install the bench extra with `{BENCH_INSTALL}` (or `pip install {top}`)",
-            name=top,
+            f"the bench pipeline needs {top} for {purpose}, and {what}: install the bench extra "
+            f"with `{BENCH_INSTALL}`",
+            name=missing,
         )
 
 
@@ -31,5 +33,5 @@ def require(module: str, purpose: str) -> ModuleType:
     """Import ``module`` or raise :class:`MissingDependencyError` naming the ``bench`` extra."""
     try:
         return importlib.import_module(module)
-    except ImportError:
-        raise MissingDependencyError(module, purpose) from None
+    except ImportError as err:
+        raise MissingDependencyError(module, purpose, err.name) from None

@@ -153,6 +153,10 @@ def detect_plateaus(
         When the record does not show two distinct levels.
     """
     window = _check_window(window)
+    if not (math.isfinite(penalty) and penalty > 0):
+        raise InvalidParameterError(
+            f"invalid parameter `penalty` = {penalty}: expected a finite value > 0 (units of "
+            "σ_block² ln(n_blocks); default 3)")
     t = np.asarray(time, dtype=np.float64)
     x = np.asarray(force, dtype=np.float64)
     block = max(1, window // 5)
@@ -274,8 +278,13 @@ def analyze_beam_record(
     """Plateaus and line points of one record with a known ``mass`` [kg].
 
     A record with ``mass == 0`` is one unloaded plateau. A record with a mass needs at least one
-    loaded and one unloaded plateau.
+    loaded and one unloaded plateau. ``mass = nan`` means unknown: the plateaus are found and the
+    points' tip force is NaN.
     """
+    if not (math.isnan(mass) or (math.isfinite(mass) and mass >= 0)):
+        raise InvalidParameterError(
+            f"invalid parameter `mass` = {mass}: expected the known mass on the beam in kg, a "
+            "finite value >= 0 (0 for an unloaded record)")
     x = record["force"]
     if mass == 0.0:
         whole = mean_with_uncertainty(x, record.time)
@@ -422,12 +431,16 @@ def load_beam(path: str | Path) -> BeamCharacterization:
         When the file is missing, not JSON, not a beam file, or lacks a key.
     """
     p = Path(path)
+    if p.is_dir():
+        raise BenchDataError(p, "is a directory, not a beam file (the JSON written by "
+                             "`flagellum bench characterize --output`)")
     if not p.is_file():
         raise BenchDataError(p, "beam file not found")
     try:
         data = json.loads(p.read_text())
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
-        raise BenchDataError(p, f"not a JSON beam file: {err}") from None
+        raise BenchDataError(p, f"not a beam file (the JSON written by `flagellum bench "
+                             f"characterize --output`): {err}") from None
     if not isinstance(data, dict) or data.get("format") != BEAM_FORMAT:
         found = data.get("format") if isinstance(data, dict) else type(data).__name__
         raise BenchDataError(p, f"not a beam file: format is {found!r}, expected {BEAM_FORMAT!r}")

@@ -19,6 +19,7 @@ import numpy.typing as npt
 
 from flagellum.bench._stats import CONFIDENCE, coverage_factor, least_squares
 from flagellum.bench._units import bench_table
+from flagellum.bench.io import BenchDataError, describe_table
 from flagellum.errors import InvalidParameterError
 
 if TYPE_CHECKING:
@@ -161,8 +162,10 @@ def fit_curve(
     powers = _POWERS[model]
     if y.size <= len(powers) or np.unique(w).size < len(powers):
         raise InvalidParameterError(
-            f"invalid parameter `values` ({tail or quantity}): {y.size} point(s) at "
-            f"{np.unique(w).size} rate(s) for a {model} fit; need more than {len(powers)}")
+            f"invalid parameter `values`: too few points for a {model} fit of "
+            f"{quantity}{' for tail ' + repr(tail) if tail else ''}: {y.size} finite point(s) at "
+            f"{np.unique(w).size} rate(s); a {model} fit needs more than {len(powers)} points at "
+            f">= {len(powers)} rates")
     x = w / x_scale
     basis = np.column_stack([x**p for p in powers])
     try:
@@ -216,9 +219,12 @@ class CurveFits:
     ----------
     fits : tuple of CurveFit
         One per tail and model.
+    skipped : tuple of (tail, model, reason)
+        Fits that were asked for among several models but have too few points.
     """
 
     fits: tuple[CurveFit, ...]
+    skipped: tuple[tuple[str, str, str], ...] = ()
 
     def get(self, tail: str, model: str = "linear") -> CurveFit:
         """The fit of one tail and model."""
@@ -264,26 +270,112 @@ class CurveFits:
         return self.to_arrow().to_pandas()
 
 
-def _column(table: pa.Table, name: str) -> FloatArray:
-    if name not in table.column_names:
+_PRODUCERS = "`flagellum bench thrust` or `flagellum bench torque`"
+
+
+def _source(results: Any, source: str, default: str) -> str:
+    if source:
+        return source
+    return str(results) if isinstance(results, (str, Path)) else default
+
+
+def _is_numeric(table: pa.Table, name: str) -> bool:
+    import pyarrow as pa
+
+    kind = table.schema.field(name).type
+    return bool(pa.types.is_integer(kind) or pa.types.is_floating(kind))
+
+
+def _checked_columns(table: pa.Table, source: str, quantity: str, omega_column: str,
+                     role: str) -> None:
+    """Refuse a table that lacks the ω or tail column, or whose ``quantity`` is not numeric.
+
+    ``role`` is ``results`` (needs ``tail``) or ``reference`` (a dataset: ω and the quantity).
+    """
+    structural = [omega_column] + (["tail"] if role == "results" else [])
+    names = table.column_names
+    missing = [c for c in structural if c not in names]
+    if missing:
+        lacking = missing + ([quantity] if quantity not in names else [])
+        expected = (f"a bench results table from {_PRODUCERS} (columns tail, {omega_column} and "
+                    f"{quantity})" if role == "results" else
+                    f"a reference dataset with columns {omega_column} and {quantity} (e.g. a "
+                    "sweep or an rft table)")
+        raise BenchDataError(source, f"is {describe_table(table)}, not {expected}: it lacks "
+                             f"column(s) {lacking}")
+    if table.num_rows == 0:
+        raise BenchDataError(source, f"has no rows (columns {names})")
+    numeric = [c for c in names if _is_numeric(table, c)]
+    if quantity not in names:
         raise InvalidParameterError(
-            f"invalid parameter `quantity` = {name!r}: the results have columns {table.column_names}")
+            f"invalid parameter `quantity` = {quantity!r}: {source} has no such column; its "
+            f"numeric columns are {numeric}")
+    if not _is_numeric(table, quantity):
+        raise InvalidParameterError(
+            f"invalid parameter `quantity` = {quantity!r}: column {quantity!r} of {source} is "
+            f"{table.schema.field(quantity).type}, not a number; numeric columns: {numeric}")
+    if not _is_numeric(table, omega_column):
+        raise BenchDataError(source, f"column {omega_column!r} is "
+                             f"{table.schema.field(omega_column).type}, not a rate [rad/s]")
+
+
+def _column(table: pa.Table, name: str) -> FloatArray:
     return np.asarray(table.column(name).to_numpy(zero_copy_only=False), dtype=np.float64)
 
 
 def fit_by_tail(results: Any, quantity: str = "propulsive_force",
-                models: Sequence[str] = FIT_MODELS, omega_column: str = "omega") -> CurveFits:
-    """Fit every tail of a results table with each model (rows with NaN values are skipped)."""
+                models: Sequence[str] = FIT_MODELS, omega_column: str = "omega", *,
+                source: str = "") -> CurveFits:
+    """Fit every tail of a results table with each model (rows with NaN values are skipped).
+
+    Parameters
+    ----------
+    results : ThrustResults, TorqueResults, Arrow table, DataFrame or path
+        Needs ``tail``, ``omega_column`` and ``quantity``.
+    source : str
+        Name of the results in errors (default: the path, or "results").
+
+    A tail with too few points for one of several ``models`` is listed in ``skipped``; with a
+    single model it is an error.
+
+    Raises
+    ------
+    BenchDataError
+        When ``results`` is not a bench results table (e.g. a sweep shard), has no finite
+        ``quantity``, or too few points for any fit.
+    InvalidParameterError
+        When ``quantity`` is not a numeric column, or a model is unknown.
+    """
+    for model in models:
+        if model not in _POWERS:
+            raise InvalidParameterError(
+                f"invalid parameter `model` = {model!r}: expected one of {list(FIT_MODELS)}")
     table = results_table(results)
+    source = _source(results, source, "results")
+    _checked_columns(table, source, quantity, omega_column, "results")
     omega = _column(table, omega_column)
     values = _column(table, quantity)
-    tails = np.asarray(table.column("tail").to_pylist(), dtype=object)
+    tails = np.asarray([str(t) for t in table.column("tail").to_pylist()], dtype=object)
+    finite = np.isfinite(values) & np.isfinite(omega)
+    if not finite.any():
+        raise BenchDataError(source, f"has no row with a finite {omega_column} and {quantity} "
+                             f"({table.num_rows} row(s))")
     fits = []
-    for tail in sorted({t for t, v in zip(tails, values) if np.isfinite(v)}):
-        sel = (tails == tail) & np.isfinite(values)
+    skipped = []
+    for tail in sorted(set(tails[finite])):
+        sel = (tails == tail) & finite
         for model in models:
-            fits.append(fit_curve(omega[sel], values[sel], model, tail=str(tail), quantity=quantity))
-    return CurveFits(tuple(fits))
+            try:
+                fits.append(fit_curve(omega[sel], values[sel], model, tail=str(tail),
+                                      quantity=quantity))
+            except InvalidParameterError as err:
+                if len(models) == 1:
+                    raise BenchDataError(source, str(err).split(": ", 1)[-1]) from None
+                skipped.append((str(tail), model, str(err).split(": ", 1)[-1]))
+    if not fits:
+        detail = "; ".join(reason for _, _, reason in skipped)
+        raise BenchDataError(source, f"no fit is possible ({detail})")
+    return CurveFits(tuple(fits), tuple(skipped))
 
 
 @dataclass(frozen=True)
@@ -338,14 +430,25 @@ def _reference_function(reference: Any, quantity: str) -> tuple[Callable[[FloatA
         return (lambda w: np.asarray(reference(w), dtype=np.float64)), getattr(
             reference, "__name__", "callable")
     if hasattr(reference, "omega") and hasattr(reference, "columns"):
+        if quantity not in reference.columns:
+            raise InvalidParameterError(
+                f"invalid parameter `reference`: the dataset has no {quantity!r}; it has "
+                f"{sorted(reference.columns)}")
         w_ref = np.asarray(reference.omega, dtype=np.float64)
         y_ref = np.asarray(reference.columns[quantity], dtype=np.float64)
         name = "dataset"
     else:
         table = results_table(reference)
+        name = str(reference) if isinstance(reference, (str, Path)) else "dataset"
+        _checked_columns(table, name if name != "dataset" else "the reference dataset", quantity,
+                         "omega", "reference")
         w_ref = _column(table, "omega")
         y_ref = _column(table, quantity)
-        name = str(reference) if isinstance(reference, (str, Path)) else "dataset"
+    keep = np.isfinite(w_ref) & np.isfinite(y_ref)
+    w_ref, y_ref = w_ref[keep], y_ref[keep]
+    if w_ref.size == 0:
+        raise InvalidParameterError(
+            f"invalid parameter `reference` ({name}): no row with a finite omega and {quantity}")
     order = np.argsort(w_ref)
     w_ref, y_ref = w_ref[order], y_ref[order]
 
@@ -356,7 +459,8 @@ def _reference_function(reference: Any, quantity: str) -> tuple[Callable[[FloatA
     return interpolated, name
 
 
-def compare(results: Any, reference: Any = "rft", quantity: str = "propulsive_force") -> Comparison:
+def compare(results: Any, reference: Any = "rft", quantity: str = "propulsive_force", *,
+            source: str = "") -> Comparison:
     """Compare measured means per tail and speed set-point with a reference at the same ω_A.
 
     Parameters
@@ -368,12 +472,15 @@ def compare(results: Any, reference: Any = "rft", quantity: str = "propulsive_fo
         are interpolated linearly (NaN outside their range).
     quantity : str
         ``propulsive_force`` [N] or ``motor_torque`` [N·m].
+    source : str
+        Name of the results in errors (default: the path, or "results").
     """
     table = results_table(results)
+    _checked_columns(table, _source(results, source, "results"), quantity, "omega", "results")
     omega = _column(table, "omega")
     values = _column(table, quantity)
     tails = table.column("tail").to_pylist()
-    if "speed_setpoint_rpm" in table.column_names:
+    if "speed_setpoint_rpm" in table.column_names and _is_numeric(table, "speed_setpoint_rpm"):
         keys = _column(table, "speed_setpoint_rpm")
         keys = np.where(np.isfinite(keys), keys, np.round(omega, 3))
     else:

@@ -27,6 +27,7 @@ __all__ = [
     "Manifest",
     "ManifestEntry",
     "Record",
+    "describe_table",
     "read_manifest",
     "read_record",
     "write_table",
@@ -137,6 +138,39 @@ def _read_table(path: Path) -> pa.Table:
     raise BenchDataError(path, f"unknown format {suffix!r}: expected .csv or .parquet")
 
 
+TABLE_SUFFIXES = (".parquet", ".pq", ".csv")
+"""Suffixes of the tables the bench pipeline reads and writes."""
+
+_TABLE_KINDS = {
+    "bench.thrust": "a thrust results table (`flagellum bench thrust`)",
+    "bench.torque": "a torque results table (`flagellum bench torque`)",
+    "bench.fits": "a table of fits (`flagellum bench fit --output`)",
+    "bench.compare": "a comparison table",
+    "bench.beam": "a table of beam plateau points",
+    "bench.synth": "a synthetic bench's truth table",
+}
+
+
+def describe_table(table: pa.Table) -> str:
+    """What a table is, from the metadata flagellum writes, for error messages."""
+    raw = (table.schema.metadata or {}).get(b"flagellum")
+    info: Any = None
+    if raw:
+        try:
+            info = json.loads(raw)
+        except (ValueError, UnicodeDecodeError):
+            info = None
+    if isinstance(info, dict):
+        if info.get("kind") == "sweep":
+            return f"a sweep dataset shard (`flagellum sweep`, mode {info.get('mode', '?')})"
+        model = info.get("model")
+        if isinstance(model, str) and model:
+            return _TABLE_KINDS.get(model, f"a flagellum {model} table")
+    names = table.column_names
+    shown = ", ".join(names[:10]) + (", ..." if len(names) > 10 else "")
+    return f"a table with {table.num_rows} row(s) and columns [{shown}]"
+
+
 def _numeric_column(path: Path, table: pa.Table, name: str) -> FloatArray:
     column = table.column(name)
     if not (pa.types.is_integer(column.type) or pa.types.is_floating(column.type)):
@@ -211,7 +245,10 @@ def read_record(path: str | Path, required: Sequence[str] = ("time", "force")) -
     names = table.column_names
     missing = [c for c in ("time", *required) if c not in names]
     if missing:
-        raise BenchDataError(p, f"missing column(s) {sorted(set(missing))}; found {names}")
+        raise BenchDataError(p, f"missing column(s) {sorted(set(missing))}; found {names} "
+                             f"(it is {describe_table(table)}, not a bench record)")
+    if table.num_rows < MIN_SAMPLES:
+        raise BenchDataError(p, f"has {table.num_rows} samples; at least {MIN_SAMPLES} are needed")
     time = _numeric_column(p, table, "time")
     columns: dict[str, FloatArray] = {}
     for name in names:
@@ -337,7 +374,9 @@ def read_manifest(runs: str | Path) -> Manifest:
     table = _read_table(p)
     missing = [c for c in ("file", "kind") if c not in table.column_names]
     if missing:
-        raise BenchDataError(p, f"manifest lacks column(s) {missing}; found {table.column_names}")
+        raise BenchDataError(p, f"not a manifest: it lacks column(s) {missing} (it is "
+                             f"{describe_table(table)}); see docs/bench.md for the manifest's "
+                             "columns")
     base = p.parent
     entries: list[ManifestEntry] = []
     bad: list[BadFile] = []
@@ -388,18 +427,57 @@ def strip_kind(bad: Iterable[BadFile]) -> list[BadFile]:
     return out
 
 
-def write_table(table: pa.Table, path: str | Path) -> Path:
-    """Write an Arrow table as Parquet (``.parquet``) or CSV (``.csv``)."""
-    p = Path(path)
+def _output_directory(p: Path) -> None:
+    """Create ``p``'s directory, or a :class:`BenchDataError` when a file stands in the way."""
+    for parent in (p.parent, *p.parent.parents):
+        if parent.exists():
+            if not parent.is_dir():
+                raise BenchDataError(p, f"cannot be written: {parent} is a file, not a directory")
+            break
+    if p.is_dir():
+        raise BenchDataError(p, "cannot be written: it is a directory; give a file name")
     p.parent.mkdir(parents=True, exist_ok=True)
-    if p.suffix.lower() == ".csv":
-        import pyarrow.csv as pacsv
 
-        pacsv.write_csv(table, p)
-    else:
-        import pyarrow.parquet as pq
 
-        pq.write_table(table, p)
+def write_table(table: pa.Table, path: str | Path) -> Path:
+    """Write an Arrow table as Parquet (``.parquet``, ``.pq``) or CSV (``.csv``).
+
+    Raises
+    ------
+    InvalidParameterError
+        For another suffix (nothing is written).
+    """
+    p = Path(path)
+    check_table_suffix(p)
+    _output_directory(p)
+    try:
+        if p.suffix.lower() == ".csv":
+            import pyarrow.csv as pacsv
+
+            pacsv.write_csv(table, p)
+        else:
+            import pyarrow.parquet as pq
+
+            pq.write_table(table, p)
+    except OSError as err:
+        raise _write_failure(err, p) from None
+    return p
+
+
+def _write_failure(err: OSError, p: Path) -> OSError:
+    """The same failure, with the file named (a failed write often names none)."""
+    if err.filename:
+        return err
+    return OSError(err.errno, f"cannot be written: {err.strerror or err}", str(p))
+
+
+def check_table_suffix(path: str | Path, parameter: str = "output") -> Path:
+    """``path`` if it names a Parquet or CSV file, else :class:`InvalidParameterError`."""
+    p = Path(path)
+    if p.suffix.lower() not in TABLE_SUFFIXES:
+        raise InvalidParameterError(
+            f"invalid parameter `{parameter}` = {str(p)!r}: a table is written as Parquet or CSV, "
+            f"so the file name must end in one of {list(TABLE_SUFFIXES)}")
     return p
 
 
@@ -423,6 +501,9 @@ def json_dump(data: Mapping[str, Any], path: str | Path) -> Path:
         return v
 
     p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    p.write_text(json.dumps(clean(dict(data)), indent=1))
+    _output_directory(p)
+    try:
+        p.write_text(json.dumps(clean(dict(data)), indent=1))
+    except OSError as err:
+        raise _write_failure(err, p) from None
     return p

@@ -10,16 +10,24 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from flagellum.bench.beam import BeamCharacterization, BeamRecordAnalysis
-from flagellum.bench.fits import CurveFits, _reference_function, results_table
-from flagellum.bench.io import Record
+from flagellum.bench.fits import (
+    CurveFits,
+    _checked_columns,
+    _reference_function,
+    _source,
+    results_table,
+)
+from flagellum.bench.io import BenchDataError, Record
 from flagellum.bench.segments import moving_average
 from flagellum.bench.thrust import ThrustSegments
+from flagellum.errors import InvalidParameterError
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -68,7 +76,8 @@ def plot_beam_trace(record: Record, analysis: BeamRecordAnalysis, window: int = 
     for p in analysis.plateaus:
         ax.hlines(p.load_cell.mean, p.start_time, p.end_time, color="C3" if p.loaded else "C2",
                   lw=2.5)
-    ax.set_title(f"{analysis.mass * 1e3:.2f} g: {len(analysis.plateaus)} plateaus")
+    mass = "unknown mass" if math.isnan(analysis.mass) else f"{analysis.mass * 1e3:.2f} g"
+    ax.set_title(f"{mass}: {len(analysis.plateaus)} plateaus")
     ax.set_xlabel("time [s]")
     ax.set_ylabel("load-cell force [N]")
     ax.legend(loc="best", fontsize="small")
@@ -77,6 +86,10 @@ def plot_beam_trace(record: Record, analysis: BeamRecordAnalysis, window: int = 
 
 def plot_beam_line(beam: BeamCharacterization, ax: Axes | None = None) -> Axes:
     """Tip force against load-cell force with the fitted characteristic line (eq 5.15)."""
+    if not beam.points:
+        raise InvalidParameterError(
+            "invalid parameter `beam`: the beam characterisation has no plateau points to plot "
+            "(a beam file saved by `flagellum bench characterize --output` has them)")
     ax = _axes(ax)
     cell = np.array([p.load_cell_force for p in beam.points])
     net = np.array([p.net_force for p in beam.points])
@@ -91,16 +104,21 @@ def plot_beam_line(beam: BeamCharacterization, ax: Axes | None = None) -> Axes:
 
 def plot_against_omega(results: Any, quantity: str = "propulsive_force",
                        fits: CurveFits | None = None, reference: Any = None,
-                       models: Sequence[str] = ("linear",), ax: Axes | None = None) -> Axes:
+                       models: Sequence[str] = ("linear",), ax: Axes | None = None, *,
+                       source: str = "") -> Axes:
     """Measured values per tail against ω_A [rad/s] with expanded-uncertainty error bars."""
-    ax = _axes(ax)
     table = results_table(results)
+    _checked_columns(table, _source(results, source, "results"), quantity, "omega", "results")
+    ax = _axes(ax)
     omega = np.asarray(table.column("omega").to_numpy(zero_copy_only=False), dtype=float)
     values = np.asarray(table.column(quantity).to_numpy(zero_copy_only=False), dtype=float)
     err_name = quantity + "_expanded_uncertainty"
     errors = (np.asarray(table.column(err_name).to_numpy(zero_copy_only=False), dtype=float)
               if err_name in table.column_names else None)
-    tails = np.asarray(table.column("tail").to_pylist(), dtype=object)
+    tails = np.asarray([str(t) for t in table.column("tail").to_pylist()], dtype=object)
+    if not (np.isfinite(omega) & np.isfinite(values)).any():
+        raise BenchDataError(_source(results, source, "results"),
+                             f"has no row with a finite omega and {quantity} to plot")
     grid = np.linspace(0.0, float(np.nanmax(omega)) * 1.05, 100)
     for i, tail in enumerate(sorted({t for t, v in zip(tails, values) if np.isfinite(v)})):
         sel = (tails == tail) & np.isfinite(values)

@@ -11,6 +11,7 @@ a known beam line (eq 5.15), so the pipeline's output can be checked against the
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
@@ -20,8 +21,9 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from flagellum.bench._deps import require
 from flagellum.bench._units import bench_table
-from flagellum.bench.io import STANDARD_GRAVITY, json_dump, write_table
+from flagellum.bench.io import STANDARD_GRAVITY, BenchDataError, json_dump, write_table
 from flagellum.bench.torque import FAULHABER_0816, MotorConstants
 from flagellum.design import TELLUS_100, WATER, Fluid
 from flagellum.errors import InvalidParameterError
@@ -180,6 +182,10 @@ class SynthConfig:
     file_format: str = "csv"
 
     def __post_init__(self) -> None:
+        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) \
+                or self.seed < 0:
+            raise InvalidParameterError(
+                f"invalid parameter `seed` = {self.seed!r}: expected an integer >= 0")
         for name in ("sample_rate", "beam_frequency", "segment_duration", "plateau_duration",
                      "scale", "gear_ratio"):
             value = getattr(self, name)
@@ -195,10 +201,10 @@ class SynthConfig:
         if not 0 < self.beam_damping < 1:
             raise InvalidParameterError(
                 f"invalid parameter `beam_damping` = {self.beam_damping}: expected 0 < ζ < 1")
-        if self.repeats < 1 or self.beam_cycles < 1:
-            raise InvalidParameterError(
-                f"invalid parameter `repeats`/`beam_cycles` = {self.repeats}/{self.beam_cycles}: "
-                "expected >= 1")
+        for name in ("repeats", "beam_cycles"):
+            if getattr(self, name) < 1:
+                raise InvalidParameterError(
+                    f"invalid parameter `{name}` = {getattr(self, name)}: expected an integer >= 1")
         if self.file_format not in ("csv", "parquet"):
             raise InvalidParameterError(
                 f"invalid parameter `file_format` = {self.file_format!r}: expected csv or parquet")
@@ -211,8 +217,7 @@ def setpoint_rpm(omega: float, config: SynthConfig = SynthConfig()) -> float:
 
 
 def _correlated(rng: np.random.Generator, n: int, config: SynthConfig) -> FloatArray:
-    from scipy.signal import lfilter
-
+    lfilter = require("scipy.signal", "the synthetic bench's correlated noise").lfilter
     white = rng.standard_normal(n) * config.load_cell_noise
     if config.correlated_noise == 0:
         return white
@@ -342,6 +347,33 @@ class SynthTruth:
         return self.to_arrow().to_pandas()
 
 
+SYNTH_FORMAT = "flagellum.bench.synth/1"
+"""Value of the ``format`` key of the ``truth.json`` that :func:`synthesize` writes."""
+
+
+def _is_synthetic_directory(out: Path) -> bool:
+    """Whether ``out`` holds a ``truth.json`` that :func:`synthesize` wrote."""
+    try:
+        data = json.loads((out / "truth.json").read_text())
+    except (OSError, UnicodeDecodeError, ValueError):
+        return False
+    if not isinstance(data, dict):
+        return False
+    legacy = {"beam_slope", "beam_intercept", "config", "runs"} <= set(data)
+    return data.get("format") == SYNTH_FORMAT or ("format" not in data and legacy)
+
+
+def _check_output(out: Path) -> None:
+    if out.exists() and not out.is_dir():
+        raise BenchDataError(out, "exists and is not a directory: give a directory for the "
+                             "synthetic records")
+    if out.is_dir() and any(out.iterdir()) and not _is_synthetic_directory(out):
+        raise BenchDataError(
+            out, "is not empty and holds no synthetic bench (no truth.json written by "
+            "`flagellum bench synth`): its files could be overwritten, so choose a new or empty "
+            "directory")
+
+
 def _write_record(path: Path, columns: dict[str, FloatArray], config: SynthConfig) -> None:
     write_table(bench_table(columns), path)
 
@@ -353,7 +385,8 @@ def synthesize(output: str | Path, config: SynthConfig = SynthConfig(),
     Parameters
     ----------
     output : str or Path
-        Directory to create (files inside are overwritten).
+        Directory to create: new, empty, or one this function wrote before (its files are
+        overwritten).
     config : SynthConfig
         Generator parameters.
     kinds : tuple of str
@@ -363,8 +396,14 @@ def synthesize(output: str | Path, config: SynthConfig = SynthConfig(),
     -------
     SynthTruth
         The true values.
+
+    Raises
+    ------
+    BenchDataError
+        When ``output`` is a file, or a non-empty directory that is not a synthetic bench.
     """
     out = Path(output)
+    _check_output(out)
     out.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(config.seed)
     ext = config.file_format
@@ -426,6 +465,7 @@ def synthesize(output: str | Path, config: SynthConfig = SynthConfig(),
     (out / "manifest.csv").write_text("\n".join(lines) + "\n")
     result = SynthTruth(config, config.beam_slope, config.beam_intercept, truth)
     cfg = asdict(config)
-    json_dump({"beam_slope": config.beam_slope, "beam_intercept": config.beam_intercept,
-               "config": cfg, "runs": truth}, out / "truth.json")
+    json_dump({"format": SYNTH_FORMAT, "beam_slope": config.beam_slope,
+               "beam_intercept": config.beam_intercept, "config": cfg, "runs": truth},
+              out / "truth.json")
     return result

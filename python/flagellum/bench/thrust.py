@@ -111,6 +111,16 @@ def _check_window(window: int) -> int:
     return int(window)
 
 
+def _check_significance(min_significance: float) -> float:
+    value = float(min_significance)
+    if not (math.isfinite(value) and value > 0):
+        raise InvalidParameterError(
+            f"invalid parameter `min_significance` = {min_significance}: expected a finite "
+            "threshold > 0, in standard errors of the motor-on step (default 7; a step below it "
+            "is no detection)")
+    return value
+
+
 def _segments(time: FloatArray, idx: tuple[int, int, int, int], sig: float,
               detected: bool, path: str, window: int) -> ThrustSegments:
     a, b, c, d = idx
@@ -148,6 +158,7 @@ def detect_thrust_segments(
         or a steady segment is too short.
     """
     window = _check_window(window)
+    min_significance = _check_significance(min_significance)
     t = np.asarray(time, dtype=np.float64)
     x = np.asarray(force, dtype=np.float64)
     block = max(1, window // 5)
@@ -309,7 +320,7 @@ def analyze_thrust_record(
         the uncertainty); ``interpolated``: the off level interpolated linearly to the centre of
         the on segment, which removes a linear drift.
     min_significance : float
-        Detection threshold for the motor-on step.
+        Detection threshold for the motor-on step, in standard errors of the step (finite, > 0).
     scale, fluid_b, fluid_a, gear_ratio
         Similitude and gearbox (defaults: the thesis bench).
     beam_source : str
@@ -324,6 +335,7 @@ def analyze_thrust_record(
     if baseline not in ("mean", "interpolated"):
         raise InvalidParameterError(
             f"invalid parameter `baseline` = {baseline!r}: expected 'mean' or 'interpolated'")
+    min_significance = _check_significance(min_significance)
     if beam.bench and bench and beam.bench != bench:
         raise BenchDataError(
             beam_source, f"beam line calibrated on bench {beam.bench!r}, but {record.path} was "
@@ -479,6 +491,10 @@ def thrust_runs(
         Unreadable beam file, no thrust rows, or no usable run at all.
     """
     window = _check_window(window)
+    min_significance = _check_significance(min_significance)
+    if baseline not in ("mean", "interpolated"):
+        raise InvalidParameterError(
+            f"invalid parameter `baseline` = {baseline!r}: expected 'mean' or 'interpolated'")
     if isinstance(beam, BeamCharacterization):
         line, source = beam, "beam"
     else:

@@ -377,7 +377,10 @@ def analyze_torque(
     sim = similitude(scale, fluid_b, fluid_a)
     base = [r for r in readings if r[1] == baseline_tail]
     if not base:
-        raise BenchDataError(source, f"no no-tail (baseline) runs with tail = {baseline_tail!r}")
+        tails = sorted({r[1] for r in readings})
+        raise BenchDataError(
+            source, f"no no-tail (baseline) runs with tail = {baseline_tail!r}; the torque runs' "
+            f"tails are {tails}: set `baseline_tail` (--baseline-tail) to the no-tail one")
     fit = fit_baseline(np.array([r[4] for r in base]),
                        motor.net_torque(np.array([r[5] for r in base])), source)
     k = coverage_factor(fit.dof)
