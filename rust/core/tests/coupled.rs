@@ -197,8 +197,9 @@ fn cached_resistance_matches_recomputing_every_evaluation() {
     let start = Instant::now();
     let exact = simulate(&model).unwrap();
     let t_exact = start.elapsed().as_secs_f64();
-    assert_eq!(cached.status, Status::Ok, "{}", cached.message);
-    assert_eq!(exact.status, Status::Ok, "{}", exact.message);
+    // shorter than a revolution: the run completes, and its summary says it is not a steady one
+    assert_eq!(cached.status, Status::NotSteady, "{}", cached.message);
+    assert_eq!(exact.status, Status::NotSteady, "{}", exact.message);
     println!(
         "0.3 rev thesis-flex from the design ω = 2π: tolerance 1e-3: {} resistances, {} rhs, {t_cached:.2} s; tolerance 0: {} \
          resistances, {} rhs, {t_exact:.2} s",
@@ -332,7 +333,9 @@ fn walls_with_stokeslets() {
         m.walls = walls;
         m.container = container;
         let s = simulate(&m).unwrap();
-        assert_eq!(s.status, flagellum_core::Status::Ok, "{}", s.message);
+        // a rigid tail is steady at once in free space and in the coaxial tube, not beside a wall
+        let expected = if m.walls.is_empty() { flagellum_core::Status::Ok } else { flagellum_core::Status::NotSteady };
+        assert_eq!(s.status, expected, "{}", s.message);
         s.summary.propulsive_force
     };
     let free = thrust(vec![], None);

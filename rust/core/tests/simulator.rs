@@ -6,7 +6,10 @@ use flagellum_core::design::{Fluid, Helix};
 use flagellum_core::model::{Application, Dof, DragLaw, HandednessSpec, WallKind, WallSpec};
 use flagellum_core::*;
 use std::f64::consts::PI;
+use flagellum_core::points::{output_columns, run_point_overrides};
+use serde_json::Value;
 use std::sync::atomic::{AtomicBool, AtomicUsize};
+use std::sync::Arc;
 
 fn rel(a: f64, b: f64) -> f64 {
     (a - b) / b
@@ -117,7 +120,9 @@ const TABLE_A2: [f64; 8] = [14.44, 22.75, 25.15, 27.04, 28.59, 26.30, 24.81, 26.
 fn thesis_flex_0dof_forms_the_helix_near_table_a2() {
     let model = preset("thesis-flex").unwrap();
     let s = simulate(&model).unwrap();
-    assert_eq!(s.status, Status::Ok, "{}", s.message);
+    // the run completes; 10 revolutions do not settle the weakly damped mode to 1e-3 rad, which
+    // the status says (not_steady) — the angles are within a few tenths of a degree of steady
+    assert!(matches!(s.status, Status::Ok | Status::NotSteady), "{:?}: {}", s.status, s.message);
     let angles = degrees(&s.summary.joint_angles);
     let dev: Vec<f64> = angles.iter().zip(TABLE_A2).map(|(a, t)| rel(*a, t)).collect();
     let max_dev = dev.iter().fold(0.0f64, |m, d| m.max(d.abs()));
@@ -192,7 +197,7 @@ fn thesis_flex_2dof_and_6dof_report() {
     let mut model = preset("thesis-flex").unwrap();
     model.dof = Dof::Axial;
     let s = simulate(&model).unwrap();
-    assert_eq!(s.status, Status::Ok, "{}", s.message);
+    assert!(matches!(s.status, Status::Ok | Status::NotSteady), "{:?}: {}", s.status, s.message);
     let u = s.summary.swimming_speed;
     let w = s.summary.body_rotation_rate;
     println!("2 DOF ω=2π angles [deg] {:?}\n  Table A.3             {table_a3:?}", degrees(&s.summary.joint_angles));
@@ -203,7 +208,7 @@ fn thesis_flex_2dof_and_6dof_report() {
     );
     println!(
         "  F_R = {:.4e} N (ADAMS 7.615e-10), M_R = {:.4e} N·m (ADAMS 1.311e-11), η = {:.3e}, steady {:?}",
-        s.summary.body_drag_force, s.summary.body_drag_torque, s.summary.efficiency, s.summary.revolutions_to_steady
+        s.summary.body_drag_force, s.summary.body_drag_torque, s.summary.efficiency.unwrap_or(f64::NAN), s.summary.revolutions_to_steady
     );
     assert!(rel(u, 4.05e-5 * 2.0 - 2.71e-7).abs() < 0.15);
     assert!(rel(w, 2.09 * 2.0 - 0.011).abs() < 0.15);
@@ -285,7 +290,7 @@ fn far_walls_equal_free_space() {
         WallSpec { point: [0.0, 0.0, 1e3], normal: [0.0, 0.0, -1.0], kind: WallKind::Bottom },
     ];
     let walled = simulate(&model).unwrap();
-    assert_eq!(walled.status, Status::Ok);
+    assert_eq!(walled.status, free.status, "{}", walled.message);
     let (df, dm) = (
         rel(walled.summary.propulsive_force, free.summary.propulsive_force),
         rel(walled.summary.motor_torque, free.summary.motor_torque),
@@ -306,47 +311,85 @@ fn far_walls_equal_free_space() {
     assert!(rel(near.summary.propulsive_force, free.summary.propulsive_force).abs() > 1e-3);
 }
 
-fn strip_wall_time(mut s: Simulation) -> Simulation {
-    s.summary.wall_time = 0.0;
-    s
+/// Rows of `overrides` (JSON objects) of `base` in `mode`, parsed, without their wall time.
+fn rows(mode: &str, base: &Model, overrides: &[&str], threads: usize, cancel: &Arc<AtomicBool>) -> Vec<Value> {
+    let progress = AtomicUsize::new(0);
+    let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    let out = run_point_overrides(mode, &base.to_json(), &overrides, threads, cancel, &progress).unwrap();
+    assert_eq!(progress.load(std::sync::atomic::Ordering::Relaxed), overrides.len());
+    out.iter()
+        .map(|r| {
+            let mut v: Value = serde_json::from_str(r).unwrap();
+            v.as_object_mut().unwrap().remove("wall_time");
+            v
+        })
+        .collect()
 }
 
 #[test]
 fn one_thread_and_two_threads_are_bitwise_identical() {
-    let mut models = vec![preset("thesis-flex").unwrap(), preset("thesis-rigid").unwrap()];
-    models[0].solver.revolutions = 2.0;
-    let mut m2 = models[0].clone();
-    m2.dof = Dof::Axial;
-    models.push(m2);
-    let mut m3 = models[0].clone();
-    m3.dof = Dof::Free;
-    models.push(m3);
-    let cancel = AtomicBool::new(false);
-    let progress = AtomicUsize::new(0);
-    let one: Vec<Simulation> =
-        simulate_batch(&models, 1, &cancel, &progress).into_iter().map(|r| strip_wall_time(r.unwrap())).collect();
-    let two: Vec<Simulation> =
-        simulate_batch(&models, 2, &cancel, &progress).into_iter().map(|r| strip_wall_time(r.unwrap())).collect();
-    assert_eq!(progress.load(std::sync::atomic::Ordering::Relaxed), 2 * models.len());
-    for (a, b) in one.iter().zip(&two) {
-        // PartialEq on f64 vectors: bitwise equal values (no NaN is produced).
-        assert_eq!(a, b);
-    }
+    let mut base = preset("thesis-flex").unwrap();
+    base.solver.revolutions = 2.0;
+    let points = [r#"{}"#, r#"{"dof": 2}"#, r#"{"dof": 6}"#, r#"{"tail.joint": "locked"}"#];
+    let cancel = Arc::new(AtomicBool::new(false));
+    let one = rows("simulate", &base, &points, 1, &cancel);
+    let two = rows("simulate", &base, &points, 2, &cancel);
+    // serde_json round-trips floats exactly (float_roundtrip): equal rows are bitwise equal
+    assert_eq!(one, two);
     // The batch equals the serial call.
-    assert_eq!(strip_wall_time(simulate(&models[0]).unwrap()), one[0]);
+    let serial = simulate(&base).unwrap();
+    assert_eq!(one[0]["propulsive_force"].as_f64().unwrap(), serial.summary.propulsive_force);
+    assert_eq!(one[0]["status"], "not_steady", "2 revolutions do not settle: {}", one[0]["message"]);
+}
+
+#[test]
+fn rows_have_exactly_the_schema_columns() {
+    let base = preset("thesis-flex").unwrap();
+    let cancel = Arc::new(AtomicBool::new(false));
+    for (mode, dofs) in flagellum_core::points::MODES {
+        for &dof in *dofs {
+            let point = format!(r#"{{"dof": {dof}, "solver.revolutions": 1.0}}"#);
+            let row = rows(mode, &base, &[&point], 1, &cancel).remove(0);
+            let mut keys: Vec<&str> = row.as_object().unwrap().keys().map(String::as_str).collect();
+            keys.sort_unstable();
+            let mut expected: Vec<&str> =
+                output_columns(mode, dof).unwrap().iter().map(|c| c.name).chain(["status", "message", "within_validity"]).collect();
+            expected.sort_unstable();
+            assert_eq!(keys, expected, "{mode} at {dof} DOF: {}", row["message"]);
+        }
+    }
 }
 
 #[test]
 fn batch_cancel_and_invalid_runs_are_per_run() {
-    let mut bad = preset("thesis-rigid").unwrap();
-    bad.fluid.viscosity = -1.0;
-    let models = vec![preset("thesis-rigid").unwrap(), bad];
-    let progress = AtomicUsize::new(0);
-    let out = simulate_batch(&models, 2, &AtomicBool::new(false), &progress);
-    assert!(out[0].is_ok());
-    assert!(matches!(out[1], Err(CoreError::InvalidParameter { .. })));
-    let out = simulate_batch(&models, 2, &AtomicBool::new(true), &progress);
-    assert!(out.iter().all(|r| matches!(r, Err(CoreError::Solver(m)) if m == "cancelled")));
+    let base = preset("thesis-rigid").unwrap();
+    let points = [r#"{}"#, r#"{"fluid.viscosity": -1.0}"#];
+    let out = rows("simulate", &base, &points, 2, &Arc::new(AtomicBool::new(false)));
+    assert_eq!(out[0]["status"], "ok");
+    assert_eq!(out[1]["status"], "invalid");
+    assert!(out[1]["message"].as_str().unwrap().contains("fluid.viscosity"));
+    let out = rows("simulate", &base, &points, 2, &Arc::new(AtomicBool::new(true)));
+    assert!(out.iter().all(|r| r["status"] == "cancelled"), "{out:?}");
+}
+
+#[test]
+fn a_running_point_stops_at_its_next_check_when_cancelled() {
+    // a long transient (about a minute) stops within a fraction of a second of the flag
+    let mut base = preset("thesis-flex").unwrap();
+    base.solver.revolutions = 50_000.0;
+    base.solver.max_steps = 100_000_000;
+    let cancel = Arc::new(AtomicBool::new(false));
+    let flag = cancel.clone();
+    let setter = std::thread::spawn(move || {
+        std::thread::sleep(std::time::Duration::from_millis(200));
+        flag.store(true, std::sync::atomic::Ordering::Relaxed);
+    });
+    let clock = std::time::Instant::now();
+    let out = rows("simulate", &base, &[r#"{}"#], 1, &cancel);
+    setter.join().unwrap();
+    let elapsed = clock.elapsed().as_secs_f64();
+    assert_eq!(out[0]["status"], "cancelled", "{}", out[0]["message"]);
+    assert!(elapsed < 5.0, "stopped after {elapsed} s");
 }
 
 #[test]
@@ -498,7 +541,7 @@ fn bench_presets_run() {
             degrees(&s.summary.joint_angles),
             s.stats
         );
-        assert_eq!(s.status, Status::Ok, "{name}: {}", s.message);
+        assert!(matches!(s.status, Status::Ok | Status::NotSteady), "{name}: {:?} {}", s.status, s.message);
         assert!(s.summary.propulsive_force > 0.0, "{name}");
     }
 }
@@ -526,7 +569,8 @@ fn rodas4_and_ros34pw2_agree_on_the_flexible_tail() {
         rodas.solver.method = IntegratorMethod::Rodas4;
         rodas.solver.rtol = Some(1e-5);
         let (a, b) = (simulate(&ros).unwrap(), simulate(&rodas).unwrap());
-        assert_eq!((a.status, b.status), (Status::Ok, Status::Ok), "{} {}", a.message, b.message);
+        assert_eq!(a.status, b.status, "{} {}", a.message, b.message);
+        assert!(matches!(a.status, Status::Ok | Status::NotSteady), "{:?}: {}", a.status, a.message);
         println!("{dof:?}: ros34pw2 {:?}\n        rodas4   {:?}", a.stats, b.stats);
         // Mid-transient (4 revolutions, 0 DOF) the thrust of each is within ~6e-5 of the converged
         // answer (rtol 1e-10: ros34pw2 −6.2e-5, rodas4 +4.2e-5), so they agree to 2.5e-4.
