@@ -16,10 +16,14 @@ from __future__ import annotations
 
 import json
 import math
+import numbers
 import sys
 from collections.abc import Iterator, Mapping
+from os import PathLike
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from flagellum import _core
 from flagellum.errors import InvalidParameterError
@@ -39,14 +43,101 @@ def preset_names() -> list[str]:
 
 _PRESETS: dict[str, Model] = {}
 
+_MAX_BASE_DEPTH = 32
+"""Longest chain of model files built on one another through ``base``."""
+
+# optional tables that an empty table switches off (TOML has no null)
+_EMPTY_MEANS_NONE = ("container",)
+# vectors whose all-zero value means none
+_ZERO_MEANS_NONE = ("gravity",)
+
 
 def _walk(data: Mapping[str, Any], prefix: str = "") -> Iterator[tuple[str, Any]]:
+    """Leaves of a nested mapping as (dotted path, value). An empty table changes nothing, except
+    where it means none (``container = {}``)."""
     for key, value in data.items():
         path = f"{prefix}{key}"
-        if isinstance(value, Mapping):
+        if isinstance(value, Mapping) and (value or path not in _EMPTY_MEANS_NONE):
             yield from _walk(value, path + ".")
         else:
             yield path, value
+
+
+def _show(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def plain(value: Any, path: str = "model") -> Any:
+    """``value`` as plain JSON data: numpy scalars, 0-d arrays, arrays and tuples become Python
+    numbers and lists; a NaN, an infinity or a value of another type is refused by its path."""
+    if value is None or isinstance(value, str):
+        return value
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (numbers.Integral, np.integer)):
+        return int(value)
+    if isinstance(value, (numbers.Real, np.floating)):
+        v = float(value)
+        if not math.isfinite(v):
+            raise InvalidParameterError(f"invalid parameter `{path}` = {v}: expected a finite number")
+        return v
+    if isinstance(value, np.ndarray):
+        if value.ndim == 0:
+            return plain(value.item(), path)
+        return [plain(v, f"{path}[{i}]") for i, v in enumerate(value.tolist())]
+    if isinstance(value, Mapping):
+        out: dict[str, Any] = {}
+        for key, v in value.items():
+            if not isinstance(key, str):
+                raise InvalidParameterError(
+                    f"invalid parameter `{path}`: key {_show(key)} is not a string; fields are named by strings")
+            out[key] = plain(v, key if path == "model" else f"{path}.{key}")
+        return out
+    if isinstance(value, (list, tuple)):
+        return [plain(v, f"{path}[{i}]") for i, v in enumerate(value)]
+    raise InvalidParameterError(
+        f"invalid parameter `{path}` = {_show(value)} (a {type(value).__name__}): expected a number, a "
+        "string, a boolean, a list or a table")
+
+
+def _none_conventions(data: dict[str, Any]) -> None:
+    """Apply the ways a TOML file says "none" (it has no null): ``gravity = [0, 0, 0]`` and
+    ``container = {}``; ``walls = []`` is the core's own empty list."""
+    for key in _ZERO_MEANS_NONE:
+        value = data.get(key)
+        if isinstance(value, list) and value and all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) and v == 0 for v in value):
+            data[key] = None
+    for key in _EMPTY_MEANS_NONE:
+        if data.get(key) == {}:
+            data[key] = None
+
+
+def _read_toml(p: Path, named_by: Path | None = None) -> dict[str, Any]:
+    where = (f"invalid parameter `model` = {str(p)!r}" if named_by is None
+             else f"invalid parameter `base` = {str(p)!r} (named in {str(named_by)!r})")
+    try:
+        raw = p.read_bytes()
+    except FileNotFoundError:
+        raise InvalidParameterError(
+            f"{where}: no such file; expected an existing TOML file or a preset name ({', '.join(preset_names())})"
+        ) from None
+    except IsADirectoryError:
+        raise InvalidParameterError(f"{where}: a directory, expected a TOML model file") from None
+    except OSError as err:
+        raise InvalidParameterError(f"{where}: cannot read it ({err.strerror or err})") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as err:
+        line = raw[: err.start].count(b"\n") + 1
+        raise InvalidParameterError(
+            f"{where}: not UTF-8 text (byte 0x{raw[err.start]:02x} on line {line}); TOML files are UTF-8, "
+            "save it in that encoding") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise InvalidParameterError(f"{where}: not valid TOML ({err})") from None
 
 
 class Model:
@@ -59,17 +150,13 @@ class Model:
     __slots__ = ("_cached", "_json")
 
     def __init__(self, data: Mapping[str, Any]) -> None:
-        try:
-            text = json.dumps(data, sort_keys=True, allow_nan=False)
-        except ValueError:
-            # a NaN or an infinity somewhere: name it
-            for path, value in _walk(data):
-                values = value if isinstance(value, list) else [value]
-                for v in values:
-                    if isinstance(v, float) and not math.isfinite(v):
-                        raise InvalidParameterError(
-                            f"invalid parameter `{path}` = {v}: expected a finite number") from None
-            raise
+        if not isinstance(data, Mapping):
+            raise InvalidParameterError(
+                f"invalid parameter `model` = {_show(data)} (a {type(data).__name__}): expected a table of "
+                "model fields (a dict), a preset name or a TOML path")
+        clean = plain(data)
+        _none_conventions(clean)
+        text = json.dumps(clean, sort_keys=True, allow_nan=False)
         # the core parses and validates; it returns the normalised model with defaults filled in
         self._json: str = _core.normalise_model(text)
         self._cached: dict[str, Any] | None = None
@@ -95,36 +182,67 @@ class Model:
     def from_dict(cls, data: Mapping[str, Any]) -> Model:
         """From a nested mapping. With a ``base`` key (a preset name or a TOML path) the other
         keys override that base by path."""
+        return cls._from_dict(data, None, ())
+
+    @classmethod
+    def _from_dict(cls, data: Mapping[str, Any], folder: Path | None, chain: tuple[Path, ...]) -> Model:
+        if not isinstance(data, Mapping):
+            return cls(data)  # refused with the type named
         data = dict(data)
         base = data.pop("base", None)
         if base is None:
             return cls(data)
-        root = cls.load(str(base))
+        if not isinstance(base, (str, PathLike)):
+            raise InvalidParameterError(
+                f"invalid parameter `base` = {_show(base)}: expected a preset name ({', '.join(preset_names())}) "
+                "or the path of a TOML model file")
+        root = cls._load(base, folder, chain)
         return root.replace(dict(_walk(data)))
 
     @classmethod
     def from_toml(cls, path: str | Path) -> Model:
         """From a TOML file: either a whole model, or ``base = "thesis-flex"`` plus overrides
-        (tables or dotted keys)."""
-        p = Path(path)
-        try:
-            data = tomllib.loads(p.read_text())
-        except FileNotFoundError:
-            raise InvalidParameterError(f"invalid parameter `model` = {str(p)!r}: expected an existing TOML file or a preset name ({', '.join(preset_names())})") from None
-        except tomllib.TOMLDecodeError as err:
-            raise InvalidParameterError(f"invalid parameter `model` = {str(p)!r}: not valid TOML ({err})") from None
-        return cls.from_dict(data)
+        (tables or dotted keys). A relative ``base`` path is taken from the file's folder."""
+        return cls._from_toml(Path(path), ())
+
+    @classmethod
+    def _from_toml(cls, p: Path, chain: tuple[Path, ...]) -> Model:
+        key = p.resolve()
+        if key in chain:
+            cycle = " -> ".join(str(c) for c in (*chain[chain.index(key):], key))
+            raise InvalidParameterError(
+                f"invalid parameter `base` in {str(p)!r}: the model files are built on one another in a circle "
+                f"({cycle}); one of them must start from a preset or a complete model")
+        if len(chain) >= _MAX_BASE_DEPTH:
+            raise InvalidParameterError(
+                f"invalid parameter `base` in {str(p)!r}: more than {_MAX_BASE_DEPTH} model files built on one "
+                "another; start one of them from a preset or a complete model")
+        data = _read_toml(p, chain[-1] if chain else None)
+        return cls._from_dict(data, p.parent, (*chain, key))
 
     @classmethod
     def load(cls, name_or_path: str | Path) -> Model:
         """A preset name or the path of a TOML model file."""
+        return cls._load(name_or_path, None, ())
+
+    @classmethod
+    def _load(cls, name_or_path: str | PathLike[str], folder: Path | None, chain: tuple[Path, ...]) -> Model:
+        if not isinstance(name_or_path, (str, PathLike)):
+            raise InvalidParameterError(
+                f"invalid parameter `model` = {_show(name_or_path)} (a {type(name_or_path).__name__}): expected "
+                f"a preset name ({', '.join(preset_names())}), a TOML path, a dict or a Model")
         text = str(name_or_path)
         if text in preset_names():
             return cls.preset(text)
-        if text.endswith(".toml") or Path(text).exists():
-            return cls.from_toml(text)
+        p = Path(text)
+        if folder is not None and not p.is_absolute():
+            p = folder / p  # a base named in a file: from the file's folder
+        if text.endswith(".toml") or p.exists():
+            return cls._from_toml(p, chain)
+        where = f" (named by `base` in {str(chain[-1])!r})" if chain else ""
         raise InvalidParameterError(
-            f"invalid parameter `model` = {text!r}: expected a preset name ({', '.join(preset_names())}) or a TOML file"
+            f"invalid parameter `model` = {text!r}{where}: expected a preset name ({', '.join(preset_names())}) "
+            "or a TOML file"
         )
 
     # access ---------------------------------------------------------------------------------
@@ -151,11 +269,25 @@ class Model:
         """A copy with fields replaced by dotted path, e.g. ``{"drive.omega": 6.28}``.
 
         Keyword arguments replace top-level fields (``dof=2``). Unknown paths are refused with
-        the list of valid ones nearby; the result is validated by the core.
+        the list of valid ones nearby; the result is validated by the core. Setting the ``kind``
+        of a tagged table (``body.kind``, ``tail.stiffness.kind``, ``...section.kind``) to a
+        different kind starts that table afresh, so the old kind's fields do not linger.
         """
+        if changes is not None and not isinstance(changes, Mapping):
+            raise InvalidParameterError(
+                f"invalid parameter `changes` = {_show(changes)}: expected a dict of dotted paths and values")
+        merged = {**(changes or {}), **kwargs}
+        for path in merged:
+            if not isinstance(path, str) or not path or any(not part for part in path.split(".")):
+                raise InvalidParameterError(
+                    f"invalid parameter {_show(path)}: expected a dotted path of field names, e.g. \"drive.omega\"")
         data = json.loads(self._json)
-        for path, value in {**(changes or {}), **kwargs}.items():
-            _set_path(data, path, value)
+        # a new kind first (shallowest first), so the other changes land in the new table
+        kinds = sorted((p for p in merged if p.endswith(".kind")), key=lambda p: p.count("."))
+        for path in kinds:
+            _switch_kind(data, path, plain(merged[path], path))
+        for path, value in merged.items():
+            _set_path(data, path, plain(value, path))
         return Model(data)
 
     def to_dict(self) -> dict[str, Any]:
@@ -180,18 +312,32 @@ class Model:
         )
 
 
-# fields whose value is a tagged table: replacing a sub-field keeps the tag
+def _switch_kind(data: dict[str, Any], path: str, kind: Any) -> None:
+    """Setting ``X.kind`` of a tagged table to another kind replaces ``X`` by ``{"kind": kind}``."""
+    parts = path.split(".")
+    node: Any = data
+    for part in parts[:-2]:
+        if not isinstance(node, dict) or not isinstance(node.get(part), dict):
+            return  # _set_path builds the way and names any problem
+        node = node[part]
+    table = node.get(parts[-2]) if isinstance(node, dict) else None
+    if isinstance(table, dict) and "kind" in table and table["kind"] != kind:
+        node[parts[-2]] = {"kind": kind}
+
+
 def _set_path(data: dict[str, Any], path: str, value: Any) -> None:
     parts = path.split(".")
     node: Any = data
     for i, part in enumerate(parts[:-1]):
         if not isinstance(node, dict):
             raise InvalidParameterError(f"invalid parameter `{path}`: `{'.'.join(parts[:i])}` is not a table")
-        if part not in node or node[part] is None:
-            if part not in node and i == 0 and part not in data:
-                raise InvalidParameterError(
-                    f"invalid parameter `{path}`: unknown field `{part}`; top-level fields: {', '.join(sorted(data))}"
-                )
+        if part not in node and i == 0:
+            raise InvalidParameterError(
+                f"invalid parameter `{path}`: unknown field `{part}`; top-level fields: {', '.join(sorted(data))}"
+            )
+        if node.get(part) is None or isinstance(node[part], str):
+            # an absent optional table, or a named variant (``tail.start = "straight"``) replaced
+            # by a table of fields (``tail.start.angles``)
             node[part] = {}
         node = node[part]
     if not isinstance(node, dict):
