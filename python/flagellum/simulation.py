@@ -9,9 +9,15 @@ revolution. Runs that fail (step-size underflow, non-finite state, wall contact)
 from __future__ import annotations
 
 import json
+import os
+import secrets
+import stat
 import warnings
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass, field
+from os import PathLike
+from pathlib import Path
+from types import TracebackType
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -19,16 +25,167 @@ import numpy.typing as npt
 
 from flagellum import _core
 from flagellum._tables import arrow_table
-from flagellum.errors import ValidityWarning
-from flagellum.model import Model
+from flagellum.errors import InternalError, InvalidParameterError, ValidityWarning
+from flagellum.model import Model, preset_names
 
 if TYPE_CHECKING:
     import pandas as pd
     import pyarrow as pa
 
-__all__ = ["Summary", "Simulation", "simulate", "resolve_model"]
+__all__ = ["OutputFile", "WriteError", "Summary", "Simulation", "simulate", "resolve_model"]
 
 FloatArray = npt.NDArray[np.float64]
+
+
+def fields_from_core(cls: type, data: Mapping[str, Any], what: str) -> dict[str, Any]:
+    """The keyword arguments of dataclass ``cls`` from a result of the core.
+
+    A key the core sends without a field here goes to ``extra`` (never silently dropped; the
+    tests require ``extra`` to stay empty, so a new core output gets its field); a field the core
+    did not send is a mismatch between the core and this package (:class:`InternalError`), not a
+    default that would pass for a result.
+    """
+    names = [n for n in cls.__dataclass_fields__ if n != "extra"]  # type: ignore[attr-defined]
+    missing = [n for n in names if n not in data]
+    if missing:
+        raise InternalError(
+            f"the core's {what} lacks {', '.join(missing)}: the installed extension flagellum._core does not "
+            "match this flagellum package; reinstall both from one build")
+    kwargs = {n: data[n] for n in names if n in data}
+    kwargs["extra"] = {k: v for k, v in data.items() if k not in kwargs}
+    return kwargs
+
+
+class WriteError(OSError):
+    """Writing a result failed (a full disk, a lost device): ``filename`` is the destination,
+    ``strerror`` the reason. A regular file destination is left as it was."""
+
+    def __str__(self) -> str:
+        return f"cannot write {self.filename!r}: {self.strerror}"
+
+
+class OutputFile:
+    """A file destination checked before a computation and written after it.
+
+    The check refuses a directory, a missing or non-folder parent and an unwritable folder or
+    file (:class:`InvalidParameterError` naming ``name``), so that a long computation does not
+    end in a failed write. A regular file is written to a new file beside it and renamed over it
+    only once complete, so a failed write (a full disk) leaves the old file as it was and no
+    partial file; an existing device or pipe (``/dev/null``) is written directly and never
+    removed. A failed write raises :class:`WriteError` (an :class:`OSError`) naming the
+    destination.
+
+    >>> with OutputFile("run.parquet") as out:          # doctest: +SKIP
+    ...     result = compute()
+    ...     out.write(lambda f: result.save(f), binary_file=True)
+    """
+
+    def __init__(self, path: str | PathLike[str], name: str = "path") -> None:
+        if not isinstance(path, (str, PathLike)) or not str(path):
+            raise InvalidParameterError(f"invalid parameter `{name}` = {path!r}: expected a file path")
+        self.path = Path(path)
+        self.name = name
+        self._temp: Path | None = None
+        self._done = False
+        where = f"invalid parameter `{name}` = {str(self.path)!r}"
+        real = Path(os.path.realpath(self.path))
+        try:
+            st: os.stat_result | None = real.stat()
+        except FileNotFoundError:
+            st = None
+        except OSError as err:
+            raise InvalidParameterError(f"{where}: cannot reach it ({err.strerror or err})") from None
+        if st is not None and stat.S_ISDIR(st.st_mode):
+            raise InvalidParameterError(f"{where}: a directory; give the path of a file to write")
+        self._device = st is not None and not stat.S_ISREG(st.st_mode)
+        if self._device:
+            if not os.access(real, os.W_OK):
+                raise InvalidParameterError(f"{where}: not writable")
+            self._target = self.path  # written through the name given (a link keeps its suffix)
+            return
+        folder = real.parent
+        if not folder.exists():
+            raise InvalidParameterError(
+                f"{where}: the folder {str(folder)!r} does not exist; create it first or choose another path")
+        if not folder.is_dir():
+            raise InvalidParameterError(f"{where}: {str(folder)!r} is not a folder")
+        if st is not None and not os.access(real, os.W_OK):
+            raise InvalidParameterError(f"{where}: the file exists and is not writable")
+        self._target = real
+        # the probe is the new file itself: it proves the folder writable (access() does not for
+        # root, nor on a read-only file system)
+        temp = folder / f".{real.name}.{secrets.token_hex(4)}{real.suffix}"
+        try:
+            fd = os.open(temp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+        except OSError as err:
+            raise InvalidParameterError(
+                f"{where}: cannot write in the folder {str(folder)!r} ({err.strerror or err})") from None
+        os.close(fd)
+        self._temp = temp
+
+    def write(self, writer: Callable[[Any], None], *, binary_file: bool = False) -> Path:
+        """Call ``writer`` with the place to write (a path string, or with ``binary_file`` an
+        open binary file) and put the result in place; returns the destination path."""
+        if self._done:
+            raise InternalError(f"{self.path} is already written")
+        place = self._target if self._temp is None else self._temp
+        try:
+            if binary_file:
+                with open(place, "wb") as f:
+                    writer(f)
+                    f.flush()
+                    if self._temp is not None:
+                        os.fsync(f.fileno())
+            else:
+                writer(str(place))
+                if self._temp is not None:
+                    with open(place, "rb+") as f:
+                        os.fsync(f.fileno())
+            if self._temp is not None:
+                if self._target.exists():
+                    _copy_mode(self._target, self._temp)
+                os.replace(self._temp, self._target)
+                self._temp = None
+        except OSError as err:
+            self.discard()
+            raise WriteError(err.errno, err.strerror or str(err), str(self.path)) from None
+        except BaseException:
+            self.discard()
+            raise
+        self._done = True
+        return self.path
+
+    def discard(self) -> None:
+        """Remove the unfinished new file (the one this object created); the destination stays."""
+        if self._temp is not None:
+            try:
+                self._temp.unlink()
+            except FileNotFoundError:
+                pass
+            self._temp = None
+
+    def __enter__(self) -> OutputFile:
+        return self
+
+    def __exit__(self, kind: type[BaseException] | None, value: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        self.discard()
+
+
+def _copy_mode(source: Path, dest: Path) -> None:
+    try:
+        os.chmod(dest, stat.S_IMODE(source.stat().st_mode))
+    except OSError:
+        pass
+
+
+def write_parquet(table: Any, path: str | PathLike[str], name: str = "path") -> Path:
+    """Write an Arrow table to a Parquet file through :class:`OutputFile` (pyarrow removes the
+    file it was given when a write fails, which must never be the user's file or a device)."""
+    import pyarrow.parquet as pq
+
+    with OutputFile(path, name) as out:
+        return out.write(lambda f: pq.write_table(table, f), binary_file=True)
 
 
 @dataclass(frozen=True)
@@ -72,10 +229,18 @@ class Summary:
     body_drag_force: float = 0.0
     body_drag_torque: float = 0.0
     travel_direction: list[float] | None = None
+    extra: dict[str, Any] = field(default_factory=dict)
+    """Outputs of the core that this version has no field for (kept, not dropped)."""
+
+    @classmethod
+    def _from_core(cls, data: Mapping[str, Any]) -> Summary:
+        return cls(**fields_from_core(cls, data, "simulation summary"))
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain dict."""
-        return asdict(self)
+        """Plain dict (outputs without a field of their own at the top level too)."""
+        d = asdict(self)
+        d.update(d.pop("extra"))
+        return d
 
 
 @dataclass(frozen=True)
@@ -106,6 +271,8 @@ class Simulation:
     message: str
     model: Model
     warnings: list[str] = field(default_factory=list)
+    extra: dict[str, Any] = field(default_factory=dict)
+    """Outputs of the core that this version has no field for (kept, not dropped)."""
 
     @property
     def ok(self) -> bool:
@@ -144,21 +311,24 @@ class Simulation:
         """The time series as a pandas DataFrame."""
         return self.to_arrow().to_pandas()
 
-    def to_parquet(self, path: str) -> None:
-        """Write the time series (with metadata) to a Parquet file."""
-        import pyarrow.parquet as pq
-
-        pq.write_table(self.to_arrow(), path)
+    def to_parquet(self, path: str | PathLike[str]) -> None:
+        """Write the time series (with metadata) to a Parquet file (whole or not at all: a
+        failed write leaves no partial file; see :class:`OutputFile`)."""
+        write_parquet(self.to_arrow(), path)
 
 
 def resolve_model(model: Model | str | Mapping[str, Any], overrides: Mapping[str, Any] | None = None) -> Model:
     """A :class:`Model` from a model, a preset name / TOML path, or a dict, with overrides by path."""
     if isinstance(model, Model):
         m = model
-    elif isinstance(model, str):
+    elif isinstance(model, (str, PathLike)):
         m = Model.load(model)
-    else:
+    elif isinstance(model, Mapping):
         m = Model.from_dict(model)
+    else:
+        raise InvalidParameterError(
+            f"invalid parameter `model` = {model!r} (a {type(model).__name__}): expected a Model, a preset name "
+            f"({', '.join(preset_names())}), the path of a TOML model file, or a dict of model fields")
     changes = {k: v for k, v in (overrides or {}).items() if v is not None}
     return m.replace(changes) if changes else m
 
@@ -203,14 +373,13 @@ def simulate(
     raw = _core.simulate(m.to_json())
     for w in raw["warnings"]:
         warnings.warn(w, ValidityWarning, stacklevel=2)
-    s = json.loads(raw["summary"])
-    summary = Summary(**{k: s.get(k) for k in Summary.__dataclass_fields__ if k in s})
-    return Simulation(
-        time=raw["time"], motor_angle=raw["motor_angle"], joint_angles=raw["joint_angles"],
-        link_points=raw["link_points"], body_position=raw["body_position"],
-        body_orientation=raw["body_orientation"], propulsive_force=raw["propulsive_force"],
-        lateral_force=raw["lateral_force"], motor_torque=raw["motor_torque"],
-        swimming_speed=raw["swimming_speed"], body_rotation_rate=raw["body_rotation_rate"],
-        summary=summary, stats=json.loads(raw["stats"]), status=raw["status"], message=raw["message"],
-        model=m, warnings=list(raw["warnings"]),
-    )
+    return _simulation_from_core(raw, m)
+
+
+def _simulation_from_core(raw: Mapping[str, Any], m: Model) -> Simulation:
+    data = dict(raw)
+    data["summary"] = Summary._from_core(json.loads(raw["summary"]))
+    data["stats"] = json.loads(raw["stats"])
+    data["warnings"] = list(raw["warnings"])
+    data["model"] = m
+    return Simulation(**fields_from_core(Simulation, data, "simulation"))

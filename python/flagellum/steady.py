@@ -10,22 +10,39 @@ continuation and marks folds, so branches and hysteresis show up as data.
 from __future__ import annotations
 
 import json
+import math
+import numbers
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
+from os import PathLike
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from flagellum import _core
 from flagellum._tables import arrow_table
+from flagellum.errors import InvalidParameterError
 from flagellum.model import Model
-from flagellum.simulation import resolve_model
+from flagellum.simulation import fields_from_core, resolve_model, write_parquet
 
 if TYPE_CHECKING:
     import pandas as pd
     import pyarrow as pa
 
-__all__ = ["SteadyState", "Branch", "steady", "continuation"]
+__all__ = ["CONTINUATION_PARAMETERS", "SteadyState", "Branch", "steady", "continuation"]
+
+def _continuation_parameters() -> tuple[str, ...]:
+    listing = getattr(_core, "continuation_parameters", None)
+    if listing is not None:
+        return tuple(listing())
+    # an extension built before the core listed them: its fixed set
+    return ("drive.omega", "tail.stiffness_scale", "tail.taper", "crank.tilt", "crank.length", "fluid.viscosity",
+            "drag.scale", "tail.filament_radius", "tail.amplitude", "tail.wavelength")
+
+
+CONTINUATION_PARAMETERS: tuple[str, ...] = _continuation_parameters()
+"""The model fields :func:`continuation` can follow a branch in, as the core lists them
+(``flagellum continue --param`` takes its help from here)."""
 
 
 @dataclass(frozen=True)
@@ -74,16 +91,46 @@ class SteadyState:
     warnings: list[str] = field(default_factory=list)
     started_from: str = ""
     """Where Newton started: ``guess``, ``design`` (the design helix) or ``start``."""
+    extra: dict[str, Any] = field(default_factory=dict)
+    """Outputs of the core that this version has no field for (kept, not dropped)."""
 
     @classmethod
     def _from_json(cls, text: str) -> SteadyState:
-        d = json.loads(text)
-        d["eigenvalues"] = [tuple(e) for e in d["eigenvalues"]]
-        return cls(**{k: d[k] for k in cls.__dataclass_fields__ if k in d})
+        return cls._from_core(json.loads(text))
+
+    @classmethod
+    def _from_core(cls, d: Mapping[str, Any]) -> SteadyState:
+        d = dict(d)
+        if isinstance(d.get("eigenvalues"), list):
+            d["eigenvalues"] = [tuple(e) for e in d["eigenvalues"]]
+        return cls(**fields_from_core(cls, d, "steady state"))
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain dict."""
-        return asdict(self)
+        """Plain dict (outputs without a field of their own at the top level too)."""
+        d = asdict(self)
+        d.update(d.pop("extra"))
+        return d
+
+
+def _finite(name: str, value: Any) -> float:
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (numbers.Real, np.floating, np.integer)):
+        if isinstance(value, np.ndarray) and value.ndim == 0:
+            return _finite(name, value.item())
+        raise InvalidParameterError(f"invalid parameter `{name}` = {value!r}: expected a finite number")
+    v = float(value)
+    if not math.isfinite(v):
+        raise InvalidParameterError(f"invalid parameter `{name}` = {v}: expected a finite number")
+    return v
+
+
+def _guess(guess: Any) -> list[float] | None:
+    if guess is None:
+        return None
+    if isinstance(guess, (str, bytes, Mapping)) or not isinstance(guess, (Sequence, np.ndarray)):
+        raise InvalidParameterError(
+            f"invalid parameter `guess` = {guess!r}: expected a list of joint coordinates [rad]")
+    values = np.asarray(guess, dtype=object).ravel() if isinstance(guess, np.ndarray) else list(guess)
+    return [_finite(f"guess[{i}]", g) for i, g in enumerate(values)]
 
 
 def steady(
@@ -117,7 +164,7 @@ def steady(
     changes: dict[str, Any] = {"dof": dof, "drive.omega": omega}
     changes.update({k.replace("__", "."): v for k, v in overrides.items()})
     m = resolve_model(model, changes)
-    text = _core.steady(m.to_json(), None if guess is None else [float(g) for g in guess])
+    text = _core.steady(m.to_json(), _guess(guess))
     return SteadyState._from_json(text)
 
 
@@ -139,6 +186,8 @@ class Branch:
     end: str
     wall_time: float
     model: Model
+    extra: dict[str, Any] = field(default_factory=dict)
+    """Outputs of the core that this version has no field for (kept, not dropped)."""
 
     def __len__(self) -> int:
         return len(self.states)
@@ -163,6 +212,11 @@ class Branch:
         """As a pandas DataFrame."""
         return self.to_arrow().to_pandas()
 
+    def to_parquet(self, path: str | PathLike[str]) -> None:
+        """Write :meth:`to_arrow` to a Parquet file (whole or not at all, as
+        :meth:`flagellum.Simulation.to_parquet`)."""
+        write_parquet(self.to_arrow(), path)
+
 
 def continuation(
     model: Model | str | Mapping[str, Any] = "thesis-flex",
@@ -181,23 +235,57 @@ def continuation(
     Parameters
     ----------
     param : str
-        ``drive.omega``, ``tail.stiffness_scale``, ``tail.taper``, ``crank.tilt``,
-        ``crank.length``, ``fluid.viscosity``, ``drag.scale``, ``tail.filament_radius``,
-        ``tail.amplitude`` or ``tail.wavelength``.
+        One of :data:`CONTINUATION_PARAMETERS` (``drive.omega``, ``tail.stiffness_scale``,
+        ``crank.tilt``, ``fluid.viscosity``, ...).
     start, stop : float
-        Parameter range; the branch starts from the steady state at ``start``.
+        Parameter range (finite, different); the branch starts from the steady state at ``start``.
+    max_points : int
+        Most points on the branch (>= 1).
     max_step : float
-        Largest step in arclength, with the parameter measured in units of |stop − start|.
+        Largest step in arclength (> 0), with the parameter measured in units of |stop − start|.
     """
+    start_value, stop_value = _finite("start", start), _finite("stop", stop)
+    if start_value == stop_value:
+        raise InvalidParameterError(
+            f"invalid parameter `stop` = {stop_value}: expected a value different from start = {start_value}")
+    points = _count("max_points", max_points)
+    step = _finite("max_step", max_step)
+    if step <= 0:
+        raise InvalidParameterError(
+            f"invalid parameter `max_step` = {step}: expected a number > 0 (a fraction of |stop - start|, e.g. 0.02)")
+    if not isinstance(param, str):
+        raise InvalidParameterError(
+            f"invalid parameter `param` = {param!r}: expected one of {', '.join(CONTINUATION_PARAMETERS)}")
     changes: dict[str, Any] = {"dof": dof}
     changes.update({k.replace("__", "."): v for k, v in overrides.items()})
     m = resolve_model(model, changes)
-    text = _core.continue_branch_json(m.to_json(), param, float(start), float(stop), int(max_points),
-                                      float(max_step), None if guess is None else [float(g) for g in guess])
+    text = _core.continue_branch_json(m.to_json(), param, start_value, stop_value, points, step, _guess(guess))
     d = json.loads(text)
-    states = [SteadyState._from_json(json.dumps(p["state"])) for p in d["points"]]
+    states = [SteadyState._from_core(p["state"]) for p in d["points"]]
+    known_top = {"parameter", "points", "folds", "end", "wall_time"}
+    known_point = {"parameter", "state", "fold"}
+    extra: dict[str, Any] = {k: v for k, v in d.items() if k not in known_top}
+    point_extra = sorted({k for p in d["points"] for k in p if k not in known_point})
+    if point_extra:
+        extra["points"] = [{k: p[k] for k in point_extra if k in p} for p in d["points"]]
     return Branch(
         parameter=d["parameter"], values=np.array([p["parameter"] for p in d["points"]]), states=states,
         fold=np.array([p["fold"] for p in d["points"]], dtype=bool), folds=list(d["folds"]), end=d["end"],
-        wall_time=d["wall_time"], model=m,
+        wall_time=d["wall_time"], model=m, extra=extra,
     )
+
+
+def _count(name: str, value: Any) -> int:
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        value = value.item()
+    if isinstance(value, (bool, np.bool_)):
+        raise InvalidParameterError(f"invalid parameter `{name}` = {value!r}: expected an integer >= 1")
+    if isinstance(value, (numbers.Integral, np.integer)):
+        n = int(value)
+    elif isinstance(value, (numbers.Real, np.floating)) and float(value).is_integer():
+        n = int(value)
+    else:
+        raise InvalidParameterError(f"invalid parameter `{name}` = {value!r}: expected an integer >= 1")
+    if n < 1:
+        raise InvalidParameterError(f"invalid parameter `{name}` = {n}: expected an integer >= 1")
+    return n
