@@ -20,7 +20,7 @@ import numpy.typing as npt
 
 from flagellum import _core
 from flagellum._tables import arrow_table
-from flagellum.design import WATER, Fluid, Helix
+from flagellum.design import WATER, Fluid, Helix, _as_int, _instance, as_choice, as_number
 from flagellum.errors import InvalidParameterError, ValidityWarning
 
 if TYPE_CHECKING:
@@ -87,7 +87,12 @@ class RftResult:
 
 
 def _omega_array(omega: float | npt.ArrayLike) -> FloatArray:
-    arr = np.atleast_1d(np.asarray(omega, dtype=np.float64))
+    try:
+        arr = np.atleast_1d(np.asarray(omega, dtype=np.float64))
+    except (TypeError, ValueError):
+        raise InvalidParameterError(
+            f"invalid parameter `omega` = {omega!r}: expected a number or a 1-D array of numbers [rad/s]"
+        ) from None
     if arr.ndim != 1:
         raise InvalidParameterError(
             f"invalid parameter `omega` with shape {arr.shape}: expected a scalar or a 1-D array"
@@ -168,10 +173,19 @@ def rft(
         When |ω| exceeds the low-Re limit (eq 4.47).
     """
     w = _omega_array(omega)
+    helix, fluid = _instance("helix", helix, Helix), _instance("fluid", fluid, Fluid)
+    dof = _as_int("dof", dof, 0, "0 or 2")
+    body_radius, waves = as_number("body_radius", body_radius), as_number("waves", waves)
+    gamma = None if gamma is None else as_number("gamma", gamma)
+    tangential_drag = None if tangential_drag is None else as_number("tangential_drag", tangential_drag)
+    normal_drag = None if normal_drag is None else as_number("normal_drag", normal_drag)
+    coefficients = as_choice("coefficients", coefficients, COEFFICIENT_SETS)  # type: ignore[assignment]
+    handedness = as_choice("handedness", handedness, ("right", "left"))  # type: ignore[assignment]
+    eukaryotic = _as_bool("eukaryotic", eukaryotic)
     check_low_reynolds(w, helix, fluid)
     columns = _core.rft(
         w,
-        dof=int(dof),
+        dof=dof,
         wavelength=helix.wavelength,
         amplitude=helix.amplitude,
         filament_radius=helix.filament_radius,
@@ -220,18 +234,19 @@ def rft_matrix(
     and the local coefficients ``tangential_drag``, ``normal_drag`` [N·s/m²]. Force along the axis
     on the helix = −A·U + B·ω, torque = B·U − D·ω.
     """
+    helix, fluid = _instance("helix", helix, Helix), _instance("fluid", fluid, Fluid)
     out: dict[str, float] = _core.rft_matrix(
         wavelength=helix.wavelength,
         amplitude=helix.amplitude,
         filament_radius=helix.filament_radius,
         viscosity=fluid.viscosity,
         density=fluid.density,
-        waves=waves,
-        coefficients=coefficients,
-        gamma=gamma,
-        tangential_drag=tangential_drag,
-        normal_drag=normal_drag,
-        handedness=handedness,
+        waves=as_number("waves", waves),
+        coefficients=as_choice("coefficients", coefficients, COEFFICIENT_SETS),
+        gamma=None if gamma is None else as_number("gamma", gamma),
+        tangential_drag=None if tangential_drag is None else as_number("tangential_drag", tangential_drag),
+        normal_drag=None if normal_drag is None else as_number("normal_drag", normal_drag),
+        handedness=as_choice("handedness", handedness, ("right", "left")),
     )
     return out
 
@@ -241,7 +256,8 @@ def zero_thrust_speed_ratio(pitch_angle: float, drag_ratio: float) -> float:
 
     ``pitch_angle`` β [rad], ``drag_ratio`` ρ = C_n/C_s.
     """
-    return float(_core.zero_thrust_speed_ratio(pitch_angle, drag_ratio))
+    return float(_core.zero_thrust_speed_ratio(as_number("pitch_angle", pitch_angle),
+                                               as_number("drag_ratio", drag_ratio)))
 
 
 def lighthill(
@@ -275,6 +291,9 @@ def lighthill(
     :class:`ModelValidityError` instead of returning a number.
     """
     w = _omega_array(omega)
+    helix, fluid = _instance("helix", helix, Helix), _instance("fluid", fluid, Fluid)
+    body_radius, waves = as_number("body_radius", body_radius), as_number("waves", waves)
+    handedness = as_choice("handedness", handedness, ("right", "left"))  # type: ignore[assignment]
     check_low_reynolds(w, helix, fluid)
     if chi is None:
         if helix != Helix():
@@ -285,6 +304,7 @@ def lighthill(
                 stacklevel=2,
             )
         chi = THESIS_REFERENCE_CHI
+    chi = as_number("chi", chi)
     columns = _core.lighthill(
         w,
         wavelength=helix.wavelength,
@@ -320,4 +340,10 @@ def lighthill_fixed(*args: Any, **kwargs: Any) -> RftResult:
 
 def lighthill_a1(alpha: float) -> float:
     """Lighthill's A₁(α) [-] (thesis eq 4.35 with α²θ², limit of vanishing cut-off), by quadrature."""
-    return float(_core.lighthill_a1(alpha))
+    return float(_core.lighthill_a1(as_number("alpha", alpha)))
+
+
+def _as_bool(name: str, value: Any) -> bool:
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    raise InvalidParameterError(f"invalid parameter `{name}` = {value!r}: expected True or False")

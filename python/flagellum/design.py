@@ -5,12 +5,61 @@ All lengths in metres, angles in radians, rates in rad/s.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+import numbers
+from dataclasses import asdict, dataclass, fields
 from typing import Any
 
+import numpy as np
+
 from flagellum import _core
+from flagellum.errors import InvalidParameterError
 
 __all__ = ["Fluid", "Helix", "DesignQuantities", "design_quantities", "WATER", "TELLUS_100"]
+
+
+def as_number(name: str, value: Any) -> float:
+    """``value`` as a float: Python and numpy numbers and 0-d arrays are accepted (the core checks
+    the range and names the parameter); anything else is refused by name."""
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        value = value.item()
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (numbers.Real, np.floating, np.integer)):
+        raise InvalidParameterError(
+            f"invalid parameter `{name}` = {value!r} (a {type(value).__name__}): expected a number")
+    return float(value)
+
+
+def as_choice(name: str, value: Any, choices: tuple[str, ...] | list[str]) -> str:
+    """``value`` if it is a string (the core checks the name against its own list), else a clear
+    refusal listing ``choices``."""
+    if not isinstance(value, str):
+        raise InvalidParameterError(f"invalid parameter `{name}` = {value!r}: expected one of {', '.join(choices)}")
+    return value
+
+
+def _as_int(name: str, value: object, low: int = 1, expected: str | None = None) -> int:
+    """An integer (numpy integers, 0-d arrays and integral floats too); the range is the core's."""
+    wanted = expected or f"an integer >= {low}"
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        value = value.item()
+    if isinstance(value, (bool, np.bool_)):
+        raise InvalidParameterError(f"invalid parameter `{name}` = {value!r}: expected {wanted}")
+    if isinstance(value, (numbers.Integral, np.integer)):
+        return int(value)
+    if isinstance(value, (numbers.Real, np.floating)) and float(value).is_integer():
+        return int(value)
+    raise InvalidParameterError(f"invalid parameter `{name}` = {value!r}: expected {wanted}")
+
+
+def _instance(name: str, value: Any, cls: type) -> Any:
+    if not isinstance(value, cls):
+        raise InvalidParameterError(
+            f"invalid parameter `{name}` = {value!r}: expected a flagellum.{cls.__name__}(...)")
+    return value
+
+
+def _numbers_only(obj: Any) -> None:
+    for f in fields(obj):
+        object.__setattr__(obj, f.name, as_number(f.name, getattr(obj, f.name)))
 
 
 @dataclass(frozen=True)
@@ -27,6 +76,9 @@ class Fluid:
 
     viscosity: float = 1.0e-3
     density: float = 1000.0
+
+    def __post_init__(self) -> None:
+        _numbers_only(self)
 
 
 WATER = Fluid(1.0e-3, 1000.0)
@@ -53,6 +105,9 @@ class Helix:
     wavelength: float = 5.0e-3
     amplitude: float = 0.5e-3
     filament_radius: float = 0.06e-3
+
+    def __post_init__(self) -> None:
+        _numbers_only(self)
 
 
 @dataclass(frozen=True)
@@ -124,23 +179,15 @@ def design_quantities(
         For non-finite or non-positive inputs, a filament not thinner than the helix radius, or
         links longer than the diameter of curvature.
     """
+    helix = _instance("helix", helix, Helix)
+    fluid = _instance("fluid", fluid, Fluid)
     values: dict[str, Any] = _core.design_quantities(
         helix.wavelength,
         helix.amplitude,
         helix.filament_radius,
-        body_radius,
+        as_number("body_radius", body_radius),
         fluid.viscosity,
         fluid.density,
         _as_int("n_links", n_links),
     )
     return DesignQuantities(**values)
-
-
-def _as_int(name: str, value: object) -> int:
-    from flagellum.errors import InvalidParameterError
-
-    if isinstance(value, bool) or not isinstance(value, int):
-        if isinstance(value, float) and value.is_integer():
-            return int(value)
-        raise InvalidParameterError(f"invalid parameter `{name}` = {value!r}: expected an integer >= 1")
-    return value

@@ -14,7 +14,8 @@ from dataclasses import asdict, dataclass
 from typing import Any, Literal
 
 from flagellum import _core
-from flagellum.design import Helix
+from flagellum.design import Helix, _instance, as_choice, as_number
+from flagellum.errors import InvalidParameterError
 
 __all__ = ["HYDRODYNAMICS", "SLENDER_BODY_EPSILON_RATIO", "HelixResistance", "resistance"]
 
@@ -104,17 +105,18 @@ def resistance(
         Non-positive lengths or viscosity, a ≥ b, an unknown model, too few points, a wall with
         zero normal or crossing the helix; the message names the parameter.
     """
+    helix = _instance("helix", helix, Helix)
     out = _core.helix_resistance(
-        wavelength=float(helix.wavelength),
-        amplitude=float(helix.amplitude),
-        filament_radius=float(helix.filament_radius),
-        axial_length=float(axial_length),
-        viscosity=float(viscosity),
-        hydrodynamics=str(hydrodynamics),
-        handedness=str(handedness),
-        points_per_epsilon=float(points_per_epsilon),
-        epsilon_factor=None if epsilon_factor is None else float(epsilon_factor),
-        walls=[(tuple(map(float, p)), tuple(map(float, n))) for p, n in walls],
+        wavelength=helix.wavelength,
+        amplitude=helix.amplitude,
+        filament_radius=helix.filament_radius,
+        axial_length=as_number("axial_length", axial_length),
+        viscosity=as_number("viscosity", viscosity),
+        hydrodynamics=as_choice("hydrodynamics", hydrodynamics, HYDRODYNAMICS),
+        handedness=as_choice("handedness", handedness, ("right", "left")),
+        points_per_epsilon=as_number("points_per_epsilon", points_per_epsilon),
+        epsilon_factor=None if epsilon_factor is None else as_number("epsilon_factor", epsilon_factor),
+        walls=_walls(walls),
     )
     return HelixResistance(
         A=float(out["A"]),
@@ -126,3 +128,30 @@ def resistance(
         epsilon=None if out["epsilon"] is None else float(out["epsilon"]),
         spacing=None if out["spacing"] is None else float(out["spacing"]),
     )
+
+
+def _walls(walls: Any) -> list[tuple[tuple[float, ...], tuple[float, ...]]]:
+    def vector(where: str, v: Any) -> tuple[float, ...]:
+        try:
+            items = list(v)
+        except TypeError:
+            items = []
+        if len(items) != 3:
+            raise InvalidParameterError(f"invalid parameter `{where}` = {v!r}: expected 3 numbers [x, y, z]")
+        return tuple(as_number(f"{where}[{k}]", x) for k, x in enumerate(items))
+
+    try:
+        pairs = list(walls)
+    except TypeError:
+        pairs = None
+    if pairs is None or isinstance(walls, (str, bytes)):
+        raise InvalidParameterError(f"invalid parameter `walls` = {walls!r}: expected a list of (point, normal) pairs")
+    out = []
+    for i, pair in enumerate(pairs):
+        try:
+            point, normal = pair
+        except (TypeError, ValueError):
+            raise InvalidParameterError(
+                f"invalid parameter `walls[{i}]` = {pair!r}: expected a (point, normal) pair") from None
+        out.append((vector(f"walls[{i}].point", point), vector(f"walls[{i}].normal", normal)))
+    return out

@@ -8,7 +8,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 from flagellum import _core
-from flagellum.design import TELLUS_100, WATER, Fluid
+from flagellum.design import TELLUS_100, WATER, Fluid, _instance, as_number
 
 __all__ = [
     "Similitude",
@@ -70,6 +70,8 @@ def similitude(scale: float = 20.0, fluid_b: Fluid = TELLUS_100, fluid_a: Fluid 
     The defaults are the thesis's test bench: 20× scale in Shell Tellus 100 against water, giving
     ω_B = 0.854 ω_A, F_B = 102 173 F_A, M_B = 2 043 451 M_A.
     """
+    scale = as_number("scale", scale)
+    fluid_a, fluid_b = _instance("fluid_a", fluid_a, Fluid), _instance("fluid_b", fluid_b, Fluid)
     w, f, m = _core.similitude(scale, fluid_a.viscosity, fluid_a.density, fluid_b.viscosity, fluid_b.density)
     return Similitude(scale, w, f, m, fluid_a, fluid_b)
 
@@ -78,7 +80,9 @@ def pi_groups(
     fluid: Fluid, omega: float, length: float, force: float = 0.0, torque: float = 0.0
 ) -> dict[str, float]:
     """Π₁ = μ/(ρωL²), Π_F = F/(ρω²L⁴), Π_M = M/(ρω²L⁵) of one system (SI inputs)."""
-    p1, pf, pm = _core.pi_groups(fluid.viscosity, fluid.density, omega, length, force, torque)
+    fluid = _instance("fluid", fluid, Fluid)
+    p1, pf, pm = _core.pi_groups(fluid.viscosity, fluid.density, as_number("omega", omega),
+                                 as_number("length", length), as_number("force", force), as_number("torque", torque))
     return {"pi_viscous": p1, "pi_force": pf, "pi_torque": pm}
 
 
@@ -89,5 +93,6 @@ def motor_speed_to_omega(
 
     ω_B = rpm/60/G_r·2π and ω_A = ω_B/(ω_B/ω_A); ``omega_ratio`` defaults to the thesis bench's.
     """
-    ratio = similitude().omega_ratio if omega_ratio is None else omega_ratio
-    return float(_core.motor_speed_to_omega(motor_rpm, gear_ratio, ratio))
+    ratio = similitude().omega_ratio if omega_ratio is None else as_number("omega_ratio", omega_ratio)
+    return float(_core.motor_speed_to_omega(as_number("motor_rpm", motor_rpm), as_number("gear_ratio", gear_ratio),
+                                            ratio))
