@@ -5,15 +5,19 @@ from __future__ import annotations
 import functools
 import json
 import math
+import os
 import sys
+import traceback
 import warnings
 from collections.abc import Callable
-from typing import Any, TypeVar
+from pathlib import Path
+from typing import Any, NoReturn, TypeVar
 
 import click
 import numpy as np
 
 import flagellum
+from flagellum.simulation import OutputFile, WriteError
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -75,8 +79,61 @@ def parse_omega(text: str) -> float | np.ndarray:
     )
 
 
+DEBUG_VARIABLE = "FLAGELLUM_DEBUG"
+"""Set it (to anything but 0 or empty) to see the Python traceback of an internal error."""
+
+
+def _debug() -> bool:
+    return os.environ.get(DEBUG_VARIABLE, "") not in ("", "0")
+
+
+def fail(err: BaseException) -> NoReturn:
+    """Report ``err`` in one paragraph on stderr and exit: 2 bad input, 1 a failed run or an
+    input/output failure or an internal error, 130 interrupted. Never a traceback unless
+    ``FLAGELLUM_DEBUG`` is set."""
+    if isinstance(err, KeyboardInterrupt):
+        click.echo("interrupted", err=True)
+        sys.exit(130)
+    if isinstance(err, (flagellum.InvalidParameterError, flagellum.ModelValidityError)):
+        click.echo(f"error: {err}", err=True)
+        sys.exit(2)
+    if isinstance(err, (flagellum.SolverError, flagellum.InternalError)):
+        click.echo(f"error: {err}", err=True)
+        sys.exit(1)
+    if isinstance(err, BrokenPipeError):
+        # the reader of stdout went away (``| head``): nothing more to say to it
+        try:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+        except (OSError, ValueError):
+            pass
+        sys.exit(1)
+    if isinstance(err, WriteError):
+        click.echo(f"error: {err}", err=True)
+        sys.exit(1)
+    if isinstance(err, OSError):
+        reason = err.strerror or str(err) or type(err).__name__
+        names = [str(n) for n in (err.filename, err.filename2) if n is not None]
+        where = " -> ".join(repr(n) for n in names)
+        click.echo(f"error: {where + ': ' if where else ''}{reason}", err=True)
+        sys.exit(1)
+    if _debug():
+        traceback.print_exception(err)
+    text = str(err).strip().replace("\n", " ") or "(no message)"
+    click.echo(
+        f"internal error: {type(err).__name__}: {text}. This is a bug in flagellum, not in your input; "
+        f"please report it with the command line. Set {DEBUG_VARIABLE}=1 to see where it happened.",
+        err=True,
+    )
+    sys.exit(1)
+
+
+_PASS_THROUGH = (click.exceptions.ClickException, click.exceptions.Exit, click.exceptions.Abort, SystemExit)
+
+
 def handle_errors(func: F) -> F:
-    """Turn flagellum's exceptions into a one-line message and an exit code (2 bad input, 1 failure)."""
+    """Turn any exception into a one-paragraph message and an exit code (:func:`fail`), and show
+    the warnings raised on the way as ``warning: ...`` lines on stderr."""
 
     @functools.wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
@@ -88,14 +145,84 @@ def handle_errors(func: F) -> F:
                 finally:
                     for w in caught:
                         click.echo(f"warning: {w.message}", err=True)
-        except (flagellum.InvalidParameterError, flagellum.ModelValidityError) as err:
-            click.echo(f"error: {err}", err=True)
-            sys.exit(2)
-        except (flagellum.SolverError, flagellum.InternalError) as err:
-            click.echo(f"error: {err}", err=True)
-            sys.exit(1)
+        except _PASS_THROUGH:
+            raise
+        except (Exception, KeyboardInterrupt) as err:
+            fail(err)
 
     return wrapper  # type: ignore[return-value]
+
+
+class Group(click.Group):
+    """A command group whose every command, wrapped or not, reports errors through :func:`fail`."""
+
+    def invoke(self, ctx: click.Context) -> Any:
+        try:
+            return super().invoke(ctx)
+        except _PASS_THROUGH:
+            raise
+        except (Exception, KeyboardInterrupt) as err:
+            fail(err)
+
+
+def finite(ctx: click.Context, param: click.Parameter, value: float | None) -> float | None:
+    """Option callback: refuse NaN and infinities, naming the option."""
+    if value is not None and not math.isfinite(value):
+        raise click.BadParameter(f"{value} is not a finite number", ctx=ctx, param=param)
+    return value
+
+
+def at_least(low: float, *, open_: bool = False) -> Callable[[click.Context, click.Parameter, Any], Any]:
+    """Option callback: a finite number >= ``low`` (> ``low`` with ``open_``), naming the option,
+    without changing the option's help text."""
+
+    def check(ctx: click.Context, param: click.Parameter, value: Any) -> Any:
+        if value is None:
+            return value
+        if isinstance(value, float) and not math.isfinite(value):
+            raise click.BadParameter(f"{value} is not a finite number", ctx=ctx, param=param)
+        if value < low or (open_ and value == low):
+            bound = f"> {low:g}" if open_ else f">= {low:g}"
+            kind = "an integer" if isinstance(value, int) else "a number"
+            raise click.BadParameter(f"{value} is out of range: expected {kind} {bound}", ctx=ctx, param=param)
+        return value
+
+    return check
+
+
+def output_file(path: Path | None, option: str = "--output") -> OutputFile | None:
+    """The checked destination of ``option`` (see :class:`flagellum.simulation.OutputFile`), made
+    before a computation so that it does not end in a failed write; None without a path."""
+    return None if path is None else OutputFile(path, option)
+
+
+def write_table(dest: OutputFile, table: Any) -> Path:
+    """Write an Arrow table to ``dest`` as Parquet."""
+    import pyarrow.parquet as pq
+
+    return dest.write(lambda f: pq.write_table(table, f), binary_file=True)
+
+
+def output_dir(path: Path, option: str = "--output") -> Path:
+    """Make the directory of ``option`` (and its parents) before a computation and prove it
+    writable with a file of its own, which it removes again; refuse a path that is a file."""
+    import secrets
+
+    where = f"invalid parameter `{option}` = {str(path)!r}"
+    if path.exists() and not path.is_dir():
+        raise flagellum.InvalidParameterError(f"{where}: a file, expected a directory")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise flagellum.InvalidParameterError(f"{where}: cannot create it ({err.strerror or err})") from None
+    probe = path / f".flagellum-probe-{secrets.token_hex(4)}"
+    try:
+        fd = os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+    except OSError as err:
+        raise flagellum.InvalidParameterError(f"{where}: cannot write in it ({err.strerror or err})") from None
+    os.close(fd)
+    probe.unlink()
+    return path
 
 
 def _plain(value: Any) -> Any:

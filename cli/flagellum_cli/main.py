@@ -10,7 +10,14 @@ import numpy as np
 
 import flagellum
 from flagellum.similitude import ADAMS_SCALING
-from flagellum_cli.common import emit, geometry_options, handle_errors, json_option, parse_omega
+from flagellum_cli.common import (
+    Group,
+    emit,
+    geometry_options,
+    handle_errors,
+    json_option,
+    parse_omega,
+)
 
 DESIGN_UNITS = {
     "centreline_wavelength": "m", "alpha": "", "wavenumber": "1/m", "kappa": "", "torsion": "1/m",
@@ -26,7 +33,7 @@ OUTPUT_UNITS = {
 }
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
+@click.group(cls=Group, context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
 @click.version_option(flagellum.__version__, prog_name="flagellum")
 def main() -> None:
     """Propulsion design for swimming micro-robots at low Reynolds number.
@@ -219,3 +226,7 @@ from flagellum_cli.plot_cmd import report as _report  # noqa: E402
 main.add_command(_plot)
 main.add_command(_report)
 main.add_command(_animate)
+
+
+if __name__ == "__main__":  # python -m flagellum_cli.main
+    main()

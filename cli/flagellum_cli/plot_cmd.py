@@ -8,7 +8,7 @@ from pathlib import Path
 import click
 
 import flagellum
-from flagellum_cli.common import emit, handle_errors, json_option
+from flagellum_cli.common import emit, handle_errors, json_option, output_dir, output_file
 
 ALL_KINDS = ["joints", "shape", "trajectory", "forces", "bifurcation", "map", "curves", "omega"]
 
@@ -51,9 +51,10 @@ def plot(results: Path, output: Path, kinds: tuple[str, ...], value: str | None,
       flagellum plot branch.parquet -o figs --svg
     """
     plots = _plots()
+    kind = plots.identify(plots.files.load(results))  # type: ignore[attr-defined]  # a bad file: before any output
+    output_dir(output)
     paths = plots.plot_file(results, output, kinds or None, svg=svg, value=value)  # type: ignore[attr-defined]
-    data = {"kind": plots.identify(plots.files.load(results)),  # type: ignore[attr-defined]
-            "files": [str(p) for p in paths]}
+    data = {"kind": kind, "files": [str(p) for p in paths]}
     if as_json:
         emit(data, True)
     else:
@@ -100,6 +101,7 @@ def report(output: Path | None, svg: bool, quick: bool, no_gif: bool, only: tupl
         if n not in names:
             raise flagellum.InvalidParameterError(
                 f"invalid parameter `only` = {n!r}: not a figure of the report (see --list)")
+    output_dir(output)  # before hours of figures
     result = plots.report(output, svg=svg, quick=quick, gif=not no_gif,  # type: ignore[attr-defined]
                           only=list(only) or None)
     if as_json:
@@ -137,14 +139,23 @@ def animate(model: str, output: Path, dof: str | None, omega: float | None, revo
     from flagellum_cli.sim_cmd import build_model
 
     plots = _plots()
-    if frames < 2 or fps < 1:
-        raise flagellum.InvalidParameterError("invalid parameter `frames`/`fps`: expected frames >= 2, fps >= 1")
+    if frames < 2:
+        raise click.BadParameter(f"{frames} is out of range: expected an integer >= 2", param_hint="--frames")
+    if fps < 1:
+        raise click.BadParameter(f"{fps} is out of range: expected an integer >= 1", param_hint="--fps")
+    if output.suffix.lower() != ".gif":
+        raise flagellum.InvalidParameterError(
+            f"invalid parameter `--output` = {str(output)!r}: expected a .gif file (e.g. tail.gif)")
     m = build_model(model, dof, omega, None, None, None, None, settings,
                     {"solver.revolutions": revolutions})
-    sim = flagellum.simulate(m)
-    if sim.status not in ("ok", "not_steady"):
-        raise flagellum.SolverError(f"the run failed ({sim.status}): {sim.message}")
-    path = plots.animate(sim, output, frames=frames, fps=fps)  # type: ignore[attr-defined]
+    dest = output_file(output)  # checked before the run, written after it
+    assert dest is not None
+    with dest:
+        sim = flagellum.simulate(m)
+        if sim.status not in ("ok", "not_steady"):
+            raise flagellum.SolverError(f"the run failed ({sim.status}): {sim.message}")
+        dest.write(lambda place: plots.animate(sim, place, frames=frames, fps=fps))  # type: ignore[attr-defined]
+    path = dest.path
     data = {"output": str(path), "frames": min(frames, len(sim.time)), "time": float(sim.time[-1]),
             "revolutions": float(sim.time[-1] * m["drive.omega"] / (2 * math.pi)), "status": sim.status}
     emit(data, as_json, {"time": "s"}, title=f"animate {model}")

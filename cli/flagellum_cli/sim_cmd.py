@@ -12,7 +12,16 @@ from typing import Any, TypeVar
 import click
 
 import flagellum
-from flagellum_cli.common import emit, handle_errors, json_option
+from flagellum.steady import CONTINUATION_PARAMETERS
+from flagellum_cli.common import (
+    at_least,
+    emit,
+    finite,
+    handle_errors,
+    json_option,
+    output_file,
+    write_table,
+)
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -124,9 +133,14 @@ def simulate(model: str, dof: str | None, omega: float | None, n_links: int | No
     """
     m = build_model(model, dof, omega, n_links, drag, application, taper, settings,
                     {"solver.revolutions": revolutions}, hydrodynamics=hydrodynamics)
-    sim = flagellum.simulate(m)
-    if output is not None:
-        sim.to_parquet(str(output))
+    dest = output_file(output)  # checked before the run, written after it
+    try:
+        sim = flagellum.simulate(m)
+        if dest is not None:
+            write_table(dest, sim.to_arrow())
+    finally:
+        if dest is not None:
+            dest.discard()
     data: dict[str, Any] = {**sim.summary.to_dict(), "status": sim.status, "message": sim.message,
                             "stats": sim.stats}
     if output is not None:
@@ -141,6 +155,23 @@ def simulate(model: str, dof: str | None, omega: float | None, n_links: int | No
         emit(data, True)
     if sim.status not in ("ok", "not_steady"):
         sys.exit(1)
+
+
+def _parse_guess(text: str | None) -> list[float] | None:
+    if text is None:
+        return None
+    values = []
+    for i, item in enumerate(text.split(",")):
+        try:
+            v = float(item)
+        except ValueError:
+            v = math.nan
+        if not math.isfinite(v):
+            raise click.BadParameter(
+                f"{text!r}: entry {i + 1} ({item.strip()!r}) is not a finite number; give the joint coordinates "
+                "in rad separated by commas, e.g. 0.2,0.4,0.4", param_hint="--guess")
+        values.append(v)
+    return values
 
 
 @click.command("steady")
@@ -165,8 +196,8 @@ def steady(model: str, dof: str | None, omega: float | None, n_links: int | None
       flagellum steady thesis-flex --omega 6.283 --json
       flagellum steady thesis-flex --dof 2 --set tail.stiffness_scale=0.5
     """
+    g = _parse_guess(guess)
     m = build_model(model, dof, omega, n_links, drag, application, taper, settings, hydrodynamics=hydrodynamics)
-    g = [float(x) for x in guess.split(",")] if guess else None
     s = flagellum.steady(m, guess=g)
     data: dict[str, Any] = s.to_dict()
     if not as_json:
@@ -186,12 +217,12 @@ def steady(model: str, dof: str | None, omega: float | None, n_links: int | None
 @click.command("continue")
 @model_options
 @click.option("--param", default="drive.omega", show_default=True,
-              help="Parameter to continue in (drive.omega, tail.stiffness_scale, tail.taper, crank.tilt, "
-                   "crank.length, fluid.viscosity, drag.scale, tail.filament_radius, tail.amplitude, tail.wavelength).")
-@click.option("--from", "start", type=float, required=True, help="Start value of the parameter.")
-@click.option("--to", "stop", type=float, required=True, help="End value of the parameter.")
-@click.option("--max-points", type=int, default=2000, show_default=True, help="Most points on the branch.")
-@click.option("--max-step", type=float, default=0.02, show_default=True,
+              help=f"Parameter to continue in ({', '.join(CONTINUATION_PARAMETERS)}).")
+@click.option("--from", "start", type=float, required=True, callback=finite, help="Start value of the parameter.")
+@click.option("--to", "stop", type=float, required=True, callback=finite, help="End value of the parameter.")
+@click.option("--max-points", type=int, default=2000, show_default=True, callback=at_least(1),
+              help="Most points on the branch.")
+@click.option("--max-step", type=float, default=0.02, show_default=True, callback=at_least(0, open_=True),
               help="Largest arclength step, parameter in units of |to − from|.")
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Write the branch to this Parquet file.")
@@ -211,12 +242,17 @@ def continue_(model: str, dof: str | None, omega: float | None, n_links: int | N
     Example:
       flagellum continue thesis-flex --param drive.omega --from 1 --to 21.99 -o branch.parquet --json
     """
+    if start == stop:
+        raise click.BadParameter(f"{stop} is the --from value: give a different end", param_hint="--to")
     m = build_model(model, dof, omega, n_links, drag, application, taper, settings, hydrodynamics=hydrodynamics)
-    b = flagellum.continuation(m, param=param, start=start, stop=stop, max_points=max_points, max_step=max_step)
-    if output is not None:
-        import pyarrow.parquet as pq
-
-        pq.write_table(b.to_arrow(), str(output))
+    dest = output_file(output)  # checked before the branch is followed, written after
+    try:
+        b = flagellum.continuation(m, param=param, start=start, stop=stop, max_points=max_points, max_step=max_step)
+        if dest is not None:
+            write_table(dest, b.to_arrow())
+    finally:
+        if dest is not None:
+            dest.discard()
     data = {"points": len(b), "folds": b.folds, "end": b.end, "parameter": b.parameter,
             "stable_points": int(sum(s.stable for s in b.states)), "wall_time": b.wall_time,
             "output": str(output) if output else None}
