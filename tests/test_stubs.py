@@ -1,4 +1,9 @@
-"""The hand-kept stub python/flagellum/_core.pyi lists exactly what the extension exports."""
+"""The hand-kept stub python/flagellum/_core.pyi lists exactly what the extension exports.
+
+`make lint` runs `python -m mypy.stubtest flagellum._core`, which also checks signatures and types
+but skips private names and is not part of `make test`; this fast name check runs with every test
+run and covers the private exports too.
+"""
 
 from __future__ import annotations
 
