@@ -408,6 +408,20 @@ def test_scale_blames_the_scale() -> None:
         flagellum.similitude(1e200)
 
 
+@pytest.mark.parametrize("args, flag", [
+    (["--omega-a", "nan"], "--omega-a"), (["--omega-a", "-1"], "--omega-a"), (["--length-a", "0"], "--length-a"),
+    (["--length-a", "1e300"], "--length-a"),
+])
+def test_scale_names_its_flags(args: list[str], flag: str) -> None:
+    refused(cli("scale", *args), 2, flag)
+    with pytest.raises(flagellum.InvalidParameterError, match="`length`"):
+        flagellum.pi_groups(flagellum.WATER, 3.0, 1e300)
+
+
+def test_a_negative_link_count_names_the_flag() -> None:
+    refused(cli("simulate", "thesis-rigid", "--n-links", "-1"), 2, "--n-links")
+
+
 def test_numpy_numbers_are_numbers() -> None:
     sim = flagellum.simulate("thesis-rigid", omega=np.float32(3.0), dof=np.int64(2), revolutions=np.float64(0.1),
                              crank__drag=np.bool_(True), tail__locked_angles=np.full(8, 0.4),

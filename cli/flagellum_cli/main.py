@@ -12,6 +12,7 @@ import flagellum
 from flagellum.similitude import ADAMS_SCALING
 from flagellum_cli.common import (
     Group,
+    at_least,
     emit,
     geometry_options,
     handle_errors,
@@ -169,9 +170,9 @@ def lighthill_command(omega: str, chi: float | None, waves: float, left_handed: 
 @click.option("--viscosity-b", type=float, default=0.299, show_default=True, help="Viscosity of fluid B [Pa·s].")
 @click.option("--density-a", type=float, default=1000.0, show_default=True, help="Density of fluid A [kg/m³].")
 @click.option("--viscosity-a", type=float, default=1e-3, show_default=True, help="Viscosity of fluid A [Pa·s].")
-@click.option("--omega-a", type=float, default=math.pi, show_default=True,
+@click.option("--omega-a", type=float, default=math.pi, show_default=True, callback=at_least(0, open_=True),
               help="Rate of system A for the Π values [rad/s].")
-@click.option("--length-a", type=float, default=5e-3, show_default=True,
+@click.option("--length-a", type=float, default=5e-3, show_default=True, callback=at_least(0, open_=True),
               help="Reference length of system A for the Π values [m].")
 @json_option
 @handle_errors
@@ -186,8 +187,11 @@ def scale(scale: float, density_b: float, viscosity_b: float, density_a: float, 
     fa = flagellum.Fluid(viscosity_a, density_a)
     fb = flagellum.Fluid(viscosity_b, density_b)
     s = flagellum.similitude(scale, fb, fa)
-    pa = flagellum.pi_groups(fa, omega_a, length_a)
-    pb = flagellum.pi_groups(fb, omega_a * s.omega_ratio, length_a * scale)
+    try:
+        pa = flagellum.pi_groups(fa, omega_a, length_a)
+        pb = flagellum.pi_groups(fb, omega_a * s.omega_ratio, length_a * scale)
+    except flagellum.InvalidParameterError as err:
+        raise click.BadParameter(str(err), param_hint="'--omega-a' / '--length-a' / '--scale'") from None
     data = {
         "scale": scale, "omega_ratio": s.omega_ratio, "force_ratio": s.force_ratio,
         "torque_ratio": s.torque_ratio, "pi_viscous_a": pa["pi_viscous"],

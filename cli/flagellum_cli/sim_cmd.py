@@ -54,7 +54,7 @@ def model_options(func: F) -> F:
         click.option("--dof", type=click.Choice(["0", "2", "6"]), default=None,
                      help="Body freedom: 0 held, 2 along/about the axis, 6 free."),
         click.option("--omega", type=float, default=None, help="Motor rate ω [rad/s]."),
-        click.option("--n-links", type=int, default=None, help="Number of links N."),
+        click.option("--n-links", type=int, default=None, callback=at_least(1), help="Number of links N."),
         click.option("--drag", type=click.Choice(["cox", "lighthill", "gray-hancock", "gamma", "brokaw"]),
                      default=None, help="Local drag law."),
         click.option("--application", type=click.Choice(["centroid", "integrated"]), default=None,

@@ -5,10 +5,12 @@ Buckingham Π with L, ρ, ω repeating: Π₁ = μ/(ρωL²), Π_F = F/(ρω²L�
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 
 from flagellum import _core
 from flagellum.design import TELLUS_100, WATER, Fluid, _instance, as_number
+from flagellum.errors import InvalidParameterError
 
 __all__ = [
     "Similitude",
@@ -81,8 +83,14 @@ def pi_groups(
 ) -> dict[str, float]:
     """Π₁ = μ/(ρωL²), Π_F = F/(ρω²L⁴), Π_M = M/(ρω²L⁵) of one system (SI inputs)."""
     fluid = _instance("fluid", fluid, Fluid)
-    p1, pf, pm = _core.pi_groups(fluid.viscosity, fluid.density, as_number("omega", omega),
-                                 as_number("length", length), as_number("force", force), as_number("torque", torque))
+    omega, length = as_number("omega", omega), as_number("length", length)
+    p1, pf, pm = _core.pi_groups(fluid.viscosity, fluid.density, omega, length, as_number("force", force),
+                                 as_number("torque", torque))
+    for name, value in (("pi_viscous", p1), ("pi_force", pf), ("pi_torque", pm)):
+        if not math.isfinite(value) or (name == "pi_viscous" and value == 0.0):
+            raise InvalidParameterError(
+                f"invalid parameter `length` = {length:g} with `omega` = {omega:g}: {name} = {value:g} over- or "
+                "underflows; expected a length and a rate whose Π groups are representable numbers")
     return {"pi_viscous": p1, "pi_force": pf, "pi_torque": pm}
 
 
