@@ -52,7 +52,8 @@ def test_beam_line_recovered_within_its_intervals_on_100_seeds() -> None:
         line = characterize_in_memory(cfg, np.random.default_rng(seed))
         slope_hits.append(line.slope_interval[0] <= cfg.beam_slope <= line.slope_interval[1])
         intercept_hits.append(
-            line.intercept_interval[0] <= cfg.beam_intercept <= line.intercept_interval[1])
+            line.intercept_interval[0] <= cfg.beam_intercept <= line.intercept_interval[1]
+        )
         rel_errors.append(line.slope / cfg.beam_slope - 1)
     assert np.mean(slope_hits) >= 0.95
     assert np.mean(intercept_hits) >= 0.95
@@ -95,25 +96,41 @@ def test_interpolated_baseline_removes_a_strong_drift(estimated_beam) -> None:
     errors = {"mean": [], "interpolated": []}
     for seed in range(40):
         rng = np.random.default_rng(seed)
-        t, f, _ = synth.synth_thrust_record(rng, cfg, rigid_thrust(4 * math.pi) * SIM.force_ratio,
-                                            synth.setpoint_rpm(4 * math.pi, cfg))
+        t, f, _ = synth.synth_thrust_record(
+            rng,
+            cfg,
+            rigid_thrust(4 * math.pi) * SIM.force_ratio,
+            synth.setpoint_rpm(4 * math.pi, cfg),
+        )
         rec = thrust_mod.thrust_record(t, f)
         for baseline, found in errors.items():
             run = bench.analyze_thrust_record(rec, estimated_beam, 5000.0, baseline=baseline)
-            found.append(abs(run.bench_propulsive_force
-                                        - rigid_thrust(4 * math.pi) * SIM.force_ratio))
+            found.append(
+                abs(run.bench_propulsive_force - rigid_thrust(4 * math.pi) * SIM.force_ratio)
+            )
     assert np.mean(errors["interpolated"]) < np.mean(errors["mean"])
 
 
 def test_small_system_thrust_comes_back_through_eqs_5_6_5_7_5_16() -> None:
-    cfg = bench.SynthConfig(load_cell_noise=0.0, correlated_noise=0.0, drift_rate=0.0,
-                            vibration=0.0)
-    exact = bench.fit_beam_line([
-        bench.BeamPoint("a", 0.0, False, 0.0, -cfg.beam_intercept / cfg.beam_slope, 0, 0, 1),
-        bench.BeamPoint("a", 0.03, True, 0.03 * 9.80665,
-                        (0.03 * 9.80665 - cfg.beam_intercept) / cfg.beam_slope, 0, 0, 1),
-        bench.BeamPoint("a", 0.0, False, 0.0, -cfg.beam_intercept / cfg.beam_slope, 0, 0, 1),
-    ])
+    cfg = bench.SynthConfig(
+        load_cell_noise=0.0, correlated_noise=0.0, drift_rate=0.0, vibration=0.0
+    )
+    exact = bench.fit_beam_line(
+        [
+            bench.BeamPoint("a", 0.0, False, 0.0, -cfg.beam_intercept / cfg.beam_slope, 0, 0, 1),
+            bench.BeamPoint(
+                "a",
+                0.03,
+                True,
+                0.03 * 9.80665,
+                (0.03 * 9.80665 - cfg.beam_intercept) / cfg.beam_slope,
+                0,
+                0,
+                1,
+            ),
+            bench.BeamPoint("a", 0.0, False, 0.0, -cfg.beam_intercept / cfg.beam_slope, 0, 0, 1),
+        ]
+    )
     omega_a = 3 * math.pi
     force_a = 1.6e-8
     rpm = omega_a * 0.8542857142857143 * 64 * 60 / (2 * math.pi)
@@ -131,8 +148,9 @@ def test_record_without_motor_on_is_an_error_naming_the_file(estimated_beam) -> 
     for seed in range(20):
         t, f, _ = synth.synth_thrust_record(np.random.default_rng(seed), cfg, 0.0, 1.0)
         with pytest.raises(bench.BenchDataError, match="flat.csv: no detectable motor-on"):
-            bench.analyze_thrust_record(thrust_mod.thrust_record(t, f, "flat.csv"),
-                                        estimated_beam, 3000.0)
+            bench.analyze_thrust_record(
+                thrust_mod.thrust_record(t, f, "flat.csv"), estimated_beam, 3000.0
+            )
 
 
 def test_transition_overrides_are_used(estimated_beam) -> None:
@@ -144,7 +162,9 @@ def test_transition_overrides_are_used(estimated_beam) -> None:
     auto = bench.analyze_thrust_record(rec, estimated_beam, 5000.0)
     assert not manual.segments.detected and auto.segments.detected
     assert manual.segments.time_b == pytest.approx(picks[1], abs=0.01)
-    assert manual.bench_propulsive_force == pytest.approx(3e-3, abs=3 * manual.bench_propulsive_force_uncertainty)
+    assert manual.bench_propulsive_force == pytest.approx(
+        3e-3, abs=3 * manual.bench_propulsive_force_uncertainty
+    )
     # Detected switching points are within a window of the true ones.
     assert abs(auto.segments.time_a - times["t_on"]) < 0.6
     assert abs(auto.segments.time_c - times["t_off"]) < 0.6
@@ -165,8 +185,17 @@ def test_torque_within_noise_is_flagged_and_a_clear_signal_is_not() -> None:
                     base = c.baseline_torque[0] + c.baseline_torque[1] * rpm
                     _, v, speed = synth.synth_torque_record(rng, c, base + extra * rpm / 1e4, rpm)
                     nominal = bench.nominal_voltage(v)
-                    out.append((f"{tail}_{rpm}_{r}", tail, "", rpm, float(speed.mean()),
-                                nominal.value, nominal.standard_error))
+                    out.append(
+                        (
+                            f"{tail}_{rpm}_{r}",
+                            tail,
+                            "",
+                            rpm,
+                            float(speed.mean()),
+                            nominal.value,
+                            nominal.standard_error,
+                        )
+                    )
         return out
 
     # Tail torque (≤ 3e-5 N·m) far below the run-to-run noise (3e-4 N·m): all within noise.
@@ -179,8 +208,10 @@ def test_torque_within_noise_is_flagged_and_a_clear_signal_is_not() -> None:
     assert not any(r.within_noise for r in tails)
     truth = np.array([3e-4 * r.motor_speed_rpm / 1e4 for r in tails])  # speed noise is small
     measured = np.array([r.bench_motor_torque for r in tails])
-    assert np.all(np.abs(measured - truth) < 4 * np.array([r.bench_motor_torque_uncertainty
-                                                           for r in tails]) + 2e-6)
+    assert np.all(
+        np.abs(measured - truth)
+        < 4 * np.array([r.bench_motor_torque_uncertainty for r in tails]) + 2e-6
+    )
     r0 = tails[0]
     assert r0.motor_torque == pytest.approx(r0.bench_motor_torque / SIM.torque_ratio)
 
@@ -219,8 +250,9 @@ def test_fits_have_the_table_b1_statistics() -> None:
     lin = bench.fit_curve(omega, y, "linear")
     assert lin.coefficients == pytest.approx((5.21e-9, -4.77e-11), rel=1e-9)
     assert lin.mean_abs_relative_error < 1e-9
-    quad = bench.fit_curve(omega, -3.96e-10 * (omega / np.pi) ** 2 + 5.11e-9 * omega / np.pi - 4.75e-9,
-                           "quadratic")
+    quad = bench.fit_curve(
+        omega, -3.96e-10 * (omega / np.pi) ** 2 + 5.11e-9 * omega / np.pi - 4.75e-9, "quadratic"
+    )
     assert quad.coefficients == pytest.approx((-3.96e-10, 5.11e-9, -4.75e-9), rel=1e-8)
     through_zero = bench.fit_curve(omega, 2.0 * omega, "linear0")
     assert through_zero.powers == (1,) and through_zero.coefficients[0] == pytest.approx(2 * np.pi)
@@ -235,9 +267,13 @@ def test_fits_have_the_table_b1_statistics() -> None:
 
 
 def test_comparison_with_rft_at_the_same_rates(tmp_path) -> None:
-    truth = bench.synthesize(tmp_path / "runs", dataclasses.replace(
-        bench.SynthConfig(), tails={"rigid": bench.THESIS_TAILS["rigid"]}, repeats=2),
-        kinds=("beam", "thrust"))
+    truth = bench.synthesize(
+        tmp_path / "runs",
+        dataclasses.replace(
+            bench.SynthConfig(), tails={"rigid": bench.THESIS_TAILS["rigid"]}, repeats=2
+        ),
+        kinds=("beam", "thrust"),
+    )
     results = bench.thrust_runs(tmp_path / "runs", bench.characterize_beam(tmp_path / "runs"))
     assert len(results.runs) == len(truth.runs)
     table = bench.compare(results, "rft")
@@ -251,16 +287,24 @@ def test_comparison_with_rft_at_the_same_rates(tmp_path) -> None:
     dataset = flagellum.rft(np.linspace(5, 19, 50))
     other = bench.compare(results, dataset)
     assert [r["reference"] for r in other.rows] == pytest.approx(
-        [r["reference"] for r in rows], rel=2e-3)
+        [r["reference"] for r in rows], rel=2e-3
+    )
     df = results.to_pandas()
-    assert {"omega", "propulsive_force", "propulsive_force_expanded_uncertainty",
-            "time_a", "time_d"} <= set(df.columns)
+    assert {
+        "omega",
+        "propulsive_force",
+        "propulsive_force_expanded_uncertainty",
+        "time_a",
+        "time_d",
+    } <= set(df.columns)
     assert results.to_arrow().schema.field("propulsive_force").metadata[b"unit"] == b"N"
 
 
 def test_import_flagellum_stays_light() -> None:
-    code = ("import sys, flagellum; "
-            "print(any(m in sys.modules for m in ('matplotlib', 'click', 'flagellum.bench')))")
+    code = (
+        "import sys, flagellum; "
+        "print(any(m in sys.modules for m in ('matplotlib', 'click', 'flagellum.bench')))"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
 
@@ -328,15 +372,18 @@ def exhaustive_segmentation(values, penalty: float, min_size: int = 2) -> tuple[
 def segmentation_cost(values, points: list[int], penalty: float) -> float:
     x = np.asarray(values, dtype=np.float64)
     bounds = [0, *points, x.size]
-    return sum(float(np.sum((x[a:b] - x[a:b].mean()) ** 2)) for a, b in zip(bounds, bounds[1:])) \
-        + penalty * len(points)
+    return sum(
+        float(np.sum((x[a:b] - x[a:b].mean()) ** 2)) for a, b in zip(bounds, bounds[1:])
+    ) + penalty * len(points)
 
 
 def random_steps(rng: np.random.Generator, n: int, n_changes: int, noise: float):
     true = sorted(rng.choice(np.arange(8, n - 8), n_changes, replace=False).tolist())
     while np.any(np.diff([0, *true, n]) < 8):
         true = sorted(rng.choice(np.arange(8, n - 8), n_changes, replace=False).tolist())
-    levels = np.cumsum(rng.choice([-1.0, 1.0], n_changes + 1) * rng.uniform(2.0, 5.0, n_changes + 1))
+    levels = np.cumsum(
+        rng.choice([-1.0, 1.0], n_changes + 1) * rng.uniform(2.0, 5.0, n_changes + 1)
+    )
     x = np.repeat(levels, np.diff([0, *true, n])) + rng.normal(0, noise, n)
     return x, true
 
@@ -378,7 +425,9 @@ def test_the_cumulative_cost_is_ruptures_l2_cost() -> None:
     ours = _l2_cost()().fit(x)
     theirs = ruptures.costs.CostL2().fit(x)
     for start, end in ((0, 300), (10, 11), (17, 250), (299, 300), (5, 105)):
-        assert ours.error(start, end) == pytest.approx(theirs.error(start, end), rel=1e-9, abs=1e-15)
+        assert ours.error(start, end) == pytest.approx(
+            theirs.error(start, end), rel=1e-9, abs=1e-15
+        )
 
 
 def test_refine_step_is_the_best_single_split() -> None:
@@ -386,9 +435,13 @@ def test_refine_step_is_the_best_single_split() -> None:
     for _ in range(10):
         x = np.concatenate([np.zeros(int(rng.integers(5, 40))), np.ones(int(rng.integers(5, 40)))])
         x = x + rng.normal(0, 0.3, x.size)
-        costs = [float(np.sum((x[:k] - x[:k].mean()) ** 2) + np.sum((x[k:] - x[k:].mean()) ** 2))
-                 for k in range(1, x.size)]
-        assert refine_step(np.concatenate([np.zeros(3), x]), 3, 3 + x.size) == 3 + 1 + int(np.argmin(costs))
+        costs = [
+            float(np.sum((x[:k] - x[:k].mean()) ** 2) + np.sum((x[k:] - x[k:].mean()) ** 2))
+            for k in range(1, x.size)
+        ]
+        assert refine_step(np.concatenate([np.zeros(3), x]), 3, 3 + x.size) == 3 + 1 + int(
+            np.argmin(costs)
+        )
 
 
 def test_detect_motor_on_is_the_least_squares_optimum_with_drift() -> None:
@@ -479,13 +532,20 @@ def test_baseline_and_beam_covariances_are_exact_on_ill_conditioned_designs() ->
 
     net = 1e6 + np.linspace(0.0, 1.0, 6)
     cell = 35.0 + 28.8 * net + rng.normal(0, 1.0, net.size)
-    points = [bench.BeamPoint("x", 0.0, True, float(f), float(c), 0.0, 0.0, 1.0)
-              for f, c in zip(net, cell)]
+    points = [
+        bench.BeamPoint("x", 0.0, True, float(f), float(c), 0.0, 0.0, 1.0)
+        for f, c in zip(net, cell)
+    ]
     beam = bench.fit_beam_line(points)
     (a, b), s2, inverse = exact_least_squares(np.column_stack([np.ones_like(net), net]), cell)
     cov_ab = [[s2 * v for v in row] for row in inverse]
     jac = [[Fraction(0), -1 / b**2], [-1 / b, a / b**2]]
-    exact = [[sum(jac[i][k] * cov_ab[k][m] * jac[j][m] for k in range(2) for m in range(2))
-              for j in range(2)] for i in range(2)]
+    exact = [
+        [
+            sum(jac[i][k] * cov_ab[k][m] * jac[j][m] for k in range(2) for m in range(2))
+            for j in range(2)
+        ]
+        for i in range(2)
+    ]
     assert max_rel(beam.covariance, as_float(exact)) < 1e-6
     assert beam.slope == pytest.approx(float(1 / b), rel=1e-9)

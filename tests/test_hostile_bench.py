@@ -22,8 +22,13 @@ import flagellum
 from flagellum import bench
 
 CONFIG = dataclasses.replace(
-    bench.SynthConfig(), masses=(0.024, 0.043), beam_cycles=2,
-    tails={"rigid": bench.THESIS_TAILS["rigid"]}, omegas=(6.2832, 12.566, 18.85), repeats=1)
+    bench.SynthConfig(),
+    masses=(0.024, 0.043),
+    beam_cycles=2,
+    tails={"rigid": bench.THESIS_TAILS["rigid"]},
+    omegas=(6.2832, 12.566, 18.85),
+    repeats=1,
+)
 
 
 def cli(*args: str | Path, hide: str | None = None) -> subprocess.CompletedProcess[str]:
@@ -31,8 +36,12 @@ def cli(*args: str | Path, hide: str | None = None) -> subprocess.CompletedProce
     code = "from flagellum_cli.main import main; main()"
     if hide is not None:
         code = f"import sys; sys.modules[{hide!r}] = None; " + code
-    return subprocess.run([sys.executable, "-c", code, "bench", *map(str, args)],
-                          capture_output=True, text=True, timeout=60)
+    return subprocess.run(
+        [sys.executable, "-c", code, "bench", *map(str, args)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
 
 
 def refused(proc: subprocess.CompletedProcess[str], code: int, *needles: str) -> None:
@@ -49,8 +58,9 @@ def files(tmp_path_factory) -> dict[str, Path]:
     beam = bench.characterize_beam(d / "runs")
     beam.save(d / "beam.json")
     bench.thrust_runs(d / "runs", beam).write(d / "thrust.parquet")
-    grid = flagellum.Grid.from_toml_text('base = "thesis-rigid"\nmode = "rft"\ndof = 0\n[axes]\n'
-                                         '"drive.omega" = [1.0, 2.0, 3.0]\n')
+    grid = flagellum.Grid.from_toml_text(
+        'base = "thesis-rigid"\nmode = "rft"\ndof = 0\n[axes]\n"drive.omega" = [1.0, 2.0, 3.0]\n'
+    )
     flagellum.sweep(grid, d / "sweep", threads=1, progress=False)
     shards = sorted((d / "sweep").glob("*.parquet"))
     assert shards
@@ -62,12 +72,24 @@ def files(tmp_path_factory) -> dict[str, Path]:
     (d / "no_omega.csv").write_text("tail,propulsive_force\nrigid,1e-9\nrigid,2e-9\n")
     (d / "a_dir").mkdir()
     (d / "a_file").write_text("not a directory\n")
-    return {"dir": d, "runs": d / "runs", "beam": d / "beam.json",
-            "thrust": d / "thrust.parquet", "shard": shards[0], **{
-                k: d / n for k, n in (("no_points", "no_points.json"), ("empty", "empty.csv"),
-                                      ("header_only", "header_only.csv"),
-                                      ("no_omega", "no_omega.csv"), ("a_dir", "a_dir"),
-                                      ("a_file", "a_file"))}}
+    return {
+        "dir": d,
+        "runs": d / "runs",
+        "beam": d / "beam.json",
+        "thrust": d / "thrust.parquet",
+        "shard": shards[0],
+        **{
+            k: d / n
+            for k, n in (
+                ("no_points", "no_points.json"),
+                ("empty", "empty.csv"),
+                ("header_only", "header_only.csv"),
+                ("no_omega", "no_omega.csv"),
+                ("a_dir", "a_dir"),
+                ("a_file", "a_file"),
+            )
+        },
+    }
 
 
 # --- A results file that is not a bench results table ---------------------------------------
@@ -77,8 +99,7 @@ def files(tmp_path_factory) -> dict[str, Path]:
 def test_a_sweep_shard_is_named_as_such(files, command) -> None:
     extra = ["--output", files["dir"] / "x.png"] if command[0] == "plot" else []
     proc = cli(*command, files["shard"], *extra)
-    refused(proc, 2, files["shard"].name, "sweep dataset shard", "tail",
-            "flagellum bench thrust")
+    refused(proc, 2, files["shard"].name, "sweep dataset shard", "tail", "flagellum bench thrust")
 
 
 def test_a_table_without_omega_is_not_blamed_on_quantity(files) -> None:
@@ -89,35 +110,54 @@ def test_a_table_without_omega_is_not_blamed_on_quantity(files) -> None:
         assert "`quantity`" not in proc.stderr
 
 
-@pytest.mark.parametrize("name, needle", [
-    ("empty", "cannot be read as csv"),
-    ("header_only", "has no rows"),
-    ("beam", "unknown format '.json'"),
-])
+@pytest.mark.parametrize(
+    "name, needle",
+    [
+        ("empty", "cannot be read as csv"),
+        ("header_only", "has no rows"),
+        ("beam", "unknown format '.json'"),
+    ],
+)
 def test_fit_refuses_empty_and_wrong_kinds_of_file(files, name, needle) -> None:
     refused(cli("fit", files[name]), 2, files[name].name, needle)
 
 
-@pytest.mark.parametrize("quantity, needle", [
-    ("tail", "is string, not a number"),
-    ("detected", "is bool, not a number"),
-    ("no_such_column", "has no such column"),
-])
+@pytest.mark.parametrize(
+    "quantity, needle",
+    [
+        ("tail", "is string, not a number"),
+        ("detected", "is bool, not a number"),
+        ("no_such_column", "has no such column"),
+    ],
+)
 def test_fit_quantity_must_be_a_numeric_column(files, quantity, needle) -> None:
-    refused(cli("fit", files["thrust"], "--quantity", quantity), 2, "`quantity`", repr(quantity),
-            needle)
+    refused(
+        cli("fit", files["thrust"], "--quantity", quantity), 2, "`quantity`", repr(quantity), needle
+    )
 
 
 def test_compare_names_a_bad_reference(files) -> None:
     refused(cli("fit", files["thrust"], "--compare", "RFT"), 2, "--compare", "'RFT'", "'rft'")
-    refused(cli("fit", files["thrust"], "--compare", files["no_omega"]), 2, "no_omega.csv",
-            "reference dataset", "omega")
+    refused(
+        cli("fit", files["thrust"], "--compare", files["no_omega"]),
+        2,
+        "no_omega.csv",
+        "reference dataset",
+        "omega",
+    )
 
 
 def test_a_sweep_is_a_valid_reference_and_too_few_speeds_skip_the_quadratic(files) -> None:
     # A sweep of the model is a valid reference: it has omega and propulsive_force.
-    ok = cli("fit", files["thrust"], "--compare", files["shard"], "--quantity",
-             "propulsive_force", "--json")
+    ok = cli(
+        "fit",
+        files["thrust"],
+        "--compare",
+        files["shard"],
+        "--quantity",
+        "propulsive_force",
+        "--json",
+    )
     assert ok.returncode == 0, ok.stderr
     data = json.loads(ok.stdout)
     assert len(data["comparison"]) == 3
@@ -150,8 +190,11 @@ OUT_OF_RANGE = [
     (["synth", "--output", "{dir}/never_written"], "--seed", ["-1"]),
     (["synth", "--output", "{dir}/never_written"], "--repeats", ["0"]),
     (["synth", "--output", "{dir}/never_written"], "--torque-noise", ["-1e-4", "nan"]),
-    (["plot", "trace", "{runs}/beam/mass_00.csv", "--kind", "beam", "-o", "{dir}/t.png"],
-     "--mass", ["-0.01", "nan"]),
+    (
+        ["plot", "trace", "{runs}/beam/mass_00.csv", "--kind", "beam", "-o", "{dir}/t.png"],
+        "--mass",
+        ["-0.01", "nan"],
+    ),
     (["plot", "trace", "{runs}/beam/mass_00.csv", "-o", "{dir}/t.png"], "--window", ["0"]),
     (["characterize", "{runs}"], "--window", ["-3"]),
 ]
@@ -171,14 +214,20 @@ def test_every_numeric_option_refuses_values_out_of_its_range(files) -> None:
     assert not (files["dir"] / "never_written").exists()
 
 
-@pytest.mark.parametrize("command, option, value", [
-    (["thrust", "{runs}", "--beam", "{beam}"], "--min-significance", "-1"),
-    (["thrust", "{runs}", "--beam", "{beam}"], "--min-significance", "nan"),
-    (["torque", "{runs}"], "--motor-efficiency", "1.5"),
-    (["synth", "--output", "{dir}/never_written"], "--seed", "-1"),
-    (["plot", "trace", "{runs}/beam/mass_00.csv", "--kind", "beam", "-o", "{dir}/t.png"],
-     "--mass", "-0.01"),
-])
+@pytest.mark.parametrize(
+    "command, option, value",
+    [
+        (["thrust", "{runs}", "--beam", "{beam}"], "--min-significance", "-1"),
+        (["thrust", "{runs}", "--beam", "{beam}"], "--min-significance", "nan"),
+        (["torque", "{runs}"], "--motor-efficiency", "1.5"),
+        (["synth", "--output", "{dir}/never_written"], "--seed", "-1"),
+        (
+            ["plot", "trace", "{runs}/beam/mass_00.csv", "--kind", "beam", "-o", "{dir}/t.png"],
+            "--mass",
+            "-0.01",
+        ),
+    ],
+)
 def test_out_of_range_options_in_a_real_process(files, command, option, value) -> None:
     args = [a.format(**files) for a in command]
     refused(cli(*args, option, value), 2, option, value)
@@ -203,36 +252,58 @@ def test_the_api_refuses_a_bad_min_significance(files) -> None:
 # --- Wrong files in the other file arguments ---------------------------------------------------
 
 
-@pytest.mark.parametrize("name, needle", [
-    ("thrust", "not a beam file"), ("a_dir", "is a directory, not a beam file"),
-    ("empty", "not a beam file"),
-])
+@pytest.mark.parametrize(
+    "name, needle",
+    [
+        ("thrust", "not a beam file"),
+        ("a_dir", "is a directory, not a beam file"),
+        ("empty", "not a beam file"),
+    ],
+)
 def test_thrust_refuses_a_file_that_is_not_a_beam_file(files, name, needle) -> None:
     refused(cli("thrust", files["runs"], "--beam", files[name]), 2, files[name].name, needle)
 
 
 def test_a_results_table_is_not_a_run_directory(files) -> None:
-    refused(cli("thrust", files["shard"], "--beam", files["beam"]), 2, files["shard"].name,
-            "not a manifest", "sweep dataset shard")
+    refused(
+        cli("thrust", files["shard"], "--beam", files["beam"]),
+        2,
+        files["shard"].name,
+        "not a manifest",
+        "sweep dataset shard",
+    )
     refused(cli("characterize", files["thrust"]), 2, "thrust.parquet", "not a manifest")
 
 
 def test_plot_trace_refuses_a_table_that_is_not_a_record(files) -> None:
-    refused(cli("plot", "trace", files["shard"], "--output", files["dir"] / "t.png"), 2,
-            files["shard"].name, "missing column(s)", "not a bench record")
+    refused(
+        cli("plot", "trace", files["shard"], "--output", files["dir"] / "t.png"),
+        2,
+        files["shard"].name,
+        "missing column(s)",
+        "not a bench record",
+    )
 
 
 def test_plot_beam_refuses_a_beam_file_without_points(files) -> None:
-    refused(cli("plot", "beam", files["no_points"], "--output", files["dir"] / "b.png"), 2,
-            "no_points.json", "no plateau points")
+    refused(
+        cli("plot", "beam", files["no_points"], "--output", files["dir"] / "b.png"),
+        2,
+        "no_points.json",
+        "no plateau points",
+    )
 
 
 # --- Outputs -----------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("command", [
-    ["thrust", "{runs}", "--beam", "{beam}"], ["fit", "{thrust}"],
-])
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["thrust", "{runs}", "--beam", "{beam}"],
+        ["fit", "{thrust}"],
+    ],
+)
 def test_a_table_output_needs_a_table_suffix(files, command) -> None:
     args = [str(a).format(**files) for a in command]
     out = files["dir"] / "table.json"
@@ -244,13 +315,20 @@ def test_a_table_output_needs_a_table_suffix(files, command) -> None:
 def test_a_figure_output_needs_a_format_matplotlib_writes(files) -> None:
     out = files["dir"] / "figure.xyz"
     refused(cli("plot", "omega", files["thrust"], "--output", out), 2, "--output", "figure.xyz")
-    refused(cli("plot", "beam", files["beam"], "--output", files["a_dir"]), 2, "--output",
-            "is a directory")
+    refused(
+        cli("plot", "beam", files["beam"], "--output", files["a_dir"]),
+        2,
+        "--output",
+        "is a directory",
+    )
 
 
 def test_an_output_under_a_file_is_refused(files) -> None:
-    refused(cli("characterize", files["runs"], "--output", files["a_file"] / "beam.json"), 2,
-            "a_file is a file, not a directory")
+    refused(
+        cli("characterize", files["runs"], "--output", files["a_file"] / "beam.json"),
+        2,
+        "a_file is a file, not a directory",
+    )
 
 
 def test_a_failing_write_exits_1_naming_the_file(files) -> None:
@@ -277,12 +355,15 @@ def test_synth_may_write_again_into_a_directory_it_wrote(files) -> None:
 # --- Missing optional packages -----------------------------------------------------------------
 
 
-@pytest.mark.parametrize("hide, command", [
-    ("scipy", ["fit", "{thrust}"]),
-    ("scipy", ["synth", "--output", "{dir}/synth_without_scipy"]),
-    ("scipy", ["characterize", "{runs}"]),
-    ("ruptures", ["characterize", "{runs}"]),
-])
+@pytest.mark.parametrize(
+    "hide, command",
+    [
+        ("scipy", ["fit", "{thrust}"]),
+        ("scipy", ["synth", "--output", "{dir}/synth_without_scipy"]),
+        ("scipy", ["characterize", "{runs}"]),
+        ("ruptures", ["characterize", "{runs}"]),
+    ],
+)
 def test_a_missing_bench_package_says_how_to_install_it(files, hide, command) -> None:
     args = [str(a).format(**files) for a in command]
     proc = cli(*args, hide=hide)
@@ -291,21 +372,25 @@ def test_a_missing_bench_package_says_how_to_install_it(files, hide, command) ->
 
 
 def test_the_python_api_names_the_bench_extra_when_scipy_is_missing() -> None:
-    code = ("import sys; sys.modules['scipy'] = None\n"
-            "from flagellum import bench\n"
-            "try:\n"
-            "    bench.fit_curve([1.0, 2.0, 3.0], [1.0, 2.0, 3.5])\n"
-            "except bench.MissingDependencyError as err:\n"
-            "    print(isinstance(err, ImportError), err)\n")
+    code = (
+        "import sys; sys.modules['scipy'] = None\n"
+        "from flagellum import bench\n"
+        "try:\n"
+        "    bench.fit_curve([1.0, 2.0, 3.0], [1.0, 2.0, 3.5])\n"
+        "except bench.MissingDependencyError as err:\n"
+        "    print(isinstance(err, ImportError), err)\n"
+    )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.startswith("True ") and "pip install 'flagellum[bench]'" in proc.stdout
 
 
 def test_nothing_outside_bench_imports_scipy_or_ruptures() -> None:
-    code = ("import sys; sys.modules['scipy'] = None; sys.modules['ruptures'] = None\n"
-            "import flagellum, flagellum.bench, flagellum_cli.main\n"
-            "print('ok')\n")
+    code = (
+        "import sys; sys.modules['scipy'] = None; sys.modules['ruptures'] = None\n"
+        "import flagellum, flagellum.bench, flagellum_cli.main\n"
+        "print('ok')\n"
+    )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0 and proc.stdout.strip() == "ok", proc.stderr
 

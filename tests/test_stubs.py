@@ -24,6 +24,8 @@ def test_stub_and_module_agree() -> None:
         elif isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name):
             names.add(node.target.id)
     names.discard("_F")
-    exported = {n for n in dir(core) if not (n.startswith("__") and n.endswith("__"))} | {"__version__"}
+    exported = {n for n in dir(core) if not (n.startswith("__") and n.endswith("__"))} | {
+        "__version__"
+    }
     exported -= {"_core"}
     assert names == exported, (sorted(names - exported), sorted(exported - names))

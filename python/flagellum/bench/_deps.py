@@ -21,7 +21,11 @@ class MissingDependencyError(ImportError):
     def __init__(self, module: str, purpose: str, missing: str | None = None) -> None:
         top = module.split(".")[0]
         missing = (missing or top).split(".")[0]
-        what = "it is not installed" if missing == top else f"it needs {missing}, which is not installed"
+        what = (
+            "it is not installed"
+            if missing == top
+            else f"it needs {missing}, which is not installed"
+        )
         super().__init__(
             f"the bench pipeline needs {top} for {purpose}, and {what}: install the bench extra "
             f"with `{BENCH_INSTALL}`",

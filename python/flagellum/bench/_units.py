@@ -67,8 +67,11 @@ BENCH_UNITS: dict[str, str] = {
 """Units of bench columns (SI except the ``*_rpm`` motor speeds)."""
 
 
-def bench_table(columns: Mapping[str, Any], metadata: Mapping[str, Any] | None = None,
-                units: Mapping[str, str] | None = None) -> pa.Table:
+def bench_table(
+    columns: Mapping[str, Any],
+    metadata: Mapping[str, Any] | None = None,
+    units: Mapping[str, str] | None = None,
+) -> pa.Table:
     """:func:`flagellum._tables.arrow_table` with the bench units (and ``units`` overrides)."""
     table = arrow_table(columns, metadata)
     extra = dict(units or {})

@@ -156,14 +156,17 @@ def detect_plateaus(
     if not (math.isfinite(penalty) and penalty > 0):
         raise InvalidParameterError(
             f"invalid parameter `penalty` = {penalty}: expected a finite value > 0 (units of "
-            "σ_block² ln(n_blocks); default 3)")
+            "σ_block² ln(n_blocks); default 3)"
+        )
     t = np.asarray(time, dtype=np.float64)
     x = np.asarray(force, dtype=np.float64)
     block = max(1, window // 5)
     blocks = block_means(x, block)
     nb = blocks.size
     if nb < 8:
-        raise BenchDataError(path, f"record too short ({x.size} samples) for a {window}-point window")
+        raise BenchDataError(
+            path, f"record too short ({x.size} samples) for a {window}-point window"
+        )
     sigma_block = robust_noise_std(blocks)
     if sigma_block <= 0:
         sigma_block = float(np.std(blocks)) * 1e-3 + 1e-300
@@ -175,8 +178,9 @@ def detect_plateaus(
     separation = hi - lo
     if not separation > 10.0 * sigma_block:
         raise BenchDataError(
-            path, f"no loaded/unloaded plateaus detected: the levels differ by {separation:.3g} N, "
-            f"within the noise ({sigma_block:.3g} N per {block}-sample block)"
+            path,
+            f"no loaded/unloaded plateaus detected: the levels differ by {separation:.3g} N, "
+            f"within the noise ({sigma_block:.3g} N per {block}-sample block)",
         )
     labels = []
     for m in means:
@@ -212,8 +216,16 @@ def detect_plateaus(
         i1 = stop - (guard if stop < x.size else 0)
         if i1 - i0 < max(10, window // 2):
             continue
-        plateaus.append(Plateau(i0, i1, float(t[i0]), float(t[i1 - 1]), lab,
-                                mean_with_uncertainty(x[i0:i1], t[i0:i1])))
+        plateaus.append(
+            Plateau(
+                i0,
+                i1,
+                float(t[i0]),
+                float(t[i1 - 1]),
+                lab,
+                mean_with_uncertainty(x[i0:i1], t[i0:i1]),
+            )
+        )
     return tuple(plateaus)
 
 
@@ -272,7 +284,10 @@ class BeamRecordAnalysis:
 
 
 def analyze_beam_record(
-    record: Record, mass: float, window: int = 100, gravity: float = STANDARD_GRAVITY,
+    record: Record,
+    mass: float,
+    window: int = 100,
+    gravity: float = STANDARD_GRAVITY,
     penalty: float = 3.0,
 ) -> BeamRecordAnalysis:
     """Plateaus and line points of one record with a known ``mass`` [kg].
@@ -284,7 +299,8 @@ def analyze_beam_record(
     if not (math.isnan(mass) or (math.isfinite(mass) and mass >= 0)):
         raise InvalidParameterError(
             f"invalid parameter `mass` = {mass}: expected the known mass on the beam in kg, a "
-            "finite value >= 0 (0 for an unloaded record)")
+            "finite value >= 0 (0 for an unloaded record)"
+        )
     x = record["force"]
     if mass == 0.0:
         whole = mean_with_uncertainty(x, record.time)
@@ -296,12 +312,21 @@ def analyze_beam_record(
         kinds = {p.loaded for p in plateaus}
         if kinds != {True, False}:
             raise BenchDataError(
-                record.path, f"found {len(plateaus)} plateau(s), all "
-                f"{'loaded' if True in kinds else 'unloaded'}: a mass record needs both levels"
+                record.path,
+                f"found {len(plateaus)} plateau(s), all "
+                f"{'loaded' if True in kinds else 'unloaded'}: a mass record needs both levels",
             )
     points = tuple(
-        BeamPoint(record.path, float(mass), p.loaded, float(mass) * gravity if p.loaded else 0.0,
-                  p.load_cell.mean, p.load_cell.standard_error, p.start_time, p.end_time)
+        BeamPoint(
+            record.path,
+            float(mass),
+            p.loaded,
+            float(mass) * gravity if p.loaded else 0.0,
+            p.load_cell.mean,
+            p.load_cell.standard_error,
+            p.start_time,
+            p.end_time,
+        )
         for p in plateaus
     )
     return BeamRecordAnalysis(record.path, float(mass), plateaus, points)
@@ -402,7 +427,8 @@ class BeamCharacterization:
             "net_force": np.array([p.net_force for p in self.points]),
             "load_cell_force": np.array([p.load_cell_force for p in self.points]),
             "load_cell_force_standard_error": np.array(
-                [p.load_cell_force_standard_error for p in self.points]),
+                [p.load_cell_force_standard_error for p in self.points]
+            ),
             "start_time": np.array([p.start_time for p in self.points]),
             "end_time": np.array([p.end_time for p in self.points]),
         }
@@ -417,8 +443,7 @@ class BeamCharacterization:
 
     def save(self, path: str | Path) -> Path:
         """Write the beam file (JSON) that ``thrust`` runs read."""
-        data = {"format": BEAM_FORMAT, **self.to_dict(),
-                "points": [asdict(p) for p in self.points]}
+        data = {"format": BEAM_FORMAT, **self.to_dict(), "points": [asdict(p) for p in self.points]}
         return json_dump(data, path)
 
 
@@ -432,15 +457,20 @@ def load_beam(path: str | Path) -> BeamCharacterization:
     """
     p = Path(path)
     if p.is_dir():
-        raise BenchDataError(p, "is a directory, not a beam file (the JSON written by "
-                             "`flagellum bench characterize --output`)")
+        raise BenchDataError(
+            p,
+            "is a directory, not a beam file (the JSON written by "
+            "`flagellum bench characterize --output`)",
+        )
     if not p.is_file():
         raise BenchDataError(p, "beam file not found")
     try:
         data = json.loads(p.read_text())
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
-        raise BenchDataError(p, f"not a beam file (the JSON written by `flagellum bench "
-                             f"characterize --output`): {err}") from None
+        raise BenchDataError(
+            p,
+            f"not a beam file (the JSON written by `flagellum bench characterize --output`): {err}",
+        ) from None
     if not isinstance(data, dict) or data.get("format") != BEAM_FORMAT:
         found = data.get("format") if isinstance(data, dict) else type(data).__name__
         raise BenchDataError(p, f"not a beam file: format is {found!r}, expected {BEAM_FORMAT!r}")
@@ -448,9 +478,11 @@ def load_beam(path: str | Path) -> BeamCharacterization:
         cov = tuple(tuple(float(v) for v in row) for row in data["covariance"])
         points = tuple(BeamPoint(**pt) for pt in data.get("points", []))
         return BeamCharacterization(
-            slope=float(data["slope"]), intercept=float(data["intercept"]),
+            slope=float(data["slope"]),
+            intercept=float(data["intercept"]),
             covariance=(cov[0], cov[1]),  # type: ignore[arg-type]
-            dof=int(data["dof"]), confidence=float(data["confidence"]),
+            dof=int(data["dof"]),
+            confidence=float(data["confidence"]),
             slope_interval=tuple(data["slope_interval"]),  # type: ignore[arg-type]
             intercept_interval=tuple(data["intercept_interval"]),  # type: ignore[arg-type]
             mean_abs_residual=float(data["mean_abs_residual"]),
@@ -458,7 +490,8 @@ def load_beam(path: str | Path) -> BeamCharacterization:
             rms_residual=float(data["rms_residual"]),
             mean_relative_difference=float(data["mean_relative_difference"]),
             max_relative_difference=float(data["max_relative_difference"]),
-            n_points=int(data["n_points"]), bench=str(data.get("bench", "")),
+            n_points=int(data["n_points"]),
+            bench=str(data.get("bench", "")),
             gravity=float(data.get("gravity", STANDARD_GRAVITY)),
             load_cell_range=tuple(data["load_cell_range"]),  # type: ignore[arg-type]
             points=points,
@@ -468,8 +501,11 @@ def load_beam(path: str | Path) -> BeamCharacterization:
 
 
 def fit_beam_line(
-    points: Sequence[BeamPoint], bench: str = "", gravity: float = STANDARD_GRAVITY,
-    source: str = "", failures: Sequence[BadFile] = (),
+    points: Sequence[BeamPoint],
+    bench: str = "",
+    gravity: float = STANDARD_GRAVITY,
+    source: str = "",
+    failures: Sequence[BadFile] = (),
 ) -> BeamCharacterization:
     """Fit eq 5.15 to plateau points.
 
@@ -483,20 +519,25 @@ def fit_beam_line(
     cell = np.array([p.load_cell_force for p in pts], dtype=np.float64)
     if len(pts) < 3 or np.unique(net).size < 2:
         raise BenchDataError(
-            source or "beam records", f"too few plateaus for a fit: {len(pts)} point(s) at "
-            f"{np.unique(net).size} distinct tip load(s); need >= 3 points at >= 2 loads"
+            source or "beam records",
+            f"too few plateaus for a fit: {len(pts)} point(s) at "
+            f"{np.unique(net).size} distinct tip load(s); need >= 3 points at >= 2 loads",
         )
     try:
         fit = least_squares(np.column_stack([np.ones_like(net), net]), cell)
     except ValueError:
-        raise BenchDataError(source or "beam records", f"the tip loads {np.unique(net).tolist()} N "
-                             "cannot determine a line") from None
+        raise BenchDataError(
+            source or "beam records",
+            f"the tip loads {np.unique(net).tolist()} N cannot determine a line",
+        ) from None
     a, b = float(fit.coefficients[0]), float(fit.coefficients[1])
     residual_cell = fit.residuals
     dof = fit.dof
     cov_ab = fit.covariance
     if b == 0.0:
-        raise BenchDataError(source or "beam records", "the load cell does not respond to the masses")
+        raise BenchDataError(
+            source or "beam records", "the load cell does not respond to the masses"
+        )
     jac = np.array([[0.0, -1.0 / b**2], [-1.0 / b, a / b**2]])
     cov = jac @ cov_ab @ jac.T
     slope, intercept = 1.0 / b, -a / b
@@ -505,9 +546,11 @@ def fit_beam_line(
     residual_net = net - (slope * cell + intercept)
     rel = np.abs(residual_cell) / np.abs(cell)
     return BeamCharacterization(
-        slope=slope, intercept=intercept,
+        slope=slope,
+        intercept=intercept,
         covariance=((float(cov[0, 0]), float(cov[0, 1])), (float(cov[1, 0]), float(cov[1, 1]))),
-        dof=dof, confidence=CONFIDENCE,
+        dof=dof,
+        confidence=CONFIDENCE,
         slope_interval=(slope - k * u1, slope + k * u1),
         intercept_interval=(intercept - k * u0, intercept + k * u0),
         mean_abs_residual=float(np.mean(np.abs(residual_net))),
@@ -515,14 +558,20 @@ def fit_beam_line(
         rms_residual=float(np.sqrt(np.mean(residual_net**2))),
         mean_relative_difference=float(np.mean(rel)),
         max_relative_difference=float(np.max(rel)),
-        n_points=len(pts), bench=bench, gravity=gravity,
+        n_points=len(pts),
+        bench=bench,
+        gravity=gravity,
         load_cell_range=(float(cell.min()), float(cell.max())),
-        points=tuple(pts), failures=tuple(failures),
+        points=tuple(pts),
+        failures=tuple(failures),
     )
 
 
 def characterize_beam(
-    runs: str | Path, window: int = 100, gravity: float = STANDARD_GRAVITY, penalty: float = 3.0,
+    runs: str | Path,
+    window: int = 100,
+    gravity: float = STANDARD_GRAVITY,
+    penalty: float = 3.0,
 ) -> BeamCharacterization:
     """Characterise the beam from the ``kind = beam`` rows of a run directory's manifest.
 
@@ -553,12 +602,14 @@ def characterize_beam(
     if not points:
         detail = "; ".join(f"{f.path}: {f.problem}" for f in failures)
         raise BenchDataError(manifest.path, f"no usable beam record ({detail})")
-    return fit_beam_line(points, benches[0] if benches else "", gravity, str(manifest.path),
-                         failures)
+    return fit_beam_line(
+        points, benches[0] if benches else "", gravity, str(manifest.path), failures
+    )
 
 
-def analyze_entry(entry: ManifestEntry, window: int = 100, gravity: float = STANDARD_GRAVITY,
-                  penalty: float = 3.0) -> BeamRecordAnalysis:
+def analyze_entry(
+    entry: ManifestEntry, window: int = 100, gravity: float = STANDARD_GRAVITY, penalty: float = 3.0
+) -> BeamRecordAnalysis:
     """Read and analyse the record of one beam manifest row."""
     record = read_record(entry.file, ("time", "force"))
     return analyze_beam_record(record, entry.mass, window, gravity, penalty)

@@ -41,8 +41,12 @@ FIT_MODELS: tuple[str, ...] = ("linear", "linear0", "quadratic")
 """Fit models: a·x + b, a·x, a·x² + b·x + c with x = ω/π."""
 
 _POWERS = {"linear": (1, 0), "linear0": (1,), "quadratic": (2, 1, 0)}
-_UNITS = {"propulsive_force": "N", "motor_torque": "N*m", "bench_propulsive_force": "N",
-          "bench_motor_torque": "N*m"}
+_UNITS = {
+    "propulsive_force": "N",
+    "motor_torque": "N*m",
+    "bench_propulsive_force": "N",
+    "bench_motor_torque": "N*m",
+}
 FloatArray = npt.NDArray[np.float64]
 
 
@@ -114,8 +118,9 @@ class CurveFit:
 
     def equation(self) -> str:
         """E.g. ``F_R0 = 5.21e-09(ω/π) - 4.77e-11``."""
-        symbol = {"propulsive_force": "F_R0", "motor_torque": "M_R0"}.get(self.quantity,
-                                                                         self.quantity)
+        symbol = {"propulsive_force": "F_R0", "motor_torque": "M_R0"}.get(
+            self.quantity, self.quantity
+        )
         parts = []
         for c, p in zip(self.coefficients, self.powers):
             term = f"{abs(c):.3g}" + {0: "", 1: "(ω/π)"}.get(p, f"(ω/π)^{p}")
@@ -129,21 +134,33 @@ class CurveFit:
     def to_dict(self) -> dict[str, Any]:
         """Plain values, with the equation."""
         return {
-            "tail": self.tail, "quantity": self.quantity, "model": self.model,
-            "equation": self.equation(), "powers": list(self.powers),
+            "tail": self.tail,
+            "quantity": self.quantity,
+            "model": self.model,
+            "equation": self.equation(),
+            "powers": list(self.powers),
             "coefficients": list(self.coefficients),
             "standard_errors": list(self.standard_errors),
-            "intervals": [list(i) for i in self.intervals], "n_points": self.n_points,
-            "dof": self.dof, "residual_std": self.residual_std, "r_squared": self.r_squared,
+            "intervals": [list(i) for i in self.intervals],
+            "n_points": self.n_points,
+            "dof": self.dof,
+            "residual_std": self.residual_std,
+            "r_squared": self.r_squared,
             "mean_abs_relative_error": self.mean_abs_relative_error,
             "max_abs_relative_error": self.max_abs_relative_error,
-            "mean_abs_error": self.mean_abs_error, "max_abs_error": self.max_abs_error,
+            "mean_abs_error": self.mean_abs_error,
+            "max_abs_error": self.max_abs_error,
         }
 
 
 def fit_curve(
-    omega: npt.ArrayLike, values: npt.ArrayLike, model: str = "linear", *, tail: str = "",
-    quantity: str = "propulsive_force", x_scale: float = math.pi,
+    omega: npt.ArrayLike,
+    values: npt.ArrayLike,
+    model: str = "linear",
+    *,
+    tail: str = "",
+    quantity: str = "propulsive_force",
+    x_scale: float = math.pi,
 ) -> CurveFit:
     """Least-squares fit of ``values`` against ω/π.
 
@@ -154,7 +171,8 @@ def fit_curve(
     """
     if model not in _POWERS:
         raise InvalidParameterError(
-            f"invalid parameter `model` = {model!r}: expected one of {list(FIT_MODELS)}")
+            f"invalid parameter `model` = {model!r}: expected one of {list(FIT_MODELS)}"
+        )
     w = np.asarray(omega, dtype=np.float64)
     y = np.asarray(values, dtype=np.float64)
     keep = np.isfinite(w) & np.isfinite(y)
@@ -165,7 +183,8 @@ def fit_curve(
             f"invalid parameter `values`: too few points for a {model} fit of "
             f"{quantity}{' for tail ' + repr(tail) if tail else ''}: {y.size} finite point(s) at "
             f"{np.unique(w).size} rate(s); a {model} fit needs more than {len(powers)} points at "
-            f">= {len(powers)} rates")
+            f">= {len(powers)} rates"
+        )
     x = w / x_scale
     basis = np.column_stack([x**p for p in powers])
     try:
@@ -173,7 +192,8 @@ def fit_curve(
     except ValueError:
         raise InvalidParameterError(
             f"invalid parameter `omega` ({tail or quantity}): the rates "
-            f"{np.unique(w).tolist()} cannot determine a {model} fit") from None
+            f"{np.unique(w).tolist()} cannot determine a {model} fit"
+        ) from None
     coef, resid, dof, s2 = fit.coefficients, fit.residuals, fit.dof, fit.residual_variance
     cov = fit.covariance
     se = np.sqrt(np.diag(cov))
@@ -183,15 +203,22 @@ def fit_curve(
         rel = np.abs(resid) / np.abs(y)
     rel = rel[np.isfinite(rel)]
     return CurveFit(
-        tail=tail, quantity=quantity, model=model, powers=powers,
-        coefficients=tuple(float(c) for c in coef), standard_errors=tuple(float(s) for s in se),
+        tail=tail,
+        quantity=quantity,
+        model=model,
+        powers=powers,
+        coefficients=tuple(float(c) for c in coef),
+        standard_errors=tuple(float(s) for s in se),
         covariance=tuple(tuple(float(v) for v in row) for row in cov),
         intervals=tuple((float(c - k * s), float(c + k * s)) for c, s in zip(coef, se)),
-        n_points=int(y.size), dof=dof, residual_std=math.sqrt(s2),
+        n_points=int(y.size),
+        dof=dof,
+        residual_std=math.sqrt(s2),
         r_squared=1.0 - float(resid @ resid) / ss_tot if ss_tot > 0 else math.nan,
         mean_abs_relative_error=float(np.mean(rel)) if rel.size else math.nan,
         max_abs_relative_error=float(np.max(rel)) if rel.size else math.nan,
-        mean_abs_error=float(np.mean(np.abs(resid))), max_abs_error=float(np.max(np.abs(resid))),
+        mean_abs_error=float(np.mean(np.abs(resid))),
+        max_abs_error=float(np.max(np.abs(resid))),
         x_scale=x_scale,
     )
 
@@ -254,16 +281,24 @@ class CurveFits:
                 cols[name] = np.array(vals, dtype=np.float64)
         for name in ("n_points", "dof"):
             cols[name] = np.array([getattr(f, name) for f in self.fits], dtype=np.int64)
-        for name in ("residual_std", "r_squared", "mean_abs_relative_error",
-                     "max_abs_relative_error", "mean_abs_error", "max_abs_error"):
+        for name in (
+            "residual_std",
+            "r_squared",
+            "mean_abs_relative_error",
+            "max_abs_relative_error",
+            "mean_abs_error",
+            "max_abs_error",
+        ):
             cols[name] = np.array([getattr(f, name) for f in self.fits], dtype=np.float64)
         if self.fits:
             unit = _UNITS.get(self.fits[0].quantity, "")
             for name in ("residual_std", "mean_abs_error", "max_abs_error") + tuple(
-                    f"coefficient_{p}{s}" for p in (2, 1, 0) for s in ("", "_standard_error")):
+                f"coefficient_{p}{s}" for p in (2, 1, 0) for s in ("", "_standard_error")
+            ):
                 units[name] = unit
-        return bench_table(cols, {"model": "bench.fits", "x": "omega/pi",
-                                  "confidence": CONFIDENCE}, units)
+        return bench_table(
+            cols, {"model": "bench.fits", "x": "omega/pi", "confidence": CONFIDENCE}, units
+        )
 
     def to_pandas(self) -> pd.DataFrame:
         """One row per fit (needs pandas)."""
@@ -286,8 +321,9 @@ def _is_numeric(table: pa.Table, name: str) -> bool:
     return bool(pa.types.is_integer(kind) or pa.types.is_floating(kind))
 
 
-def _checked_columns(table: pa.Table, source: str, quantity: str, omega_column: str,
-                     role: str) -> None:
+def _checked_columns(
+    table: pa.Table, source: str, quantity: str, omega_column: str, role: str
+) -> None:
     """Refuse a table that lacks the ω or tail column, or whose ``quantity`` is not numeric.
 
     ``role`` is ``results`` (needs ``tail``) or ``reference`` (a dataset: ω and the quantity).
@@ -297,35 +333,48 @@ def _checked_columns(table: pa.Table, source: str, quantity: str, omega_column: 
     missing = [c for c in structural if c not in names]
     if missing:
         lacking = missing + ([quantity] if quantity not in names else [])
-        expected = (f"a bench results table from {_PRODUCERS} (columns tail, {omega_column} and "
-                    f"{quantity})" if role == "results" else
-                    f"a reference dataset with columns {omega_column} and {quantity} (e.g. a "
-                    "sweep or an rft table)")
-        raise BenchDataError(source, f"is {describe_table(table)}, not {expected}: it lacks "
-                             f"column(s) {lacking}")
+        expected = (
+            f"a bench results table from {_PRODUCERS} (columns tail, {omega_column} and {quantity})"
+            if role == "results"
+            else f"a reference dataset with columns {omega_column} and {quantity} (e.g. a "
+            "sweep or an rft table)"
+        )
+        raise BenchDataError(
+            source, f"is {describe_table(table)}, not {expected}: it lacks column(s) {lacking}"
+        )
     if table.num_rows == 0:
         raise BenchDataError(source, f"has no rows (columns {names})")
     numeric = [c for c in names if _is_numeric(table, c)]
     if quantity not in names:
         raise InvalidParameterError(
             f"invalid parameter `quantity` = {quantity!r}: {source} has no such column; its "
-            f"numeric columns are {numeric}")
+            f"numeric columns are {numeric}"
+        )
     if not _is_numeric(table, quantity):
         raise InvalidParameterError(
             f"invalid parameter `quantity` = {quantity!r}: column {quantity!r} of {source} is "
-            f"{table.schema.field(quantity).type}, not a number; numeric columns: {numeric}")
+            f"{table.schema.field(quantity).type}, not a number; numeric columns: {numeric}"
+        )
     if not _is_numeric(table, omega_column):
-        raise BenchDataError(source, f"column {omega_column!r} is "
-                             f"{table.schema.field(omega_column).type}, not a rate [rad/s]")
+        raise BenchDataError(
+            source,
+            f"column {omega_column!r} is "
+            f"{table.schema.field(omega_column).type}, not a rate [rad/s]",
+        )
 
 
 def _column(table: pa.Table, name: str) -> FloatArray:
     return np.asarray(table.column(name).to_numpy(zero_copy_only=False), dtype=np.float64)
 
 
-def fit_by_tail(results: Any, quantity: str = "propulsive_force",
-                models: Sequence[str] = FIT_MODELS, omega_column: str = "omega", *,
-                source: str = "") -> CurveFits:
+def fit_by_tail(
+    results: Any,
+    quantity: str = "propulsive_force",
+    models: Sequence[str] = FIT_MODELS,
+    omega_column: str = "omega",
+    *,
+    source: str = "",
+) -> CurveFits:
     """Fit every tail of a results table with each model (rows with NaN values are skipped).
 
     Parameters
@@ -349,7 +398,8 @@ def fit_by_tail(results: Any, quantity: str = "propulsive_force",
     for model in models:
         if model not in _POWERS:
             raise InvalidParameterError(
-                f"invalid parameter `model` = {model!r}: expected one of {list(FIT_MODELS)}")
+                f"invalid parameter `model` = {model!r}: expected one of {list(FIT_MODELS)}"
+            )
     table = results_table(results)
     source = _source(results, source, "results")
     _checked_columns(table, source, quantity, omega_column, "results")
@@ -358,16 +408,19 @@ def fit_by_tail(results: Any, quantity: str = "propulsive_force",
     tails = np.asarray([str(t) for t in table.column("tail").to_pylist()], dtype=object)
     finite = np.isfinite(values) & np.isfinite(omega)
     if not finite.any():
-        raise BenchDataError(source, f"has no row with a finite {omega_column} and {quantity} "
-                             f"({table.num_rows} row(s))")
+        raise BenchDataError(
+            source,
+            f"has no row with a finite {omega_column} and {quantity} ({table.num_rows} row(s))",
+        )
     fits = []
     skipped = []
     for tail in sorted(set(tails[finite])):
         sel = (tails == tail) & finite
         for model in models:
             try:
-                fits.append(fit_curve(omega[sel], values[sel], model, tail=str(tail),
-                                      quantity=quantity))
+                fits.append(
+                    fit_curve(omega[sel], values[sel], model, tail=str(tail), quantity=quantity)
+                )
             except InvalidParameterError as err:
                 if len(models) == 1:
                     raise BenchDataError(source, str(err).split(": ", 1)[-1]) from None
@@ -401,24 +454,36 @@ class Comparison:
         """One row per tail and speed."""
         import pyarrow as pa
 
-        keys = ["tail", "omega", "n", "measured", "measured_standard_error", "reference",
-                "difference", "relative_difference"]
+        keys = [
+            "tail",
+            "omega",
+            "n",
+            "measured",
+            "measured_standard_error",
+            "reference",
+            "difference",
+            "relative_difference",
+        ]
         cols: dict[str, Any] = {"tail": pa.array([r["tail"] for r in self.rows], pa.string())}
         for k in keys[1:]:
-            cols[k] = np.array([r[k] for r in self.rows],
-                               dtype=np.int64 if k == "n" else np.float64)
+            cols[k] = np.array(
+                [r[k] for r in self.rows], dtype=np.int64 if k == "n" else np.float64
+            )
         unit = _UNITS.get(self.quantity, "")
-        return bench_table(cols, {"model": "bench.compare", "quantity": self.quantity,
-                                  "reference": self.reference_name},
-                           {k: unit for k in ("measured", "measured_standard_error",
-                                               "reference", "difference")})
+        return bench_table(
+            cols,
+            {"model": "bench.compare", "quantity": self.quantity, "reference": self.reference_name},
+            {k: unit for k in ("measured", "measured_standard_error", "reference", "difference")},
+        )
 
     def to_pandas(self) -> pd.DataFrame:
         """One row per tail and speed (needs pandas)."""
         return self.to_arrow().to_pandas()
 
 
-def _reference_function(reference: Any, quantity: str) -> tuple[Callable[[FloatArray], FloatArray], str]:
+def _reference_function(
+    reference: Any, quantity: str
+) -> tuple[Callable[[FloatArray], FloatArray], str]:
     if isinstance(reference, str) and reference in ("rft",):
         import flagellum
 
@@ -428,27 +493,35 @@ def _reference_function(reference: Any, quantity: str) -> tuple[Callable[[FloatA
         return rft_values, "rft (Lighthill coefficients, reference helix, 0 DOF)"
     if callable(reference):
         return (lambda w: np.asarray(reference(w), dtype=np.float64)), getattr(
-            reference, "__name__", "callable")
+            reference, "__name__", "callable"
+        )
     if hasattr(reference, "omega") and hasattr(reference, "columns"):
         if quantity not in reference.columns:
             raise InvalidParameterError(
                 f"invalid parameter `reference`: the dataset has no {quantity!r}; it has "
-                f"{sorted(reference.columns)}")
+                f"{sorted(reference.columns)}"
+            )
         w_ref = np.asarray(reference.omega, dtype=np.float64)
         y_ref = np.asarray(reference.columns[quantity], dtype=np.float64)
         name = "dataset"
     else:
         table = results_table(reference)
         name = str(reference) if isinstance(reference, (str, Path)) else "dataset"
-        _checked_columns(table, name if name != "dataset" else "the reference dataset", quantity,
-                         "omega", "reference")
+        _checked_columns(
+            table,
+            name if name != "dataset" else "the reference dataset",
+            quantity,
+            "omega",
+            "reference",
+        )
         w_ref = _column(table, "omega")
         y_ref = _column(table, quantity)
     keep = np.isfinite(w_ref) & np.isfinite(y_ref)
     w_ref, y_ref = w_ref[keep], y_ref[keep]
     if w_ref.size == 0:
         raise InvalidParameterError(
-            f"invalid parameter `reference` ({name}): no row with a finite omega and {quantity}")
+            f"invalid parameter `reference` ({name}): no row with a finite omega and {quantity}"
+        )
     order = np.argsort(w_ref)
     w_ref, y_ref = w_ref[order], y_ref[order]
 
@@ -459,8 +532,9 @@ def _reference_function(reference: Any, quantity: str) -> tuple[Callable[[FloatA
     return interpolated, name
 
 
-def compare(results: Any, reference: Any = "rft", quantity: str = "propulsive_force", *,
-            source: str = "") -> Comparison:
+def compare(
+    results: Any, reference: Any = "rft", quantity: str = "propulsive_force", *, source: str = ""
+) -> Comparison:
     """Compare measured means per tail and speed set-point with a reference at the same ω_A.
 
     Parameters
@@ -495,8 +569,15 @@ def compare(results: Any, reference: Any = "rft", quantity: str = "propulsive_fo
         w = float(np.mean(omega[idx]))
         y = values[idx]
         se = float(np.std(y, ddof=1) / math.sqrt(y.size)) if y.size > 1 else math.nan
-        rows.append({"tail": tail, "omega": w, "n": int(y.size), "measured": float(y.mean()),
-                     "measured_standard_error": se})
+        rows.append(
+            {
+                "tail": tail,
+                "omega": w,
+                "n": int(y.size),
+                "measured": float(y.mean()),
+                "measured_standard_error": se,
+            }
+        )
     ref = func(np.array([r["omega"] for r in rows])) if rows else np.array([])
     for r, value in zip(rows, ref):
         r["reference"] = float(value)

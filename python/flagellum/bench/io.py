@@ -196,26 +196,28 @@ def check_record(
     cols = {k: np.asarray(v, dtype=np.float64) for k, v in columns.items()}
     missing = [c for c in required if c != "time" and c not in cols]
     if missing:
-        raise BenchDataError(
-            path, f"missing column(s) {missing}; found {['time', *cols]}"
-        )
+        raise BenchDataError(path, f"missing column(s) {missing}; found {['time', *cols]}")
     if t.ndim != 1 or t.size < MIN_SAMPLES:
         raise BenchDataError(path, f"has {t.size} samples; at least {MIN_SAMPLES} are needed")
     for name, values in {"time": t, **cols}.items():
         if values.shape != t.shape:
-            raise BenchDataError(path, f"column {name!r} has {values.size} values, time has {t.size}")
+            raise BenchDataError(
+                path, f"column {name!r} has {values.size} values, time has {t.size}"
+            )
         bad = np.flatnonzero(~np.isfinite(values))
         if bad.size and (name == "time" or name in required):
             raise BenchDataError(
-                path, f"column {name!r} has {bad.size} missing or non-finite value(s), "
-                f"first at row {int(bad[0])}"
+                path,
+                f"column {name!r} has {bad.size} missing or non-finite value(s), "
+                f"first at row {int(bad[0])}",
             )
     steps = np.diff(t)
     if np.any(steps <= 0):
         row = int(np.flatnonzero(steps <= 0)[0]) + 1
         raise BenchDataError(
-            path, f"time is not strictly increasing: row {row} has t = {t[row]:.6g} s after "
-            f"t = {t[row - 1]:.6g} s"
+            path,
+            f"time is not strictly increasing: row {row} has t = {t[row]:.6g} s after "
+            f"t = {t[row - 1]:.6g} s",
         )
     return Record(str(path), t, cols)
 
@@ -245,8 +247,11 @@ def read_record(path: str | Path, required: Sequence[str] = ("time", "force")) -
     names = table.column_names
     missing = [c for c in ("time", *required) if c not in names]
     if missing:
-        raise BenchDataError(p, f"missing column(s) {sorted(set(missing))}; found {names} "
-                             f"(it is {describe_table(table)}, not a bench record)")
+        raise BenchDataError(
+            p,
+            f"missing column(s) {sorted(set(missing))}; found {names} "
+            f"(it is {describe_table(table)}, not a bench record)",
+        )
     if table.num_rows < MIN_SAMPLES:
         raise BenchDataError(p, f"has {table.num_rows} samples; at least {MIN_SAMPLES} are needed")
     time = _numeric_column(p, table, "time")
@@ -374,9 +379,12 @@ def read_manifest(runs: str | Path) -> Manifest:
     table = _read_table(p)
     missing = [c for c in ("file", "kind") if c not in table.column_names]
     if missing:
-        raise BenchDataError(p, f"not a manifest: it lacks column(s) {missing} (it is "
-                             f"{describe_table(table)}); see docs/bench.md for the manifest's "
-                             "columns")
+        raise BenchDataError(
+            p,
+            f"not a manifest: it lacks column(s) {missing} (it is "
+            f"{describe_table(table)}); see docs/bench.md for the manifest's "
+            "columns",
+        )
     base = p.parent
     entries: list[ManifestEntry] = []
     bad: list[BadFile] = []
@@ -394,12 +402,15 @@ def read_manifest(runs: str | Path) -> Manifest:
             transitions = None
             if any(math.isfinite(v) for v in times):
                 if not all(math.isfinite(v) for v in times) or not times == sorted(times):
-                    raise ValueError(f"transition overrides t_a..t_d = {times} must be four "
-                                     "increasing times [s]")
+                    raise ValueError(
+                        f"transition overrides t_a..t_d = {times} must be four increasing times [s]"
+                    )
                 transitions = (times[0], times[1], times[2], times[3])
             mass = _float_cell(row, "mass")
             if kind == "beam" and not (math.isfinite(mass) and mass >= 0):
-                raise ValueError(f"beam record needs a known mass >= 0 [kg], got {row.get('mass')!r}")
+                raise ValueError(
+                    f"beam record needs a known mass >= 0 [kg], got {row.get('mass')!r}"
+                )
             entry = ManifestEntry(
                 file=base / str(file_cell) if file_cell is not None else Path(where),
                 kind=kind,
@@ -477,7 +488,8 @@ def check_table_suffix(path: str | Path, parameter: str = "output") -> Path:
     if p.suffix.lower() not in TABLE_SUFFIXES:
         raise InvalidParameterError(
             f"invalid parameter `{parameter}` = {str(p)!r}: a table is written as Parquet or CSV, "
-            f"so the file name must end in one of {list(TABLE_SUFFIXES)}")
+            f"so the file name must end in one of {list(TABLE_SUFFIXES)}"
+        )
     return p
 
 

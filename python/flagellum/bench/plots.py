@@ -44,38 +44,48 @@ def _axes(ax: Axes | None) -> Axes:
     return new  # type: ignore[no-any-return]
 
 
-def plot_thrust_trace(record: Record, segments: ThrustSegments, window: int = 100,
-                      ax: Axes | None = None) -> Axes:
+def plot_thrust_trace(
+    record: Record, segments: ThrustSegments, window: int = 100, ax: Axes | None = None
+) -> Axes:
     """Raw force, the moving average, the steady segments (shaded) and the points A–D."""
     ax = _axes(ax)
     t, x = record.time, record["force"]
     ax.plot(t, x, color="0.75", lw=0.5, label="load cell (raw)")
     ax.plot(t, moving_average(x, window), color="C0", lw=1.2, label=f"{window}-point average")
-    spans = [(t[0], segments.time_a, "motor off"), (segments.time_b, segments.time_c, "motor on"),
-             (segments.time_d, t[-1], "motor off")]
+    spans = [
+        (t[0], segments.time_a, "motor off"),
+        (segments.time_b, segments.time_c, "motor on"),
+        (segments.time_d, t[-1], "motor off"),
+    ]
     for (a, b, name), colour in zip(spans, ("C2", "C3", "C2")):
-        ax.axvspan(a, b, color=colour, alpha=0.12, label=name if colour == "C3" or a == t[0] else None)
-    for letter, value in zip("ABCD", (segments.time_a, segments.time_b, segments.time_c,
-                                       segments.time_d)):
+        ax.axvspan(
+            a, b, color=colour, alpha=0.12, label=name if colour == "C3" or a == t[0] else None
+        )
+    for letter, value in zip(
+        "ABCD", (segments.time_a, segments.time_b, segments.time_c, segments.time_d)
+    ):
         ax.axvline(value, color="k", lw=0.8, ls="--")
-        ax.annotate(letter, (value, 1.0), xycoords=("data", "axes fraction"), ha="center",
-                    va="bottom")
+        ax.annotate(
+            letter, (value, 1.0), xycoords=("data", "axes fraction"), ha="center", va="bottom"
+        )
     ax.set_xlabel("time [s]")
     ax.set_ylabel("load-cell force [N]")
     ax.legend(loc="best", fontsize="small")
     return ax
 
 
-def plot_beam_trace(record: Record, analysis: BeamRecordAnalysis, window: int = 100,
-                    ax: Axes | None = None) -> Axes:
+def plot_beam_trace(
+    record: Record, analysis: BeamRecordAnalysis, window: int = 100, ax: Axes | None = None
+) -> Axes:
     """A characterisation record with its loaded (red) and unloaded (green) plateaus."""
     ax = _axes(ax)
     t, x = record.time, record["force"]
     ax.plot(t, x, color="0.75", lw=0.5, label="load cell (raw)")
     ax.plot(t, moving_average(x, window), color="C0", lw=1.0, label=f"{window}-point average")
     for p in analysis.plateaus:
-        ax.hlines(p.load_cell.mean, p.start_time, p.end_time, color="C3" if p.loaded else "C2",
-                  lw=2.5)
+        ax.hlines(
+            p.load_cell.mean, p.start_time, p.end_time, color="C3" if p.loaded else "C2", lw=2.5
+        )
     mass = "unknown mass" if math.isnan(analysis.mass) else f"{analysis.mass * 1e3:.2f} g"
     ax.set_title(f"{mass}: {len(analysis.plateaus)} plateaus")
     ax.set_xlabel("time [s]")
@@ -89,7 +99,8 @@ def plot_beam_line(beam: BeamCharacterization, ax: Axes | None = None) -> Axes:
     if not beam.points:
         raise InvalidParameterError(
             "invalid parameter `beam`: the beam characterisation has no plateau points to plot "
-            "(a beam file saved by `flagellum bench characterize --output` has them)")
+            "(a beam file saved by `flagellum bench characterize --output` has them)"
+        )
     ax = _axes(ax)
     cell = np.array([p.load_cell_force for p in beam.points])
     net = np.array([p.net_force for p in beam.points])
@@ -102,10 +113,16 @@ def plot_beam_line(beam: BeamCharacterization, ax: Axes | None = None) -> Axes:
     return ax
 
 
-def plot_against_omega(results: Any, quantity: str = "propulsive_force",
-                       fits: CurveFits | None = None, reference: Any = None,
-                       models: Sequence[str] = ("linear",), ax: Axes | None = None, *,
-                       source: str = "") -> Axes:
+def plot_against_omega(
+    results: Any,
+    quantity: str = "propulsive_force",
+    fits: CurveFits | None = None,
+    reference: Any = None,
+    models: Sequence[str] = ("linear",),
+    ax: Axes | None = None,
+    *,
+    source: str = "",
+) -> Axes:
     """Measured values per tail against ω_A [rad/s] with expanded-uncertainty error bars."""
     table = results_table(results)
     _checked_columns(table, _source(results, source, "results"), quantity, "omega", "results")
@@ -113,26 +130,45 @@ def plot_against_omega(results: Any, quantity: str = "propulsive_force",
     omega = np.asarray(table.column("omega").to_numpy(zero_copy_only=False), dtype=float)
     values = np.asarray(table.column(quantity).to_numpy(zero_copy_only=False), dtype=float)
     err_name = quantity + "_expanded_uncertainty"
-    errors = (np.asarray(table.column(err_name).to_numpy(zero_copy_only=False), dtype=float)
-              if err_name in table.column_names else None)
+    errors = (
+        np.asarray(table.column(err_name).to_numpy(zero_copy_only=False), dtype=float)
+        if err_name in table.column_names
+        else None
+    )
     tails = np.asarray([str(t) for t in table.column("tail").to_pylist()], dtype=object)
     if not (np.isfinite(omega) & np.isfinite(values)).any():
-        raise BenchDataError(_source(results, source, "results"),
-                             f"has no row with a finite omega and {quantity} to plot")
+        raise BenchDataError(
+            _source(results, source, "results"),
+            f"has no row with a finite omega and {quantity} to plot",
+        )
     grid = np.linspace(0.0, float(np.nanmax(omega)) * 1.05, 100)
     for i, tail in enumerate(sorted({t for t, v in zip(tails, values) if np.isfinite(v)})):
         sel = (tails == tail) & np.isfinite(values)
         colour = f"C{i}"
-        ax.errorbar(omega[sel], values[sel], yerr=None if errors is None else errors[sel],
-                    fmt="o", ms=3, color=colour, capsize=2, label=str(tail))
+        ax.errorbar(
+            omega[sel],
+            values[sel],
+            yerr=None if errors is None else errors[sel],
+            fmt="o",
+            ms=3,
+            color=colour,
+            capsize=2,
+            label=str(tail),
+        )
         if fits is not None:
             for model in models:
                 try:
                     fit = fits.get(str(tail), model)
                 except KeyError:
                     continue
-                ax.plot(grid, fit.predict(grid), "-", color=colour, lw=1,
-                        label=f"{tail}: {fit.equation()}")
+                ax.plot(
+                    grid,
+                    fit.predict(grid),
+                    "-",
+                    color=colour,
+                    lw=1,
+                    label=f"{tail}: {fit.equation()}",
+                )
     if reference is not None:
         func, name = _reference_function(reference, quantity)
         span = np.linspace(float(np.nanmin(omega)), float(np.nanmax(omega)), 50)

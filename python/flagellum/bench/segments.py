@@ -142,7 +142,8 @@ def pelt(values: npt.ArrayLike, penalty: float, min_size: int = 2) -> list[int]:
     """
     if not (math.isfinite(penalty) and penalty > 0):
         raise InvalidParameterError(
-            f"invalid parameter `penalty` = {penalty}: expected a finite cost > 0 per change point")
+            f"invalid parameter `penalty` = {penalty}: expected a finite cost > 0 per change point"
+        )
     x = np.asarray(values, dtype=np.float64)
     n = x.size
     min_size = max(1, int(min_size))
@@ -226,8 +227,9 @@ def refine_step(values: FloatArray, lo: int, hi: int) -> int:
     return lo + int(breaks[0])
 
 
-def settling_index(smoothed: FloatArray, start: int, stop: int, level: float, band: float,
-                   search: float = 0.75) -> int:
+def settling_index(
+    smoothed: FloatArray, start: int, stop: int, level: float, band: float, search: float = 0.75
+) -> int:
     """First index in ``[start, stop)`` after which ``smoothed`` stays within ``level ± band``.
 
     Only the first ``search`` fraction of the interval is searched for excursions, so a late noise
@@ -240,7 +242,7 @@ def settling_index(smoothed: FloatArray, start: int, stop: int, level: float, ba
 
 def steady_level(smoothed: FloatArray, start: int, stop: int) -> float:
     """Level a transient settles to: median of the last third of ``smoothed[start:stop]``."""
-    return float(np.median(smoothed[stop - max(1, (stop - start) // 3): stop]))
+    return float(np.median(smoothed[stop - max(1, (stop - start) // 3) : stop]))
 
 
 @dataclass(frozen=True)

@@ -76,7 +76,15 @@ THESIS_TAILS: dict[str, TailLaw] = {
 }
 """The thesis's experimental thrust fits (Table B.1) with RFT/ADAMS-like torques (Table A.5)."""
 
-TABLE_5_2_MASSES: tuple[float, ...] = (0.02386, 0.02490, 0.02594, 0.02803, 0.03489, 0.03626, 0.04322)
+TABLE_5_2_MASSES: tuple[float, ...] = (
+    0.02386,
+    0.02490,
+    0.02594,
+    0.02803,
+    0.03489,
+    0.03626,
+    0.04322,
+)
 """The known masses of thesis Table 5.2 [kg]."""
 
 
@@ -182,32 +190,55 @@ class SynthConfig:
     file_format: str = "csv"
 
     def __post_init__(self) -> None:
-        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) \
-                or self.seed < 0:
+        if (
+            isinstance(self.seed, bool)
+            or not isinstance(self.seed, (int, np.integer))
+            or self.seed < 0
+        ):
             raise InvalidParameterError(
-                f"invalid parameter `seed` = {self.seed!r}: expected an integer >= 0")
-        for name in ("sample_rate", "beam_frequency", "segment_duration", "plateau_duration",
-                     "scale", "gear_ratio"):
+                f"invalid parameter `seed` = {self.seed!r}: expected an integer >= 0"
+            )
+        for name in (
+            "sample_rate",
+            "beam_frequency",
+            "segment_duration",
+            "plateau_duration",
+            "scale",
+            "gear_ratio",
+        ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise InvalidParameterError(
-                    f"invalid parameter `{name}` = {value}: expected a finite value > 0")
-        for name in ("load_cell_noise", "correlated_noise", "drift_rate", "vibration",
-                     "torque_noise", "voltage_noise", "ripple_amplitude", "speed_scatter"):
+                    f"invalid parameter `{name}` = {value}: expected a finite value > 0"
+                )
+        for name in (
+            "load_cell_noise",
+            "correlated_noise",
+            "drift_rate",
+            "vibration",
+            "torque_noise",
+            "voltage_noise",
+            "ripple_amplitude",
+            "speed_scatter",
+        ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise InvalidParameterError(
-                    f"invalid parameter `{name}` = {value}: expected a finite value >= 0")
+                    f"invalid parameter `{name}` = {value}: expected a finite value >= 0"
+                )
         if not 0 < self.beam_damping < 1:
             raise InvalidParameterError(
-                f"invalid parameter `beam_damping` = {self.beam_damping}: expected 0 < ζ < 1")
+                f"invalid parameter `beam_damping` = {self.beam_damping}: expected 0 < ζ < 1"
+            )
         for name in ("repeats", "beam_cycles"):
             if getattr(self, name) < 1:
                 raise InvalidParameterError(
-                    f"invalid parameter `{name}` = {getattr(self, name)}: expected an integer >= 1")
+                    f"invalid parameter `{name}` = {getattr(self, name)}: expected an integer >= 1"
+                )
         if self.file_format not in ("csv", "parquet"):
             raise InvalidParameterError(
-                f"invalid parameter `file_format` = {self.file_format!r}: expected csv or parquet")
+                f"invalid parameter `file_format` = {self.file_format!r}: expected csv or parquet"
+            )
 
 
 def setpoint_rpm(omega: float, config: SynthConfig = SynthConfig()) -> float:
@@ -223,7 +254,9 @@ def _correlated(rng: np.random.Generator, n: int, config: SynthConfig) -> FloatA
         return white
     phi = math.exp(-1.0 / (config.sample_rate * config.correlation_time))
     innovations = rng.standard_normal(n) * config.correlated_noise * math.sqrt(1 - phi * phi)
-    ar, _ = lfilter([1.0], [1.0, -phi], innovations, zi=[rng.standard_normal() * config.correlated_noise * phi])
+    ar, _ = lfilter(
+        [1.0], [1.0, -phi], innovations, zi=[rng.standard_normal() * config.correlated_noise * phi]
+    )
     return white + ar
 
 
@@ -277,14 +310,22 @@ def synth_thrust_record(
     force = off_level - step * on
     tail_rate = motor_rpm / 60.0 / config.gear_ratio  # [rev/s]
     running = (t > t_on) & (t < t_off)
-    force += running * config.vibration * (motor_rpm / 1e4) ** 2 * np.sin(2 * math.pi * tail_rate * t + rng.uniform(0, 6.3))
+    force += (
+        running
+        * config.vibration
+        * (motor_rpm / 1e4) ** 2
+        * np.sin(2 * math.pi * tail_rate * t + rng.uniform(0, 6.3))
+    )
     force += rng.normal(0, config.drift_rate) * (t - t.mean())
     force += _correlated(rng, n, config)
     return t, force, {"t_on": float(t_on), "t_off": float(t_off)}
 
 
 def synth_torque_record(
-    rng: np.random.Generator, config: SynthConfig, output_torque: float, motor_rpm: float,
+    rng: np.random.Generator,
+    config: SynthConfig,
+    output_torque: float,
+    motor_rpm: float,
     n_samples: int = 2000,
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Oscilloscope trace for a true gearhead-output torque ``output_torque`` [N·m].
@@ -339,8 +380,14 @@ class SynthTruth:
                 cols[k] = pa.array([v or "" for v in vals], pa.string())
             else:
                 cols[k] = np.array([math.nan if v is None else v for v in vals], dtype=np.float64)
-        return bench_table(cols, {"model": "bench.synth", "beam_slope": self.beam_slope,
-                                  "beam_intercept": self.beam_intercept})
+        return bench_table(
+            cols,
+            {
+                "model": "bench.synth",
+                "beam_slope": self.beam_slope,
+                "beam_intercept": self.beam_intercept,
+            },
+        )
 
     def to_pandas(self) -> Any:
         """The runs as a pandas DataFrame (needs pandas)."""
@@ -365,21 +412,27 @@ def _is_synthetic_directory(out: Path) -> bool:
 
 def _check_output(out: Path) -> None:
     if out.exists() and not out.is_dir():
-        raise BenchDataError(out, "exists and is not a directory: give a directory for the "
-                             "synthetic records")
+        raise BenchDataError(
+            out, "exists and is not a directory: give a directory for the synthetic records"
+        )
     if out.is_dir() and any(out.iterdir()) and not _is_synthetic_directory(out):
         raise BenchDataError(
-            out, "is not empty and holds no synthetic bench (no truth.json written by "
+            out,
+            "is not empty and holds no synthetic bench (no truth.json written by "
             "`flagellum bench synth`): its files could be overwritten, so choose a new or empty "
-            "directory")
+            "directory",
+        )
 
 
 def _write_record(path: Path, columns: dict[str, FloatArray], config: SynthConfig) -> None:
     write_table(bench_table(columns), path)
 
 
-def synthesize(output: str | Path, config: SynthConfig = SynthConfig(),
-               kinds: tuple[str, ...] = ("beam", "thrust", "torque")) -> SynthTruth:
+def synthesize(
+    output: str | Path,
+    config: SynthConfig = SynthConfig(),
+    kinds: tuple[str, ...] = ("beam", "thrust", "torque"),
+) -> SynthTruth:
     """Write a complete synthetic run directory: records, ``manifest.csv`` and ``truth.json``.
 
     Parameters
@@ -428,11 +481,24 @@ def synthesize(output: str | Path, config: SynthConfig = SynthConfig(),
                     t, f, times = synth_thrust_record(rng, config, force_b, actual)
                     name = f"thrust/{tail}_w{j}_r{r}.{ext}"
                     _write_record(out / name, {"time": t, "force": f}, config)
-                    row = {"file": name, "kind": "thrust", "tail": tail, "bench": config.bench,
-                           "speed_setpoint_rpm": setpoint, "motor_speed_rpm": actual}
+                    row = {
+                        "file": name,
+                        "kind": "thrust",
+                        "tail": tail,
+                        "bench": config.bench,
+                        "speed_setpoint_rpm": setpoint,
+                        "motor_speed_rpm": actual,
+                    }
                     manifest.append(row)
-                    truth.append({**row, "omega": omega, "propulsive_force": force_a,
-                                  "bench_propulsive_force": force_b, **times})
+                    truth.append(
+                        {
+                            **row,
+                            "omega": omega,
+                            "propulsive_force": force_a,
+                            "bench_propulsive_force": force_b,
+                            **times,
+                        }
+                    )
     if "torque" in kinds:
         configs: dict[str, TailLaw | None] = {"none": None, **config.tails}
         for tail, torque_law in configs.items():
@@ -446,14 +512,27 @@ def synthesize(output: str | Path, config: SynthConfig = SynthConfig(),
                     baseline = config.baseline_torque[0] + config.baseline_torque[1] * actual
                     t, v, speed = synth_torque_record(rng, config, baseline + torque_b, actual)
                     name = f"torque/{tail}_w{j}_r{r}.{ext}"
-                    _write_record(out / name, {"time": t, "voltage": v, "motor_speed_rpm": speed},
-                                  config)
-                    row = {"file": name, "kind": "torque", "tail": tail, "bench": config.bench,
-                           "speed_setpoint_rpm": setpoint}
+                    _write_record(
+                        out / name, {"time": t, "voltage": v, "motor_speed_rpm": speed}, config
+                    )
+                    row = {
+                        "file": name,
+                        "kind": "torque",
+                        "tail": tail,
+                        "bench": config.bench,
+                        "speed_setpoint_rpm": setpoint,
+                    }
                     manifest.append(row)
-                    truth.append({**row, "motor_speed_rpm": actual, "omega": omega,
-                                  "motor_torque": torque_a, "bench_motor_torque": torque_b,
-                                  "baseline_torque": baseline})
+                    truth.append(
+                        {
+                            **row,
+                            "motor_speed_rpm": actual,
+                            "omega": omega,
+                            "motor_torque": torque_a,
+                            "bench_motor_torque": torque_b,
+                            "baseline_torque": baseline,
+                        }
+                    )
     keys = ["file", "kind", "tail", "bench", "mass", "speed_setpoint_rpm", "motor_speed_rpm"]
     lines = [",".join(keys)]
     for row in manifest:
@@ -465,7 +544,14 @@ def synthesize(output: str | Path, config: SynthConfig = SynthConfig(),
     (out / "manifest.csv").write_text("\n".join(lines) + "\n")
     result = SynthTruth(config, config.beam_slope, config.beam_intercept, truth)
     cfg = asdict(config)
-    json_dump({"format": SYNTH_FORMAT, "beam_slope": config.beam_slope,
-               "beam_intercept": config.beam_intercept, "config": cfg, "runs": truth},
-              out / "truth.json")
+    json_dump(
+        {
+            "format": SYNTH_FORMAT,
+            "beam_slope": config.beam_slope,
+            "beam_intercept": config.beam_intercept,
+            "config": cfg,
+            "runs": truth,
+        },
+        out / "truth.json",
+    )
     return result

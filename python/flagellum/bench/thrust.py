@@ -107,7 +107,8 @@ class ThrustSegments:
 def _check_window(window: int) -> int:
     if int(window) < 1:
         raise InvalidParameterError(
-            f"invalid parameter `window` = {window}: expected a moving-average length >= 1 sample")
+            f"invalid parameter `window` = {window}: expected a moving-average length >= 1 sample"
+        )
     return int(window)
 
 
@@ -117,12 +118,19 @@ def _check_significance(min_significance: float) -> float:
         raise InvalidParameterError(
             f"invalid parameter `min_significance` = {min_significance}: expected a finite "
             "threshold > 0, in standard errors of the motor-on step (default 7; a step below it "
-            "is no detection)")
+            "is no detection)"
+        )
     return value
 
 
-def _segments(time: FloatArray, idx: tuple[int, int, int, int], sig: float,
-              detected: bool, path: str, window: int) -> ThrustSegments:
+def _segments(
+    time: FloatArray,
+    idx: tuple[int, int, int, int],
+    sig: float,
+    detected: bool,
+    path: str,
+    window: int,
+) -> ThrustSegments:
     a, b, c, d = idx
     n = time.size
     shortest = max(10, window // 2)
@@ -131,14 +139,29 @@ def _segments(time: FloatArray, idx: tuple[int, int, int, int], sig: float,
     if short:
         name, length = next(iter(short.items()))
         raise BenchDataError(
-            path, f"the steady {name} segment has {max(length, 0)} samples after removing "
-            f"transients (A–D at samples {a}, {b}, {c}, {d}); at least {shortest} are needed")
-    return ThrustSegments(a, b, c, d, float(time[a]), float(time[b]), float(time[c - 1]),
-                          float(time[d]), sig, detected)
+            path,
+            f"the steady {name} segment has {max(length, 0)} samples after removing "
+            f"transients (A–D at samples {a}, {b}, {c}, {d}); at least {shortest} are needed",
+        )
+    return ThrustSegments(
+        a,
+        b,
+        c,
+        d,
+        float(time[a]),
+        float(time[b]),
+        float(time[c - 1]),
+        float(time[d]),
+        sig,
+        detected,
+    )
 
 
 def detect_thrust_segments(
-    time: npt.ArrayLike, force: npt.ArrayLike, window: int = 100, min_significance: float = 7.0,
+    time: npt.ArrayLike,
+    force: npt.ArrayLike,
+    window: int = 100,
+    min_significance: float = 7.0,
     path: str = "",
 ) -> ThrustSegments:
     """Find A–D of an off → on → off record automatically.
@@ -166,14 +189,18 @@ def detect_thrust_segments(
     min_blocks = max(3, (2 * window) // block)
     if blocks.size < 3 * min_blocks + 1:
         raise BenchDataError(
-            path, f"record too short ({x.size} samples) for off/on/off segments of "
-            f">= {2 * window} samples each")
+            path,
+            f"record too short ({x.size} samples) for off/on/off segments of "
+            f">= {2 * window} samples each",
+        )
     step = detect_motor_on(blocks, min_blocks)
     if not step.significance >= min_significance:
         raise BenchDataError(
-            path, f"no detectable motor-on segment: the best off/on/off split changes the load "
+            path,
+            f"no detectable motor-on segment: the best off/on/off split changes the load "
             f"cell by {step.step:.3g} N, {step.significance:.3g} times its standard error "
-            f"(need >= {min_significance:g})")
+            f"(need >= {min_significance:g})",
+        )
     i_on = refine_step(x, (step.start_block - 2) * block, (step.start_block + 2) * block)
     i_off = refine_step(x, (step.stop_block - 2) * block, (step.stop_block + 2) * block)
     smoothed = moving_average(x, window)
@@ -189,13 +216,17 @@ def detect_thrust_segments(
     return _segments(t, idx, step.significance, True, path, window)
 
 
-def segments_from_times(time: npt.ArrayLike, transitions: Sequence[float], path: str = "",
-                        window: int = 100) -> ThrustSegments:
+def segments_from_times(
+    time: npt.ArrayLike, transitions: Sequence[float], path: str = "", window: int = 100
+) -> ThrustSegments:
     """A–D from hand-picked times [s] (the thesis's manual procedure)."""
     t = np.asarray(time, dtype=np.float64)
     if len(transitions) != 4 or list(transitions) != sorted(transitions):
-        raise BenchDataError(path, f"transition overrides {list(transitions)} must be four "
-                             "increasing times A <= B <= C <= D [s]")
+        raise BenchDataError(
+            path,
+            f"transition overrides {list(transitions)} must be four "
+            "increasing times A <= B <= C <= D [s]",
+        )
     idx = tuple(int(np.searchsorted(t, v)) for v in transitions)
     a, b, c, d = idx
     return _segments(t, (a, b, c, d), math.nan, False, path, window)
@@ -264,23 +295,38 @@ class ThrustRun:
         """Flat dict of the table columns."""
         seg = self.segments
         out: dict[str, Any] = {
-            "file": self.file, "tail": self.tail, "bench": self.bench,
-            "speed_setpoint_rpm": self.speed_setpoint_rpm, "motor_speed_rpm": self.motor_speed_rpm,
-            "omega_bench": self.omega_bench, "omega": self.omega,
-            "time_a": seg.time_a, "time_b": seg.time_b, "time_c": seg.time_c,
-            "time_d": seg.time_d, "step_significance": seg.step_significance,
+            "file": self.file,
+            "tail": self.tail,
+            "bench": self.bench,
+            "speed_setpoint_rpm": self.speed_setpoint_rpm,
+            "motor_speed_rpm": self.motor_speed_rpm,
+            "omega_bench": self.omega_bench,
+            "omega": self.omega,
+            "time_a": seg.time_a,
+            "time_b": seg.time_b,
+            "time_c": seg.time_c,
+            "time_d": seg.time_d,
+            "step_significance": seg.step_significance,
             "detected": seg.detected,
         }
         for name in ("load_cell_off_before", "load_cell_on", "load_cell_off_after"):
             m: SegmentMean = getattr(self, name)
             out[name] = m.mean
             out[name + "_standard_error"] = m.standard_error
-        for name in ("load_cell_step", "bench_propulsive_force",
-                     "bench_propulsive_force_uncertainty", "propulsive_force",
-                     "propulsive_force_uncertainty", "propulsive_force_random_uncertainty",
-                     "propulsive_force_beam_uncertainty", "propulsive_force_drift_uncertainty",
-                     "propulsive_force_expanded_uncertainty", "coverage_factor", "effective_dof",
-                     "baseline"):
+        for name in (
+            "load_cell_step",
+            "bench_propulsive_force",
+            "bench_propulsive_force_uncertainty",
+            "propulsive_force",
+            "propulsive_force_uncertainty",
+            "propulsive_force_random_uncertainty",
+            "propulsive_force_beam_uncertainty",
+            "propulsive_force_drift_uncertainty",
+            "propulsive_force_expanded_uncertainty",
+            "coverage_factor",
+            "effective_dof",
+            "baseline",
+        ):
             out[name] = getattr(self, name)
         return out
 
@@ -334,67 +380,97 @@ def analyze_thrust_record(
     """
     if baseline not in ("mean", "interpolated"):
         raise InvalidParameterError(
-            f"invalid parameter `baseline` = {baseline!r}: expected 'mean' or 'interpolated'")
+            f"invalid parameter `baseline` = {baseline!r}: expected 'mean' or 'interpolated'"
+        )
     min_significance = _check_significance(min_significance)
     if beam.bench and bench and beam.bench != bench:
         raise BenchDataError(
-            beam_source, f"beam line calibrated on bench {beam.bench!r}, but {record.path} was "
-            f"recorded on bench {bench!r}: use the beam file of that bench")
+            beam_source,
+            f"beam line calibrated on bench {beam.bench!r}, but {record.path} was "
+            f"recorded on bench {bench!r}: use the beam file of that bench",
+        )
     if not (math.isfinite(motor_speed_rpm) and motor_speed_rpm > 0):
-        raise BenchDataError(record.path, "no motor speed: give motor_speed_rpm or "
-                             "speed_setpoint_rpm in the manifest, or a motor_speed_rpm column")
+        raise BenchDataError(
+            record.path,
+            "no motor speed: give motor_speed_rpm or "
+            "speed_setpoint_rpm in the manifest, or a motor_speed_rpm column",
+        )
     t, x = record.time, record["force"]
     if transitions is None:
         seg = detect_thrust_segments(t, x, window, min_significance, record.path)
     else:
         seg = segments_from_times(t, transitions, record.path, window)
     m1 = mean_with_uncertainty(x[: seg.index_a], t[: seg.index_a])
-    m2 = mean_with_uncertainty(x[seg.index_b: seg.index_c], t[seg.index_b: seg.index_c])
-    m3 = mean_with_uncertainty(x[seg.index_d:], t[seg.index_d:])
+    m2 = mean_with_uncertainty(x[seg.index_b : seg.index_c], t[seg.index_b : seg.index_c])
+    m3 = mean_with_uncertainty(x[seg.index_d :], t[seg.index_d :])
     lo, hi = beam.load_cell_range
     span = hi - lo
     for m in (m1, m3):
-        if math.isfinite(span) and not (lo - 0.5 * span - 1e-12 <= m.mean <= hi + 0.5 * span + 1e-12):
+        if math.isfinite(span) and not (
+            lo - 0.5 * span - 1e-12 <= m.mean <= hi + 0.5 * span + 1e-12
+        ):
             raise BenchDataError(
-                beam_source, f"beam line calibrated for load-cell forces {lo:.4g}–{hi:.4g} N, but "
+                beam_source,
+                f"beam line calibrated for load-cell forces {lo:.4g}–{hi:.4g} N, but "
                 f"the motor-off level of {record.path} is {m.mean:.4g} N: the beam file is from "
-                "another bench or set-up")
+                "another bench or set-up",
+            )
     c1 = beam.slope
     if baseline == "mean":
         step = 0.5 * (m1.mean + m3.mean) - m2.mean
-        terms = [(0.5 * m1.standard_error, m1.dof), (0.5 * m3.standard_error, m3.dof),
-                 (m2.standard_error, m2.dof)]
+        terms = [
+            (0.5 * m1.standard_error, m1.dof),
+            (0.5 * m3.standard_error, m3.dof),
+            (m2.standard_error, m2.dof),
+        ]
         rate = (m3.mean - m1.mean) / (m3.centre_time - m1.centre_time)
         drift = abs(rate * (m2.centre_time - 0.5 * (m1.centre_time + m3.centre_time)))
     else:
         w3 = (m2.centre_time - m1.centre_time) / (m3.centre_time - m1.centre_time)
         w1 = 1.0 - w3
         step = w1 * m1.mean + w3 * m3.mean - m2.mean
-        terms = [(w1 * m1.standard_error, m1.dof), (w3 * m3.standard_error, m3.dof),
-                 (m2.standard_error, m2.dof)]
+        terms = [
+            (w1 * m1.standard_error, m1.dof),
+            (w3 * m3.standard_error, m3.dof),
+            (m2.standard_error, m2.dof),
+        ]
         drift = 0.0
     random_u = abs(c1) * math.sqrt(sum(u * u for u, _ in terms))
     drift_u = abs(c1) * drift
     beam_u = abs(step) * beam.slope_uncertainty
     force_b = c1 * step
     u_b = math.sqrt(random_u**2 + drift_u**2 + beam_u**2)
-    dof = welch_satterthwaite([(abs(c1) * u, v) for u, v in terms]
-                              + [(drift_u, math.inf), (beam_u, float(beam.dof))])
+    dof = welch_satterthwaite(
+        [(abs(c1) * u, v) for u, v in terms] + [(drift_u, math.inf), (beam_u, float(beam.dof))]
+    )
     k = coverage_factor(dof)
     sim = similitude(scale, fluid_b, fluid_a)
     omega = motor_speed_to_omega(motor_speed_rpm, gear_ratio, sim.omega_ratio)
     fr = sim.force_ratio
     return ThrustRun(
-        file=record.path, tail=tail, bench=bench, speed_setpoint_rpm=speed_setpoint_rpm,
-        motor_speed_rpm=motor_speed_rpm, omega_bench=omega * sim.omega_ratio, omega=omega,
-        segments=seg, load_cell_off_before=m1, load_cell_on=m2, load_cell_off_after=m3,
-        load_cell_step=step, bench_propulsive_force=force_b,
-        bench_propulsive_force_uncertainty=u_b, propulsive_force=force_b / fr,
-        propulsive_force_uncertainty=u_b / fr, propulsive_force_random_uncertainty=random_u / fr,
+        file=record.path,
+        tail=tail,
+        bench=bench,
+        speed_setpoint_rpm=speed_setpoint_rpm,
+        motor_speed_rpm=motor_speed_rpm,
+        omega_bench=omega * sim.omega_ratio,
+        omega=omega,
+        segments=seg,
+        load_cell_off_before=m1,
+        load_cell_on=m2,
+        load_cell_off_after=m3,
+        load_cell_step=step,
+        bench_propulsive_force=force_b,
+        bench_propulsive_force_uncertainty=u_b,
+        propulsive_force=force_b / fr,
+        propulsive_force_uncertainty=u_b / fr,
+        propulsive_force_random_uncertainty=random_u / fr,
         propulsive_force_beam_uncertainty=beam_u / fr,
         propulsive_force_drift_uncertainty=drift_u / fr,
-        propulsive_force_expanded_uncertainty=k * u_b / fr, coverage_factor=k,
-        effective_dof=dof, baseline=baseline,
+        propulsive_force_expanded_uncertainty=k * u_b / fr,
+        coverage_factor=k,
+        effective_dof=dof,
+        baseline=baseline,
     )
 
 
@@ -440,10 +516,16 @@ class ThrustResults:
                 cols[name] = pa.array(values, pa.bool_())
             else:
                 cols[name] = np.array(values, dtype=np.float64)
-        meta = {"model": "bench.thrust", "beam_slope": self.beam.slope,
-                "beam_intercept": self.beam.intercept, "beam_bench": self.beam.bench,
-                "force_ratio": self.force_ratio, "omega_ratio": self.omega_ratio,
-                "confidence": CONFIDENCE, "failures": [f.to_dict() for f in self.failures]}
+        meta = {
+            "model": "bench.thrust",
+            "beam_slope": self.beam.slope,
+            "beam_intercept": self.beam.intercept,
+            "beam_bench": self.beam.bench,
+            "force_ratio": self.force_ratio,
+            "omega_ratio": self.omega_ratio,
+            "confidence": CONFIDENCE,
+            "failures": [f.to_dict() for f in self.failures],
+        }
         return bench_table(cols, meta)
 
     def to_pandas(self) -> pd.DataFrame:
@@ -456,9 +538,14 @@ class ThrustResults:
 
     def summary(self) -> dict[str, Any]:
         """Counts, ratios and failures, for the command line."""
-        return {"n_runs": len(self.runs), "tails": sorted({r.tail for r in self.runs}),
-                "force_ratio": self.force_ratio, "omega_ratio": self.omega_ratio,
-                "beam_slope": self.beam.slope, "failures": [f.to_dict() for f in self.failures]}
+        return {
+            "n_runs": len(self.runs),
+            "tails": sorted({r.tail for r in self.runs}),
+            "force_ratio": self.force_ratio,
+            "omega_ratio": self.omega_ratio,
+            "beam_slope": self.beam.slope,
+            "failures": [f.to_dict() for f in self.failures],
+        }
 
 
 def _motor_speed(entry: ManifestEntry, record: Record) -> float:
@@ -494,7 +581,8 @@ def thrust_runs(
     min_significance = _check_significance(min_significance)
     if baseline not in ("mean", "interpolated"):
         raise InvalidParameterError(
-            f"invalid parameter `baseline` = {baseline!r}: expected 'mean' or 'interpolated'")
+            f"invalid parameter `baseline` = {baseline!r}: expected 'mean' or 'interpolated'"
+        )
     if isinstance(beam, BeamCharacterization):
         line, source = beam, "beam"
     else:
@@ -508,12 +596,25 @@ def thrust_runs(
     for entry in entries:
         try:
             record = read_record(entry.file, ("time", "force"))
-            results.append(analyze_thrust_record(
-                record, line, _motor_speed(entry, record), tail=entry.tail, bench=entry.bench,
-                speed_setpoint_rpm=entry.speed_setpoint_rpm, window=window,
-                transitions=entry.transitions, baseline=baseline,
-                min_significance=min_significance, scale=scale, fluid_b=fluid_b,
-                fluid_a=fluid_a, gear_ratio=gear_ratio, beam_source=source))
+            results.append(
+                analyze_thrust_record(
+                    record,
+                    line,
+                    _motor_speed(entry, record),
+                    tail=entry.tail,
+                    bench=entry.bench,
+                    speed_setpoint_rpm=entry.speed_setpoint_rpm,
+                    window=window,
+                    transitions=entry.transitions,
+                    baseline=baseline,
+                    min_significance=min_significance,
+                    scale=scale,
+                    fluid_b=fluid_b,
+                    fluid_a=fluid_a,
+                    gear_ratio=gear_ratio,
+                    beam_source=source,
+                )
+            )
         except BenchDataError as err:
             failures.append(BadFile(err.path, err.problem))
     if not results:

@@ -80,22 +80,34 @@ class MotorConstants:
     resistance: float = 1.118
 
     def __post_init__(self) -> None:
-        for name in ("torque_constant", "motor_efficiency", "gear_ratio", "gear_efficiency",
-                     "resistance"):
+        for name in (
+            "torque_constant",
+            "motor_efficiency",
+            "gear_ratio",
+            "gear_efficiency",
+            "resistance",
+        ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise InvalidParameterError(
-                    f"invalid parameter `{name}` = {value}: expected a finite value > 0")
+                    f"invalid parameter `{name}` = {value}: expected a finite value > 0"
+                )
         for name in ("motor_efficiency", "gear_efficiency"):
             if getattr(self, name) > 1:
                 raise InvalidParameterError(
-                    f"invalid parameter `{name}` = {getattr(self, name)}: expected 0 < η <= 1")
+                    f"invalid parameter `{name}` = {getattr(self, name)}: expected 0 < η <= 1"
+                )
 
     @property
     def torque_per_volt(self) -> float:
         """M_net/V = k_M η_m G_r η_g / R [N·m/V] (eq 5.14)."""
-        return (self.torque_constant * self.motor_efficiency * self.gear_ratio
-                * self.gear_efficiency / self.resistance)
+        return (
+            self.torque_constant
+            * self.motor_efficiency
+            * self.gear_ratio
+            * self.gear_efficiency
+            / self.resistance
+        )
 
     def net_torque(self, voltage: npt.ArrayLike) -> FloatArray:
         """M_net [N·m] at the gearhead output for resistor voltages V [V] (eq 5.14)."""
@@ -192,18 +204,26 @@ def fit_baseline(motor_rpm: FloatArray, torque: FloatArray, source: str = "") ->
     y = np.asarray(torque, dtype=np.float64)
     if x.size < 3 or np.unique(np.round(x, 6)).size < 2:
         raise BenchDataError(
-            source, f"too few no-tail (baseline) runs for the baseline fit: {x.size} run(s); "
-            "need >= 3 at >= 2 speeds")
+            source,
+            f"too few no-tail (baseline) runs for the baseline fit: {x.size} run(s); "
+            "need >= 3 at >= 2 speeds",
+        )
     try:
         fit = least_squares(np.column_stack([x, np.ones_like(x)]), y)
     except ValueError:
-        raise BenchDataError(source, f"the no-tail (baseline) runs at motor speeds "
-                             f"{np.unique(x).tolist()} rpm cannot determine a line") from None
+        raise BenchDataError(
+            source,
+            f"the no-tail (baseline) runs at motor speeds "
+            f"{np.unique(x).tolist()} rpm cannot determine a line",
+        ) from None
     coef, dof, s2, cov = fit.coefficients, fit.dof, fit.residual_variance, fit.covariance
     return BaselineFit(
         (float(coef[0]), float(coef[1])),
         ((float(cov[0, 0]), float(cov[0, 1])), (float(cov[1, 0]), float(cov[1, 1]))),
-        math.sqrt(s2), dof, int(x.size), (float(x.min()), float(x.max())),
+        math.sqrt(s2),
+        dof,
+        int(x.size),
+        (float(x.min()), float(x.max())),
     )
 
 
@@ -295,10 +315,16 @@ class TorqueResults:
                 cols[name] = pa.array(values, pa.bool_())
             else:
                 cols[name] = np.array(values, dtype=np.float64)
-        meta = {"model": "bench.torque", "motor": asdict(self.motor),
-                "baseline": asdict(self.baseline), "baseline_tail": self.baseline_tail,
-                "torque_ratio": self.torque_ratio, "omega_ratio": self.omega_ratio,
-                "confidence": CONFIDENCE, "failures": [f.to_dict() for f in self.failures]}
+        meta = {
+            "model": "bench.torque",
+            "motor": asdict(self.motor),
+            "baseline": asdict(self.baseline),
+            "baseline_tail": self.baseline_tail,
+            "torque_ratio": self.torque_ratio,
+            "omega_ratio": self.omega_ratio,
+            "confidence": CONFIDENCE,
+            "failures": [f.to_dict() for f in self.failures],
+        }
         return bench_table(cols, meta, units={"net_torque": "N*m"})
 
     def to_pandas(self) -> pd.DataFrame:
@@ -313,7 +339,8 @@ class TorqueResults:
         """Counts and the baseline fit, for the command line."""
         tails = [r for r in self.runs if r.tail != self.baseline_tail]
         return {
-            "n_runs": len(self.runs), "n_tail_runs": len(tails),
+            "n_runs": len(self.runs),
+            "n_tail_runs": len(tails),
             "n_within_noise": int(sum(r.within_noise for r in tails)),
             "baseline_slope": self.baseline.coefficients[0],
             "baseline_intercept": self.baseline.coefficients[1],
@@ -345,8 +372,11 @@ def _read_torque(entry: ManifestEntry) -> _Reading:
     if not math.isfinite(speed):
         speed = entry.speed_setpoint_rpm
     if not (math.isfinite(speed) and speed > 0):
-        raise BenchDataError(entry.name, "no motor speed: give a motor_speed_rpm column in the "
-                             "record, or motor_speed_rpm / speed_setpoint_rpm in the manifest")
+        raise BenchDataError(
+            entry.name,
+            "no motor speed: give a motor_speed_rpm column in the "
+            "record, or motor_speed_rpm / speed_setpoint_rpm in the manifest",
+        )
     return _Reading(entry, volts, float(speed))
 
 
@@ -379,10 +409,13 @@ def analyze_torque(
     if not base:
         tails = sorted({r[1] for r in readings})
         raise BenchDataError(
-            source, f"no no-tail (baseline) runs with tail = {baseline_tail!r}; the torque runs' "
-            f"tails are {tails}: set `baseline_tail` (--baseline-tail) to the no-tail one")
-    fit = fit_baseline(np.array([r[4] for r in base]),
-                       motor.net_torque(np.array([r[5] for r in base])), source)
+            source,
+            f"no no-tail (baseline) runs with tail = {baseline_tail!r}; the torque runs' "
+            f"tails are {tails}: set `baseline_tail` (--baseline-tail) to the no-tail one",
+        )
+    fit = fit_baseline(
+        np.array([r[4] for r in base]), motor.net_torque(np.array([r[5] for r in base])), source
+    )
     k = coverage_factor(fit.dof)
     runs = []
     for file, tail, bench_id, setpoint, rpm, volts, volts_se in readings:
@@ -396,21 +429,34 @@ def analyze_torque(
             ug = float(fit.standard_error(rpm))
             diff = net - g
             # One run's difference scatters like one no-tail run about its line, plus the line.
-            udiff = math.sqrt(fit.residual_std**2 + ug**2 + (volts_se * motor.torque_per_volt)**2)
+            udiff = math.sqrt(fit.residual_std**2 + ug**2 + (volts_se * motor.torque_per_volt) ** 2)
             within = bool(abs(diff) <= k * udiff)
-        runs.append(TorqueRun(
-            file=file, tail=tail, bench=bench_id, speed_setpoint_rpm=setpoint, motor_speed_rpm=rpm,
-            omega_bench=omega * sim.omega_ratio, omega=omega, nominal_voltage=volts,
-            nominal_voltage_standard_error=volts_se, motor_current=volts / motor.resistance,
-            net_torque=net, baseline_torque=g, baseline_torque_uncertainty=ug,
-            bench_motor_torque=diff, bench_motor_torque_uncertainty=udiff,
-            motor_torque=diff / sim.torque_ratio,
-            motor_torque_uncertainty=udiff / sim.torque_ratio,
-            motor_torque_expanded_uncertainty=k * udiff / sim.torque_ratio,
-            within_noise=within,
-        ))
-    return TorqueResults(tuple(runs), fit, baseline_tail, motor, sim.torque_ratio,
-                         sim.omega_ratio, failures)
+        runs.append(
+            TorqueRun(
+                file=file,
+                tail=tail,
+                bench=bench_id,
+                speed_setpoint_rpm=setpoint,
+                motor_speed_rpm=rpm,
+                omega_bench=omega * sim.omega_ratio,
+                omega=omega,
+                nominal_voltage=volts,
+                nominal_voltage_standard_error=volts_se,
+                motor_current=volts / motor.resistance,
+                net_torque=net,
+                baseline_torque=g,
+                baseline_torque_uncertainty=ug,
+                bench_motor_torque=diff,
+                bench_motor_torque_uncertainty=udiff,
+                motor_torque=diff / sim.torque_ratio,
+                motor_torque_uncertainty=udiff / sim.torque_ratio,
+                motor_torque_expanded_uncertainty=k * udiff / sim.torque_ratio,
+                within_noise=within,
+            )
+        )
+    return TorqueResults(
+        tuple(runs), fit, baseline_tail, motor, sim.torque_ratio, sim.omega_ratio, failures
+    )
 
 
 def torque_runs(
@@ -440,13 +486,23 @@ def torque_runs(
         except BenchDataError as err:
             failures.append(BadFile(err.path, err.problem))
             continue
-        readings.append((entry.name, entry.tail, entry.bench, entry.speed_setpoint_rpm,
-                         r.motor_rpm, r.voltage.value, r.voltage.standard_error))
+        readings.append(
+            (
+                entry.name,
+                entry.tail,
+                entry.bench,
+                entry.speed_setpoint_rpm,
+                r.motor_rpm,
+                r.voltage.value,
+                r.voltage.standard_error,
+            )
+        )
     if not readings:
         detail = "; ".join(f"{f.path}: {f.problem}" for f in failures)
         raise BenchDataError(manifest.path, f"no usable torque record ({detail})")
-    return analyze_torque(readings, motor, baseline_tail, scale, fluid_b, fluid_a,
-                          tuple(failures), str(manifest.path))
+    return analyze_torque(
+        readings, motor, baseline_tail, scale, fluid_b, fluid_a, tuple(failures), str(manifest.path)
+    )
 
 
 def torque_reading_from_record(record: Record) -> NominalVoltage:
