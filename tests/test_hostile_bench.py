@@ -402,3 +402,20 @@ def test_a_bench_results_table_round_trips_through_the_checks(files) -> None:
     shard = pa.table({"omega": [1.0, 2.0], "propulsive_force": [1.0, 2.0]})
     with pytest.raises(bench.BenchDataError, match=r"my_table: is a table with 2 row\(s\)"):
         bench.fit_by_tail(shard, source="my_table")
+
+
+def test_a_beam_trace_without_a_mass_shows_no_made_up_mass(files) -> None:
+    pytest.importorskip("matplotlib")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from flagellum.bench import plots
+
+    record = bench.read_record(files["runs"] / "beam" / "mass_00.csv")
+    analysis = bench.analyze_beam_record(record, math.nan)
+    assert analysis.plateaus and all(math.isnan(p.net_force) for p in analysis.points if p.loaded)
+    ax = plots.plot_beam_trace(record, analysis)
+    assert ax.get_title().startswith("unknown mass")
+    plt.close(ax.figure)
