@@ -79,7 +79,9 @@ def test_cli_hydrodynamics_flag() -> None:
 def test_a_near_wall_adds_drag_and_a_far_one_changes_nothing() -> None:
     def thrust(**kw: object) -> float:
         s = flagellum.simulate("thesis-rigid", omega=PI, hydrodynamics="stokeslet", revolutions=0.05, **kw)
-        assert s.ok, s.message
+        # a rigid tail is steady at once in free space and in a coaxial tube; beside a wall its
+        # summary over a twentieth of a revolution is not a revolution's mean, and says so
+        assert s.status == ("not_steady" if kw.get("walls") else "ok"), s.message
         return s.summary.propulsive_force
 
     free = thrust()

@@ -28,7 +28,7 @@ def test_transient_matches_scipy_radau() -> None:
     radau = scipy_integrate.solve_ivp(rates, (0.0, t_end), q0, method="Radau", rtol=1e-8, atol=1e-10)
     assert radau.success, radau.message
     sim = flagellum.simulate(model, revolutions=3, solver__rtol=1e-8, solver__atol=1e-10)
-    assert sim.ok
+    assert sim.finished, sim.message
     np.testing.assert_allclose(sim.joint_angles[-1], radau.y[:, -1], atol=1e-5)
     # and the comparison can fail: a tail with 4x stiffer joints ends elsewhere
     stiffer = flagellum.simulate(model, revolutions=3, tail__stiffness_scale=4.0)

@@ -116,7 +116,8 @@ def model_curve(model: PresetSpec, dof: int = 0, omega: Any = None, *,
             continue
         ok[i] = True
         for k in OUTPUTS:
-            out[k][i] = float(getattr(res, k))
+            value = getattr(res, k)
+            out[k][i] = np.nan if value is None else float(value)  # undefined (η at 0 DOF): a gap
     out["propulsive_force"] /= f_ratio
     out["lateral_force"] /= f_ratio
     out["motor_torque"] /= m_ratio
