@@ -22,7 +22,9 @@ def test_exception_hierarchy() -> None:
     assert issubclass(flagellum.InvalidParameterError, ValueError)
     assert issubclass(flagellum.ModelValidityError, ValueError)
     assert issubclass(flagellum.SolverError, RuntimeError)
-    assert not issubclass(flagellum.InternalError, BaseException) or issubclass(flagellum.InternalError, Exception)
+    assert not issubclass(flagellum.InternalError, BaseException) or issubclass(
+        flagellum.InternalError, Exception
+    )
 
 
 def test_import_does_not_import_click() -> None:

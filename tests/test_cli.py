@@ -22,8 +22,18 @@ def test_design_json_keys() -> None:
     code, out, _ = run("design", "--json")
     assert code == 0
     data = json.loads(out)
-    for key in ("centreline_wavelength", "torsion", "twist_turns", "curvature_radius", "pitch_angle",
-                "link_length", "joint_twist", "joint_deflection", "first_joint_deflection", "omega_max"):
+    for key in (
+        "centreline_wavelength",
+        "torsion",
+        "twist_turns",
+        "curvature_radius",
+        "pitch_angle",
+        "link_length",
+        "joint_twist",
+        "joint_deflection",
+        "first_joint_deflection",
+        "omega_max",
+    ):
         assert key in data
     assert data["torsion"] == pytest.approx(900.95, rel=1e-4)
     assert data["pitch_angle"] == pytest.approx(math.radians(32.14), rel=1e-3)
@@ -43,7 +53,13 @@ def test_rft_0dof_and_2dof() -> None:
     assert d["propulsive_force"] == pytest.approx(6.43e-9, rel=4e-3)
     code, out, _ = run("analytic", "rft", "--omega", str(math.pi), "--dof", "2", "--json")
     d = json.loads(out)
-    assert set(d) >= {"swimming_speed", "body_rotation_rate", "propulsive_force", "motor_torque", "efficiency"}
+    assert set(d) >= {
+        "swimming_speed",
+        "body_rotation_rate",
+        "propulsive_force",
+        "motor_torque",
+        "efficiency",
+    }
     assert d["swimming_speed"] == pytest.approx(1.011e-4, rel=1e-3)
 
 
@@ -56,7 +72,9 @@ def test_rft_range_gives_lists() -> None:
 
 
 def test_scale_json() -> None:
-    code, out, _ = run("scale", "--scale", "20", "--density-b", "875", "--viscosity-b", "0.299", "--json")
+    code, out, _ = run(
+        "scale", "--scale", "20", "--density-b", "875", "--viscosity-b", "0.299", "--json"
+    )
     assert code == 0
     d = json.loads(out)
     assert d["omega_ratio"] == pytest.approx(0.854, abs=5e-4)
@@ -92,7 +110,9 @@ def test_warning_above_low_re_limit() -> None:
 def test_real_subprocess() -> None:
     exe = shutil.which("flagellum")
     assert exe is not None, "the flagellum console script is installed"
-    proc = subprocess.run([exe, "analytic", "rft", "--omega", "3.14159", "--json"], capture_output=True, text=True)
+    proc = subprocess.run(
+        [exe, "analytic", "rft", "--omega", "3.14159", "--json"], capture_output=True, text=True
+    )
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout)["motor_torque"] == pytest.approx(1.59e-11, rel=4e-3)
     bad = subprocess.run([exe, "design", "--amplitude", "nan"], capture_output=True, text=True)

@@ -28,14 +28,26 @@ from flagellum.simulation import OutputFile, Summary, WriteError, fields_from_co
 from flagellum.steady import CONTINUATION_PARAMETERS, SteadyState
 
 CLI = [sys.executable, "-m", "flagellum_cli.main"]
-LONG_RUN = ["--revolutions", "100000", "--set", "solver.max_steps=100000000"]  # minutes if it ever started
+LONG_RUN = [
+    "--revolutions",
+    "100000",
+    "--set",
+    "solver.max_steps=100000000",
+]  # minutes if it ever started
 IDENTITY = [[1.0 if i == j else 0.0 for j in range(6)] for i in range(6)]
 
 
-def cli(*args: str, cwd: Path | None = None, env: dict[str, str] | None = None,
-        timeout: float = 60) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([*CLI, *args], capture_output=True, text=True, cwd=cwd, timeout=timeout,
-                          env={**os.environ, **(env or {})})
+def cli(
+    *args: str, cwd: Path | None = None, env: dict[str, str] | None = None, timeout: float = 60
+) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [*CLI, *args],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        timeout=timeout,
+        env={**os.environ, **(env or {})},
+    )
 
 
 def refused(proc: subprocess.CompletedProcess[str], code: int, *needles: str) -> None:
@@ -48,8 +60,13 @@ def refused(proc: subprocess.CompletedProcess[str], code: int, *needles: str) ->
 def python_cli(code: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
     """Run the CLI in a subprocess after ``code`` has broken something on purpose."""
     script = textwrap.dedent(code) + "\nimport flagellum_cli.main as m\nm.main()\n"
-    return subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
-                          timeout=60, env={**os.environ, **(env or {})})
+    return subprocess.run(
+        [sys.executable, "-c", script],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env={**os.environ, **(env or {})},
+    )
 
 
 def is_char_device(path: str) -> bool:
@@ -107,7 +124,11 @@ def test_an_unexpected_exception_is_one_paragraph_with_a_debug_hint() -> None:
     refused(proc, 1, "internal error: ZeroDivisionError: deliberately broken", "FLAGELLUM_DEBUG=1")
     assert len(proc.stderr.strip().splitlines()) == 1
     debug = python_cli(breaker, env={"FLAGELLUM_DEBUG": "1"})
-    assert debug.returncode == 1 and "Traceback" in debug.stderr and "ZeroDivisionError" in debug.stderr
+    assert (
+        debug.returncode == 1
+        and "Traceback" in debug.stderr
+        and "ZeroDivisionError" in debug.stderr
+    )
 
 
 def test_a_command_without_its_own_handler_is_caught_by_the_group() -> None:
@@ -146,9 +167,13 @@ def test_keyboard_interrupt_exits_130() -> None:
 
 def test_ctrl_c_during_a_run_exits_130_and_leaves_no_file(tmp_path: Path) -> None:
     out = tmp_path / "run.parquet"
-    proc = subprocess.Popen([*CLI, "simulate", "thesis-flex", *LONG_RUN, "-o", str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    proc = subprocess.Popen(
+        [*CLI, "simulate", "thesis-flex", *LONG_RUN, "-o", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
     try:
         deadline = time.monotonic() + 20
         while not leftovers(tmp_path) and time.monotonic() < deadline:
@@ -179,46 +204,74 @@ def test_every_command_reports_warnings_and_errors_itself() -> None:
             return [leaf for sub, c in cmd.commands.items() for leaf in leaves(c, f"{name} {sub}")]
         return [(name, cmd)]
 
-    unwrapped = [name for name, cmd in leaves(main, "flagellum") if not hasattr(cmd.callback, "__wrapped__")]
+    unwrapped = [
+        name for name, cmd in leaves(main, "flagellum") if not hasattr(cmd.callback, "__wrapped__")
+    ]
     assert not unwrapped, f"commands without handle_errors: {unwrapped}"
 
 
 # --- output destinations ------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("command", [
-    ["simulate", "thesis-flex", *LONG_RUN],
-    ["continue", "thesis-flex", "--from", "1", "--to", "2"],
-    ["animate", "thesis-flex", "--revolutions", "1000"],
-])
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["simulate", "thesis-flex", *LONG_RUN],
+        ["continue", "thesis-flex", "--from", "1", "--to", "2"],
+        ["animate", "thesis-flex", "--revolutions", "1000"],
+    ],
+)
 def test_a_missing_folder_is_refused_before_computing(tmp_path: Path, command: list[str]) -> None:
     target = tmp_path / "no" / "such" / ("a.gif" if command[0] == "animate" else "a.parquet")
-    refused(cli(*command, "-o", str(target), timeout=30), 2, "--output", str(tmp_path / "no" / "such"),
-            "does not exist")
+    refused(
+        cli(*command, "-o", str(target), timeout=30),
+        2,
+        "--output",
+        str(tmp_path / "no" / "such"),
+        "does not exist",
+    )
     assert not (tmp_path / "no").exists()
 
 
-@pytest.mark.parametrize("command", [
-    ["simulate", "thesis-flex", *LONG_RUN],
-    ["continue", "thesis-flex", "--from", "1", "--to", "2"],
-    ["animate", "thesis-flex", "--revolutions", "1000"],
-])
-def test_an_unwritable_folder_is_refused_before_computing(unwritable_dir: Path, command: list[str]) -> None:
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["simulate", "thesis-flex", *LONG_RUN],
+        ["continue", "thesis-flex", "--from", "1", "--to", "2"],
+        ["animate", "thesis-flex", "--revolutions", "1000"],
+    ],
+)
+def test_an_unwritable_folder_is_refused_before_computing(
+    unwritable_dir: Path, command: list[str]
+) -> None:
     target = unwritable_dir / ("a.gif" if command[0] == "animate" else "a.parquet")
-    refused(cli(*command, "-o", str(target), timeout=30), 2, "--output", str(unwritable_dir), "cannot write")
+    refused(
+        cli(*command, "-o", str(target), timeout=30),
+        2,
+        "--output",
+        str(unwritable_dir),
+        "cannot write",
+    )
 
 
-@pytest.mark.parametrize("command", [["simulate", "thesis-rigid"], ["continue", "thesis-flex", "--from", "1",
-                                                                   "--to", "2"]])
+@pytest.mark.parametrize(
+    "command",
+    [["simulate", "thesis-rigid"], ["continue", "thesis-flex", "--from", "1", "--to", "2"]],
+)
 def test_a_directory_as_the_output_file_is_refused(tmp_path: Path, command: list[str]) -> None:
     refused(cli(*command, "-o", str(tmp_path)), 2, "--output", "directory")
 
 
-@pytest.mark.parametrize("command", [
-    ["simulate", "thesis-rigid", "--revolutions", "0.1"],
-    ["continue", "thesis-flex", "--from", "1", "--to", "1.5", "--max-points", "3"],
-])
-def test_a_full_disk_is_a_clear_failure_and_the_device_stays(dev_full: str, command: list[str]) -> None:
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["simulate", "thesis-rigid", "--revolutions", "0.1"],
+        ["continue", "thesis-flex", "--from", "1", "--to", "1.5", "--max-points", "3"],
+    ],
+)
+def test_a_full_disk_is_a_clear_failure_and_the_device_stays(
+    dev_full: str, command: list[str]
+) -> None:
     refused(cli(*command, "-o", dev_full), 1, "cannot write '/dev/full'", "No space left on device")
     assert is_char_device(dev_full), "a failed write must never remove its destination"
 
@@ -226,15 +279,23 @@ def test_a_full_disk_is_a_clear_failure_and_the_device_stays(dev_full: str, comm
 def test_animate_on_a_full_disk(tmp_path: Path, dev_full: str) -> None:
     link = tmp_path / "tail.gif"
     link.symlink_to(dev_full)
-    refused(cli("animate", "thesis-rigid", "--revolutions", "0.1", "--frames", "3", "-o", str(link)),
-            1, "cannot write", "tail.gif", "No space left on device")
+    refused(
+        cli("animate", "thesis-rigid", "--revolutions", "0.1", "--frames", "3", "-o", str(link)),
+        1,
+        "cannot write",
+        "tail.gif",
+        "No space left on device",
+    )
     assert is_char_device(dev_full) and link.is_symlink()
 
 
-@pytest.mark.parametrize("command", [
-    ["simulate", "thesis-rigid", "--revolutions", "0.1"],
-    ["continue", "thesis-flex", "--from", "1", "--to", "1.5", "--max-points", "3"],
-])
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["simulate", "thesis-rigid", "--revolutions", "0.1"],
+        ["continue", "thesis-flex", "--from", "1", "--to", "1.5", "--max-points", "3"],
+    ],
+)
 def test_dev_null_is_accepted_as_a_place_to_discard_the_result(command: list[str]) -> None:
     if not is_char_device(os.devnull):
         pytest.skip("no null device")
@@ -245,10 +306,26 @@ def test_dev_null_is_accepted_as_a_place_to_discard_the_result(command: list[str
 
 
 def test_animate_refuses_a_file_that_is_not_a_gif_before_computing(tmp_path: Path) -> None:
-    refused(cli("animate", "thesis-flex", "--revolutions", "1000", "-o", os.devnull, timeout=30), 2,
-            "--output", ".gif")
-    refused(cli("animate", "thesis-flex", "--revolutions", "1000", "-o", str(tmp_path / "a.png"), timeout=30),
-            2, "--output", ".gif")
+    refused(
+        cli("animate", "thesis-flex", "--revolutions", "1000", "-o", os.devnull, timeout=30),
+        2,
+        "--output",
+        ".gif",
+    )
+    refused(
+        cli(
+            "animate",
+            "thesis-flex",
+            "--revolutions",
+            "1000",
+            "-o",
+            str(tmp_path / "a.png"),
+            timeout=30,
+        ),
+        2,
+        "--output",
+        ".gif",
+    )
 
 
 @pytest.mark.parametrize("flag, value", [("--frames", "1"), ("--fps", "0")])
@@ -288,7 +365,12 @@ def test_plot_refuses_a_foreign_file_before_making_its_folder(tmp_path: Path) ->
 
 def test_report_checks_its_folder_before_drawing(unwritable_dir: Path) -> None:
     pytest.importorskip("matplotlib")
-    refused(cli("report", "--quick", "-o", str(unwritable_dir / "report"), timeout=30), 2, "--output", "report")
+    refused(
+        cli("report", "--quick", "-o", str(unwritable_dir / "report"), timeout=30),
+        2,
+        "--output",
+        "report",
+    )
 
 
 def test_a_failed_write_leaves_the_old_file_and_no_partial_one(tmp_path: Path) -> None:
@@ -299,7 +381,10 @@ def test_a_failed_write_leaves_the_old_file_and_no_partial_one(tmp_path: Path) -
         f.write(b"half a table")  # type: ignore[attr-defined]
         raise OSError(28, "No space left on device")
 
-    with pytest.raises(WriteError, match="cannot write .*run.parquet.*No space left"), OutputFile(out) as dest:
+    with (
+        pytest.raises(WriteError, match="cannot write .*run.parquet.*No space left"),
+        OutputFile(out) as dest,
+    ):
         dest.write(fill_the_disk, binary_file=True)
     assert out.read_bytes() == b"the previous result"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.parquet"]
@@ -337,12 +422,19 @@ def test_steady_guess_that_is_not_numbers(guess: str) -> None:
 
 def test_nan_inside_a_nested_list_is_named(tmp_path: Path) -> None:
     m = tmp_path / "m.toml"
-    m.write_text('base = "thesis-flex"\n[body]\nkind = "resistance"\n'
-                 "matrix = [[1,0,0,0,0,0],[0,1,0,0,0,0],[0,0,1,0,0,0],[0,0,0,nan,0,0],[0,0,0,0,1,0],[0,0,0,0,0,1]]\n")
+    m.write_text(
+        'base = "thesis-flex"\n[body]\nkind = "resistance"\n'
+        "matrix = [[1,0,0,0,0,0],[0,1,0,0,0,0],[0,0,1,0,0,0],[0,0,0,nan,0,0],[0,0,0,0,1,0],[0,0,0,0,0,1]]\n"
+    )
     refused(cli("simulate", str(m)), 2, "body.matrix[3][3]", "finite")
     with pytest.raises(flagellum.InvalidParameterError, match=r"walls\[0\]\.point\[1\]"):
         flagellum.Model.preset("thesis-rigid").replace(
-            {"walls": [{"point": [0.0, float("inf"), 0.0], "normal": [1.0, 0.0, 0.0], "kind": "side"}]})
+            {
+                "walls": [
+                    {"point": [0.0, float("inf"), 0.0], "normal": [1.0, 0.0, 0.0], "kind": "side"}
+                ]
+            }
+        )
 
 
 def test_a_model_file_that_is_not_utf8(tmp_path: Path) -> None:
@@ -370,29 +462,44 @@ def test_a_missing_base_file_names_the_file_that_names_it(tmp_path: Path) -> Non
     refused(cli("simulate", str(tmp_path / "m.toml")), 2, "nowhere.toml", "m.toml")
 
 
-@pytest.mark.parametrize("args, flag", [
-    (["--max-points", "0"], "--max-points"),
-    (["--max-points", "-3"], "--max-points"),
-    (["--max-step", "-1"], "--max-step"),
-    (["--max-step", "0"], "--max-step"),
-    (["--max-step", "nan"], "--max-step"),
-    (["--max-step", "inf"], "--max-step"),
-])
+@pytest.mark.parametrize(
+    "args, flag",
+    [
+        (["--max-points", "0"], "--max-points"),
+        (["--max-points", "-3"], "--max-points"),
+        (["--max-step", "-1"], "--max-step"),
+        (["--max-step", "0"], "--max-step"),
+        (["--max-step", "nan"], "--max-step"),
+        (["--max-step", "inf"], "--max-step"),
+    ],
+)
 def test_continue_checks_its_numbers(args: list[str], flag: str) -> None:
     refused(cli("continue", "thesis-flex", "--from", "1", "--to", "2", *args), 2, flag)
 
 
-@pytest.mark.parametrize("start, stop, flag", [("nan", "2", "--from"), ("1", "inf", "--to"), ("2", "2", "--to")])
+@pytest.mark.parametrize(
+    "start, stop, flag", [("nan", "2", "--from"), ("1", "inf", "--to"), ("2", "2", "--to")]
+)
 def test_continue_checks_its_range(start: str, stop: str, flag: str) -> None:
     refused(cli("continue", "thesis-flex", "--from", start, "--to", stop), 2, flag)
 
 
-@pytest.mark.parametrize("kwargs, name", [
-    ({"max_points": 0}, "max_points"), ({"max_points": 2.5}, "max_points"), ({"max_points": True}, "max_points"),
-    ({"max_step": -1.0}, "max_step"), ({"max_step": float("nan")}, "max_step"),
-    ({"start": float("nan")}, "start"), ({"stop": 1.0}, "stop"), ({"stop": "2"}, "stop"),
-    ({"param": 3}, "param"), ({"guess": "0.1"}, "guess"), ({"guess": [0.1, "x"]}, r"guess\[1\]"),
-])
+@pytest.mark.parametrize(
+    "kwargs, name",
+    [
+        ({"max_points": 0}, "max_points"),
+        ({"max_points": 2.5}, "max_points"),
+        ({"max_points": True}, "max_points"),
+        ({"max_step": -1.0}, "max_step"),
+        ({"max_step": float("nan")}, "max_step"),
+        ({"start": float("nan")}, "start"),
+        ({"stop": 1.0}, "stop"),
+        ({"stop": "2"}, "stop"),
+        ({"param": 3}, "param"),
+        ({"guess": "0.1"}, "guess"),
+        ({"guess": [0.1, "x"]}, r"guess\[1\]"),
+    ],
+)
 def test_continuation_names_its_bad_arguments(kwargs: dict, name: str) -> None:
     args = {"start": 1.0, "stop": 2.0, **kwargs}
     with pytest.raises(flagellum.InvalidParameterError, match=f"`{name}`"):
@@ -408,10 +515,15 @@ def test_scale_blames_the_scale() -> None:
         flagellum.similitude(1e200)
 
 
-@pytest.mark.parametrize("args, flag", [
-    (["--omega-a", "nan"], "--omega-a"), (["--omega-a", "-1"], "--omega-a"), (["--length-a", "0"], "--length-a"),
-    (["--length-a", "1e300"], "--length-a"),
-])
+@pytest.mark.parametrize(
+    "args, flag",
+    [
+        (["--omega-a", "nan"], "--omega-a"),
+        (["--omega-a", "-1"], "--omega-a"),
+        (["--length-a", "0"], "--length-a"),
+        (["--length-a", "1e300"], "--length-a"),
+    ],
+)
 def test_scale_names_its_flags(args: list[str], flag: str) -> None:
     refused(cli("scale", *args), 2, flag)
     with pytest.raises(flagellum.InvalidParameterError, match="`length`"):
@@ -423,59 +535,105 @@ def test_a_negative_link_count_names_the_flag() -> None:
 
 
 def test_numpy_numbers_are_numbers() -> None:
-    sim = flagellum.simulate("thesis-rigid", omega=np.float32(3.0), dof=np.int64(2), revolutions=np.float64(0.1),
-                             crank__drag=np.bool_(True), tail__locked_angles=np.full(8, 0.4),
-                             gravity=[np.float32(0.0), 0, np.int32(0)])
-    assert sim.model["drive.omega"] == 3.0 and sim.model["dof"] == 2 and sim.model["crank.drag"] is True
+    sim = flagellum.simulate(
+        "thesis-rigid",
+        omega=np.float32(3.0),
+        dof=np.int64(2),
+        revolutions=np.float64(0.1),
+        crank__drag=np.bool_(True),
+        tail__locked_angles=np.full(8, 0.4),
+        gravity=[np.float32(0.0), 0, np.int32(0)],
+    )
+    assert (
+        sim.model["drive.omega"] == 3.0
+        and sim.model["dof"] == 2
+        and sim.model["crank.drag"] is True
+    )
     assert sim.model["tail.locked_angles"] == [0.4] * 8
-    m = flagellum.Model.preset("thesis-flex").replace({"drive.omega": np.array(5.0), "tail.n_links": np.int16(8)})
+    m = flagellum.Model.preset("thesis-flex").replace(
+        {"drive.omega": np.array(5.0), "tail.n_links": np.int16(8)}
+    )
     assert m["drive.omega"] == 5.0 and isinstance(m["tail.n_links"], int)
-    m = flagellum.Model.from_dict({"base": "thesis-flex", "drive": {"omega": np.float16(4.0)},
-                                   "tail": {"stiffness": {"m": np.linspace(0.7, 1.5, 8)}}})
+    m = flagellum.Model.from_dict(
+        {
+            "base": "thesis-flex",
+            "drive": {"omega": np.float16(4.0)},
+            "tail": {"stiffness": {"m": np.linspace(0.7, 1.5, 8)}},
+        }
+    )
     assert m["drive.omega"] == 4.0 and len(m["tail.stiffness.m"]) == 8
-    st = flagellum.steady("thesis-flex", omega=np.float32(6.0), guess=np.full(8, 0.4, dtype=np.float32))
+    st = flagellum.steady(
+        "thesis-flex", omega=np.float32(6.0), guess=np.full(8, 0.4, dtype=np.float32)
+    )
     assert st.converged
-    assert flagellum.design_quantities(n_links=np.int64(8)).link_length == pytest.approx(0.738e-3, rel=1e-3)
-    r = flagellum.rft(np.float32(3.0), dof=np.int64(2), body_radius=np.float32(5e-4), waves=np.array(1.0),
-                      eukaryotic=np.bool_(False), helix=flagellum.Helix(np.float32(5e-3)))
+    assert flagellum.design_quantities(n_links=np.int64(8)).link_length == pytest.approx(
+        0.738e-3, rel=1e-3
+    )
+    r = flagellum.rft(
+        np.float32(3.0),
+        dof=np.int64(2),
+        body_radius=np.float32(5e-4),
+        waves=np.array(1.0),
+        eukaryotic=np.bool_(False),
+        helix=flagellum.Helix(np.float32(5e-3)),
+    )
     assert r.swimming_speed[0] > 0
     json.loads(r.to_arrow().schema.metadata[b"flagellum"])
-    assert flagellum.resistance(flagellum.Helix(), np.float32(5e-3), "rft-lighthill", np.float64(1e-3)).A > 0
+    assert (
+        flagellum.resistance(
+            flagellum.Helix(), np.float32(5e-3), "rft-lighthill", np.float64(1e-3)
+        ).A
+        > 0
+    )
     assert flagellum.similitude(np.int64(20)).omega_ratio == pytest.approx(0.854, abs=5e-4)
     assert flagellum.pi_groups(flagellum.WATER, np.float32(3.0), np.int64(1))["pi_viscous"] > 0
     assert flagellum.motor_speed_to_omega(np.float32(100.0), np.int64(64)) > 0
-    b = flagellum.continuation("thesis-flex", start=np.float32(1.0), stop=np.float64(1.5), max_points=np.int64(3),
-                               max_step=np.float32(0.02))
+    b = flagellum.continuation(
+        "thesis-flex",
+        start=np.float32(1.0),
+        stop=np.float64(1.5),
+        max_points=np.int64(3),
+        max_step=np.float32(0.02),
+    )
     assert len(b) >= 1
 
 
-@pytest.mark.parametrize("call, name", [
-    (lambda: flagellum.simulate(123), "model"),
-    (lambda: flagellum.simulate(["thesis-flex"]), "model"),
-    (lambda: flagellum.steady(None), "model"),
-    (lambda: flagellum.Model(42), "model"),
-    (lambda: flagellum.Model.from_dict({"base": 7}), "base"),
-    (lambda: flagellum.simulate("thesis-rigid", omega="fast"), "drive.omega"),
-    (lambda: flagellum.simulate("thesis-rigid", omega=object()), "drive.omega"),
-    (lambda: flagellum.simulate("thesis-rigid", tail__locked_angles=[0.1, float("nan")]), r"tail.locked_angles\[1\]"),
-    (lambda: flagellum.Model.preset("thesis-flex").replace(["drive.omega"]), "changes"),
-    (lambda: flagellum.Model.preset("thesis-flex").replace({"drive..omega": 1.0}), "drive..omega"),
-    (lambda: flagellum.steady("thesis-flex", guess=5), "guess"),
-    (lambda: flagellum.steady("thesis-flex", guess=["a"]), r"guess\[0\]"),
-    (lambda: flagellum.design_quantities(n_links=2.5), "n_links"),
-    (lambda: flagellum.design_quantities(helix="reference"), "helix"),
-    (lambda: flagellum.Helix("5e-3"), "wavelength"),
-    (lambda: flagellum.Fluid(viscosity=None), "viscosity"),
-    (lambda: flagellum.rft(3.0, dof="two"), "dof"),
-    (lambda: flagellum.rft(3.0, dof=2.5), "dof"),
-    (lambda: flagellum.rft("fast"), "omega"),
-    (lambda: flagellum.rft(3.0, coefficients=None), "coefficients"),
-    (lambda: flagellum.lighthill(3.0, chi="x"), "chi"),
-    (lambda: flagellum.resistance(axial_length="5mm"), "axial_length"),
-    (lambda: flagellum.resistance(walls=[(1.0, 2.0)]), r"walls\[0\]\.point"),
-    (lambda: flagellum.similitude("20"), "scale"),
-    (lambda: flagellum.pi_groups(flagellum.WATER, "3", 1.0), "omega"),
-])
+@pytest.mark.parametrize(
+    "call, name",
+    [
+        (lambda: flagellum.simulate(123), "model"),
+        (lambda: flagellum.simulate(["thesis-flex"]), "model"),
+        (lambda: flagellum.steady(None), "model"),
+        (lambda: flagellum.Model(42), "model"),
+        (lambda: flagellum.Model.from_dict({"base": 7}), "base"),
+        (lambda: flagellum.simulate("thesis-rigid", omega="fast"), "drive.omega"),
+        (lambda: flagellum.simulate("thesis-rigid", omega=object()), "drive.omega"),
+        (
+            lambda: flagellum.simulate("thesis-rigid", tail__locked_angles=[0.1, float("nan")]),
+            r"tail.locked_angles\[1\]",
+        ),
+        (lambda: flagellum.Model.preset("thesis-flex").replace(["drive.omega"]), "changes"),
+        (
+            lambda: flagellum.Model.preset("thesis-flex").replace({"drive..omega": 1.0}),
+            "drive..omega",
+        ),
+        (lambda: flagellum.steady("thesis-flex", guess=5), "guess"),
+        (lambda: flagellum.steady("thesis-flex", guess=["a"]), r"guess\[0\]"),
+        (lambda: flagellum.design_quantities(n_links=2.5), "n_links"),
+        (lambda: flagellum.design_quantities(helix="reference"), "helix"),
+        (lambda: flagellum.Helix("5e-3"), "wavelength"),
+        (lambda: flagellum.Fluid(viscosity=None), "viscosity"),
+        (lambda: flagellum.rft(3.0, dof="two"), "dof"),
+        (lambda: flagellum.rft(3.0, dof=2.5), "dof"),
+        (lambda: flagellum.rft("fast"), "omega"),
+        (lambda: flagellum.rft(3.0, coefficients=None), "coefficients"),
+        (lambda: flagellum.lighthill(3.0, chi="x"), "chi"),
+        (lambda: flagellum.resistance(axial_length="5mm"), "axial_length"),
+        (lambda: flagellum.resistance(walls=[(1.0, 2.0)]), r"walls\[0\]\.point"),
+        (lambda: flagellum.similitude("20"), "scale"),
+        (lambda: flagellum.pi_groups(flagellum.WATER, "3", 1.0), "omega"),
+    ],
+)
 def test_the_api_names_what_it_cannot_take(call: object, name: str) -> None:
     with pytest.raises(flagellum.InvalidParameterError, match=name):
         call()  # type: ignore[operator]
@@ -494,7 +652,9 @@ def test_a_changed_body_kind_replaces_the_body_table(tmp_path: Path) -> None:
     m = tmp_path / "m.toml"
     rows = ",".join("[" + ",".join(str(v * 1e-6) for v in row) + "]" for row in IDENTITY)
     # the matrix first: the order of keys in the file does not matter
-    m.write_text(f'base = "thesis-rigid"\n[body]\nmatrix = [{rows}]\nkind = "resistance"\n[solver]\nrevolutions = 0.1\n')
+    m.write_text(
+        f'base = "thesis-rigid"\n[body]\nmatrix = [{rows}]\nkind = "resistance"\n[solver]\nrevolutions = 0.1\n'
+    )
     model = flagellum.Model.from_toml(m)
     assert model["body.kind"] == "resistance" and "radius" not in model["body"]
     proc = cli("simulate", str(m), "--json")
@@ -506,18 +666,42 @@ def test_a_changed_body_kind_replaces_the_body_table(tmp_path: Path) -> None:
 def test_a_changed_stiffness_kind_replaces_the_stiffness_table(tmp_path: Path) -> None:
     flex = flagellum.Model.preset("thesis-flex")
     linear = flex.replace({"tail.stiffness.kind": "linear", "tail.stiffness.k": [1e-6] * 8})
-    assert linear["tail.stiffness"] == {"kind": "linear", "k": [1e-6] * 8, "k2": None, "k_twist": None}
-    section = flex.replace({"tail.stiffness.section.kind": "rectangular", "tail.stiffness.kind": "section",
-                            "tail.stiffness.youngs_modulus": 2.6e6, "tail.stiffness.section.width": 1e-4,
-                            "tail.stiffness.section.height": 5e-5})
-    assert section["tail.stiffness.section"] == {"kind": "rectangular", "width": 1e-4, "height": 5e-5}
+    assert linear["tail.stiffness"] == {
+        "kind": "linear",
+        "k": [1e-6] * 8,
+        "k2": None,
+        "k_twist": None,
+    }
+    section = flex.replace(
+        {
+            "tail.stiffness.section.kind": "rectangular",
+            "tail.stiffness.kind": "section",
+            "tail.stiffness.youngs_modulus": 2.6e6,
+            "tail.stiffness.section.width": 1e-4,
+            "tail.stiffness.section.height": 5e-5,
+        }
+    )
+    assert section["tail.stiffness.section"] == {
+        "kind": "rectangular",
+        "width": 1e-4,
+        "height": 5e-5,
+    }
     # the same kind keeps the other fields
-    assert flex.replace({"tail.stiffness.kind": "odd-power", "tail.stiffness.j": 5})["tail.stiffness.m"] == \
-        flex["tail.stiffness.m"]
+    assert (
+        flex.replace({"tail.stiffness.kind": "odd-power", "tail.stiffness.j": 5})[
+            "tail.stiffness.m"
+        ]
+        == flex["tail.stiffness.m"]
+    )
     # a nested tagged table switched on its own
     cyl = flagellum.Model.preset("bench-flex-cyl")
-    rect = cyl.replace({"tail.stiffness.section.kind": "rectangular", "tail.stiffness.section.width": 2e-3,
-                        "tail.stiffness.section.height": 1e-3})
+    rect = cyl.replace(
+        {
+            "tail.stiffness.section.kind": "rectangular",
+            "tail.stiffness.section.width": 2e-3,
+            "tail.stiffness.section.height": 1e-3,
+        }
+    )
     assert rect["tail.stiffness.section.kind"] == "rectangular"
     m = tmp_path / "m.toml"
     m.write_text('base = "thesis-flex"\n[tail.stiffness]\nkind = "linear"\nk = [1e-6, 1e-6]\n')
@@ -535,7 +719,9 @@ def test_a_named_start_becomes_a_table_of_angles() -> None:
 def test_a_relative_base_is_taken_from_the_files_folder(tmp_path: Path) -> None:
     sub = tmp_path / "models"
     sub.mkdir()
-    (sub / "common.toml").write_text('base = "thesis-rigid"\ndof = 2\n[solver]\nrevolutions = 0.1\n')
+    (sub / "common.toml").write_text(
+        'base = "thesis-rigid"\ndof = 2\n[solver]\nrevolutions = 0.1\n'
+    )
     (sub / "run.toml").write_text('base = "common.toml"\n[drive]\nomega = 2.0\n')
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
@@ -590,8 +776,11 @@ def test_every_core_output_has_a_python_field() -> None:
 
 
 def test_an_unknown_core_output_is_kept_and_a_missing_one_is_an_error() -> None:
-    raw = json.loads(_core.simulate(flagellum.Model.preset("thesis-rigid").replace(
-        {"solver.revolutions": 0.1}).to_json())["summary"])
+    raw = json.loads(
+        _core.simulate(
+            flagellum.Model.preset("thesis-rigid").replace({"solver.revolutions": 0.1}).to_json()
+        )["summary"]
+    )
     s = Summary._from_core({**raw, "brand_new_output": 1.5})
     assert s.extra == {"brand_new_output": 1.5} and s.to_dict()["brand_new_output"] == 1.5
     incomplete = {k: v for k, v in raw.items() if k != "body_drag_force"}
@@ -600,12 +789,16 @@ def test_an_unknown_core_output_is_kept_and_a_missing_one_is_an_error() -> None:
     st = json.loads(_core.steady(flagellum.Model.preset("thesis-flex").to_json()))
     assert SteadyState._from_core({**st, "newton_damping": 0.5}).to_dict()["newton_damping"] == 0.5
     with pytest.raises(flagellum.InternalError, match="eigenvalues"):
-        fields_from_core(SteadyState, {k: v for k, v in st.items() if k != "eigenvalues"}, "steady state")
+        fields_from_core(
+            SteadyState, {k: v for k, v in st.items() if k != "eigenvalues"}, "steady state"
+        )
 
 
 def test_the_continuation_parameters_are_the_cores() -> None:
     with pytest.raises(flagellum.InvalidParameterError) as err:
-        _core.continue_branch_json(flagellum.Model.preset("thesis-flex").to_json(), "no.such", 1.0, 2.0, 2, 0.02)
+        _core.continue_branch_json(
+            flagellum.Model.preset("thesis-flex").to_json(), "no.such", 1.0, 2.0, 2, 0.02
+        )
     listed = str(err.value).split("one of ", 1)[1]
     assert tuple(p.strip() for p in listed.split(",")) == CONTINUATION_PARAMETERS
     proc = cli("continue", "--help")

@@ -64,7 +64,9 @@ def test_time_series_shapes_and_parquet(tmp_path) -> None:
 def test_far_walls_change_nothing() -> None:
     free = flagellum.simulate("thesis-rigid", omega=PI).summary
     walled = flagellum.simulate(
-        "thesis-rigid", omega=PI, walls=[{"point": [1000.0, 0.0, 0.0], "normal": [-1.0, 0.0, 0.0], "kind": "side"}]
+        "thesis-rigid",
+        omega=PI,
+        walls=[{"point": [1000.0, 0.0, 0.0], "normal": [-1.0, 0.0, 0.0], "kind": "side"}],
     ).summary
     assert walled.propulsive_force == pytest.approx(free.propulsive_force, rel=1e-6)
 
@@ -73,7 +75,9 @@ def test_a_failed_run_is_a_status_not_a_number() -> None:
     s = flagellum.simulate("thesis-flex", solver__max_steps=5)
     assert s.status == "max_steps"
     assert s.message
-    res = CliRunner().invoke(main, ["simulate", "thesis-flex", "--set", "solver.max_steps=5", "--json"])
+    res = CliRunner().invoke(
+        main, ["simulate", "thesis-flex", "--set", "solver.max_steps=5", "--json"]
+    )
     assert res.exit_code == 1
     assert json.loads(res.stdout)["status"] == "max_steps"
 
@@ -107,7 +111,9 @@ def test_both_integration_formulas_give_the_same_tail() -> None:
     # RODAS (order 4) at its default rtol, ten times looser, against ROS34PW2 (order 3): mid-
     # transient each is within ~1e-4 of the converged answer, so they agree to 2.5e-4.
     ros = flagellum.simulate("thesis-flex", revolutions=3, solver__method="ros34pw2")
-    rodas = flagellum.simulate("thesis-flex", revolutions=3, solver__method="rodas4")  # its default rtol 1e-5
+    rodas = flagellum.simulate(
+        "thesis-flex", revolutions=3, solver__method="rodas4"
+    )  # its default rtol 1e-5
     assert ros.ok and rodas.ok
     assert rodas.summary.propulsive_force == pytest.approx(ros.summary.propulsive_force, rel=2.5e-4)
     assert rodas.summary.motor_torque == pytest.approx(ros.summary.motor_torque, rel=2.5e-4)
@@ -124,7 +130,9 @@ def test_auto_picks_the_formula_by_set_up() -> None:
     bench = flagellum.simulate("bench-flex-rec", revolutions=1)
     assert free.stats["jacobian_evals"] >= free.stats["steps"]
     assert bench.stats["jacobian_evals"] < bench.stats["steps"] / 5
-    explicit = flagellum.simulate("thesis-flex", revolutions=1, solver__method="rodas4", solver__rtol=1e-5)
+    explicit = flagellum.simulate(
+        "thesis-flex", revolutions=1, solver__method="rodas4", solver__rtol=1e-5
+    )
     assert explicit.stats == free.stats
 
 
@@ -144,11 +152,24 @@ def test_model_overrides_from_toml(tmp_path) -> None:
 
 def test_cli_simulate_json_keys(tmp_path) -> None:
     out = tmp_path / "run.parquet"
-    res = CliRunner().invoke(main, ["simulate", "thesis-rigid", "--omega", "3.14159", "-o", str(out), "--json"])
+    res = CliRunner().invoke(
+        main, ["simulate", "thesis-rigid", "--omega", "3.14159", "-o", str(out), "--json"]
+    )
     assert res.exit_code == 0, res.stderr
     d = json.loads(res.stdout)
-    for key in ("propulsive_force", "motor_torque", "lateral_force", "swimming_speed", "body_rotation_rate",
-                "efficiency", "joint_angles", "helix_error", "revolutions_to_steady", "wall_time", "status"):
+    for key in (
+        "propulsive_force",
+        "motor_torque",
+        "lateral_force",
+        "swimming_speed",
+        "body_rotation_rate",
+        "efficiency",
+        "joint_angles",
+        "helix_error",
+        "revolutions_to_steady",
+        "wall_time",
+        "status",
+    ):
         assert key in d
     assert out.exists()
 

@@ -22,7 +22,9 @@ def test_steady_agrees_with_the_transient(dof: int, revolutions: int) -> None:
     sim = flagellum.simulate("thesis-flex", omega=2 * PI, dof=dof, revolutions=revolutions)
     assert sim.summary.propulsive_force == pytest.approx(st.propulsive_force, rel=0.01)
     assert sim.summary.motor_torque == pytest.approx(st.motor_torque, rel=0.01)
-    np.testing.assert_allclose(np.degrees(sim.summary.joint_angles), np.degrees(st.joint_angles), atol=0.5)
+    np.testing.assert_allclose(
+        np.degrees(sim.summary.joint_angles), np.degrees(st.joint_angles), atol=0.5
+    )
     if dof:
         assert sim.summary.swimming_speed == pytest.approx(st.swimming_speed, rel=0.01)
         assert sim.summary.body_rotation_rate == pytest.approx(st.body_rotation_rate, rel=0.01)
@@ -39,7 +41,9 @@ def test_stability_flag_matches_a_perturbed_transient() -> None:
     st = flagellum.steady("thesis-flex", omega=2 * PI)
     assert st.stable
     kicked = [a + 0.05 for a in st.joint_angles]
-    sim = flagellum.simulate("thesis-flex", omega=2 * PI, revolutions=30, tail__start={"angles": kicked})
+    sim = flagellum.simulate(
+        "thesis-flex", omega=2 * PI, revolutions=30, tail__start={"angles": kicked}
+    )
     np.testing.assert_allclose(sim.summary.joint_angles, st.joint_angles, atol=np.radians(0.5))
     # the slowest mode decays at the rate of the leading eigenvalue
     assert st.eigenvalues[0][0] < 0
@@ -67,13 +71,36 @@ def test_cli_steady_and_continue(tmp_path) -> None:
     res = CliRunner().invoke(main, ["steady", "thesis-flex", "--omega", "6.283", "--json"])
     assert res.exit_code == 0, res.stderr
     d = json.loads(res.stdout)
-    for key in ("propulsive_force", "motor_torque", "converged", "stable", "iterations", "residual",
-                "eigenvalues", "wall_time", "joint_angles"):
+    for key in (
+        "propulsive_force",
+        "motor_torque",
+        "converged",
+        "stable",
+        "iterations",
+        "residual",
+        "eigenvalues",
+        "wall_time",
+        "joint_angles",
+    ):
         assert key in d
     assert d["converged"] and d["stable"]
     out = tmp_path / "branch.parquet"
-    res = CliRunner().invoke(main, ["continue", "thesis-flex", "--param", "drive.omega", "--from", "2",
-                                    "--to", "8", "-o", str(out), "--json"])
+    res = CliRunner().invoke(
+        main,
+        [
+            "continue",
+            "thesis-flex",
+            "--param",
+            "drive.omega",
+            "--from",
+            "2",
+            "--to",
+            "8",
+            "-o",
+            str(out),
+            "--json",
+        ],
+    )
     assert res.exit_code == 0, res.stderr
     d = json.loads(res.stdout)
     assert d["points"] > 3 and d["folds"] == [] and out.exists()

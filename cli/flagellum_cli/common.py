@@ -35,20 +35,55 @@ REFERENCE = {
 def geometry_options(func: F) -> F:
     """The helix, body and fluid flags, defaulting to the thesis's reference system."""
     options = [
-        click.option("--wavelength", type=float, default=REFERENCE["wavelength"], show_default=True,
-                     help="Helix pitch λ [m]."),
-        click.option("--amplitude", type=float, default=REFERENCE["amplitude"], show_default=True,
-                     help="Helix radius b [m]."),
-        click.option("--filament-radius", type=float, default=REFERENCE["filament_radius"],
-                     show_default=True, help="Filament radius a [m]; must be < amplitude."),
-        click.option("--body-radius", type=float, default=REFERENCE["body_radius"], show_default=True,
-                     help="Spherical body radius R [m]."),
-        click.option("--viscosity", type=float, default=REFERENCE["viscosity"], show_default=True,
-                     help="Fluid viscosity μ [Pa·s]."),
-        click.option("--density", type=float, default=REFERENCE["density"], show_default=True,
-                     help="Fluid density ρ [kg/m³]."),
-        click.option("--n-links", type=int, default=REFERENCE["n_links"], show_default=True,
-                     help="Links the filament is cut into."),
+        click.option(
+            "--wavelength",
+            type=float,
+            default=REFERENCE["wavelength"],
+            show_default=True,
+            help="Helix pitch λ [m].",
+        ),
+        click.option(
+            "--amplitude",
+            type=float,
+            default=REFERENCE["amplitude"],
+            show_default=True,
+            help="Helix radius b [m].",
+        ),
+        click.option(
+            "--filament-radius",
+            type=float,
+            default=REFERENCE["filament_radius"],
+            show_default=True,
+            help="Filament radius a [m]; must be < amplitude.",
+        ),
+        click.option(
+            "--body-radius",
+            type=float,
+            default=REFERENCE["body_radius"],
+            show_default=True,
+            help="Spherical body radius R [m].",
+        ),
+        click.option(
+            "--viscosity",
+            type=float,
+            default=REFERENCE["viscosity"],
+            show_default=True,
+            help="Fluid viscosity μ [Pa·s].",
+        ),
+        click.option(
+            "--density",
+            type=float,
+            default=REFERENCE["density"],
+            show_default=True,
+            help="Fluid density ρ [kg/m³].",
+        ),
+        click.option(
+            "--n-links",
+            type=int,
+            default=REFERENCE["n_links"],
+            show_default=True,
+            help="Links the filament is cut into.",
+        ),
     ]
     for option in reversed(options):
         func = option(func)
@@ -128,7 +163,12 @@ def fail(err: BaseException) -> NoReturn:
     sys.exit(1)
 
 
-_PASS_THROUGH = (click.exceptions.ClickException, click.exceptions.Exit, click.exceptions.Abort, SystemExit)
+_PASS_THROUGH = (
+    click.exceptions.ClickException,
+    click.exceptions.Exit,
+    click.exceptions.Abort,
+    SystemExit,
+)
 
 
 def handle_errors(func: F) -> F:
@@ -172,7 +212,9 @@ def finite(ctx: click.Context, param: click.Parameter, value: float | None) -> f
     return value
 
 
-def at_least(low: float, *, open_: bool = False) -> Callable[[click.Context, click.Parameter, Any], Any]:
+def at_least(
+    low: float, *, open_: bool = False
+) -> Callable[[click.Context, click.Parameter, Any], Any]:
     """Option callback: a finite number >= ``low`` (> ``low`` with ``open_``), naming the option,
     without changing the option's help text."""
 
@@ -184,7 +226,9 @@ def at_least(low: float, *, open_: bool = False) -> Callable[[click.Context, cli
         if value < low or (open_ and value == low):
             bound = f"> {low:g}" if open_ else f">= {low:g}"
             kind = "an integer" if isinstance(value, int) else "a number"
-            raise click.BadParameter(f"{value} is out of range: expected {kind} {bound}", ctx=ctx, param=param)
+            raise click.BadParameter(
+                f"{value} is out of range: expected {kind} {bound}", ctx=ctx, param=param
+            )
         return value
 
     return check
@@ -214,12 +258,16 @@ def output_dir(path: Path, option: str = "--output") -> Path:
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as err:
-        raise flagellum.InvalidParameterError(f"{where}: cannot create it ({err.strerror or err})") from None
+        raise flagellum.InvalidParameterError(
+            f"{where}: cannot create it ({err.strerror or err})"
+        ) from None
     probe = path / f".flagellum-probe-{secrets.token_hex(4)}"
     try:
         fd = os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
     except OSError as err:
-        raise flagellum.InvalidParameterError(f"{where}: cannot write in it ({err.strerror or err})") from None
+        raise flagellum.InvalidParameterError(
+            f"{where}: cannot write in it ({err.strerror or err})"
+        ) from None
     os.close(fd)
     probe.unlink()
     return path
@@ -239,8 +287,12 @@ def _plain(value: Any) -> Any:
     return value
 
 
-def emit(data: dict[str, Any], as_json: bool, units: dict[str, str] | None = None,
-         title: str | None = None) -> None:
+def emit(
+    data: dict[str, Any],
+    as_json: bool,
+    units: dict[str, str] | None = None,
+    title: str | None = None,
+) -> None:
     """Print ``data`` as one JSON object or as a readable table with units."""
     if as_json:
         click.echo(json.dumps(_plain(data)))
@@ -257,7 +309,9 @@ def emit(data: dict[str, Any], as_json: bool, units: dict[str, str] | None = Non
         click.echo(f"  {key:<{width}}  {shown} {unit}".rstrip())
     if lists:
         names = list(lists)
-        header = "  ".join(f"{n + (' [' + units[n] + ']' if units.get(n) else ''):>22}" for n in names)
+        header = "  ".join(
+            f"{n + (' [' + units[n] + ']' if units.get(n) else ''):>22}" for n in names
+        )
         click.echo(header)
         for row in zip(*(np.asarray(lists[n]).tolist() for n in names)):
             click.echo("  ".join(f"{v:>22.6g}" for v in row))

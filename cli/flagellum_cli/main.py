@@ -21,20 +21,42 @@ from flagellum_cli.common import (
 )
 
 DESIGN_UNITS = {
-    "centreline_wavelength": "m", "alpha": "", "wavenumber": "1/m", "kappa": "", "torsion": "1/m",
-    "twist_turns": "turns", "curvature_radius": "m", "pitch_angle": "rad", "link_length": "m",
-    "joint_twist": "rad", "joint_deflection": "rad", "first_joint_deflection": "rad",
-    "omega_max": "rad/s", "max_body_diameter": "m", "bejan_marden_speed": "m/s",
-    "bejan_marden_reynolds": "", "body_mass": "kg",
+    "centreline_wavelength": "m",
+    "alpha": "",
+    "wavenumber": "1/m",
+    "kappa": "",
+    "torsion": "1/m",
+    "twist_turns": "turns",
+    "curvature_radius": "m",
+    "pitch_angle": "rad",
+    "link_length": "m",
+    "joint_twist": "rad",
+    "joint_deflection": "rad",
+    "first_joint_deflection": "rad",
+    "omega_max": "rad/s",
+    "max_body_diameter": "m",
+    "bejan_marden_speed": "m/s",
+    "bejan_marden_reynolds": "",
+    "body_mass": "kg",
 }
 OUTPUT_UNITS = {
-    "omega": "rad/s", "propulsive_force": "N", "motor_torque": "N·m", "swimming_speed": "m/s",
-    "body_rotation_rate": "rad/s", "efficiency": "", "chi": "", "a1": "", "lateral_force": "N",
-    "zero_thrust_speed": "m/s", "fixed_motor_torque": "N·m",
+    "omega": "rad/s",
+    "propulsive_force": "N",
+    "motor_torque": "N·m",
+    "swimming_speed": "m/s",
+    "body_rotation_rate": "rad/s",
+    "efficiency": "",
+    "chi": "",
+    "a1": "",
+    "lateral_force": "N",
+    "zero_thrust_speed": "m/s",
+    "fixed_motor_torque": "N·m",
 }
 
 
-@click.group(cls=Group, context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
+@click.group(
+    cls=Group, context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100}
+)
 @click.version_option(flagellum.__version__, prog_name="flagellum")
 def main() -> None:
     """Propulsion design for swimming micro-robots at low Reynolds number.
@@ -66,8 +88,16 @@ def _helix(wavelength: float, amplitude: float, filament_radius: float) -> flage
 @geometry_options
 @json_option
 @handle_errors
-def design(wavelength: float, amplitude: float, filament_radius: float, body_radius: float,
-           viscosity: float, density: float, n_links: int, as_json: bool) -> None:
+def design(
+    wavelength: float,
+    amplitude: float,
+    filament_radius: float,
+    body_radius: float,
+    viscosity: float,
+    density: float,
+    n_links: int,
+    as_json: bool,
+) -> None:
     """Design quantities of a helical tail (thesis §3.6, §4.2.3).
 
     Centreline wavelength, torsion, curvature, pitch angle, link length, joint twist and
@@ -76,15 +106,23 @@ def design(wavelength: float, amplitude: float, filament_radius: float, body_rad
     """
     q = flagellum.design_quantities(
         _helix(wavelength, amplitude, filament_radius),
-        flagellum.Fluid(viscosity, density), body_radius, n_links,
+        flagellum.Fluid(viscosity, density),
+        body_radius,
+        n_links,
     ).to_dict()
     if not as_json:
-        degrees = {k: math.degrees(q[k]) for k in ("pitch_angle", "joint_twist", "joint_deflection")}
+        degrees = {
+            k: math.degrees(q[k]) for k in ("pitch_angle", "joint_twist", "joint_deflection")
+        }
         q_shown: dict[str, Any] = dict(q)
         for k, v in degrees.items():
             q_shown[k + "_deg"] = v
-        emit(q_shown, False, {**DESIGN_UNITS, **{k + "_deg": "deg" for k in degrees}},
-             title="Design quantities")
+        emit(
+            q_shown,
+            False,
+            {**DESIGN_UNITS, **{k + "_deg": "deg" for k in degrees}},
+            title="Design quantities",
+        )
         return
     emit(q, True)
 
@@ -96,21 +134,48 @@ def analytic() -> None:
 
 @analytic.command("rft")
 @click.option("--omega", required=True, help="Rotation rate [rad/s], or a range start:stop:num.")
-@click.option("--dof", type=click.Choice(["0", "2"]), default="0", show_default=True,
-              help="0: body held (thrust F_R0, torque M_R0); 2: body free along and about the axis.")
-@click.option("--coefficients", type=click.Choice(["lighthill", "gray-hancock", "brokaw", "gamma", "cox"]),
-              default="lighthill", show_default=True, help="Local drag-coefficient law (SPEC §4.1).")
-@click.option("--gamma", type=float, default=None, help="C_n/C_s for --coefficients gamma (default 2).")
-@click.option("--waves", type=float, default=1.0, show_default=True, help="Number of helical waves.")
+@click.option(
+    "--dof",
+    type=click.Choice(["0", "2"]),
+    default="0",
+    show_default=True,
+    help="0: body held (thrust F_R0, torque M_R0); 2: body free along and about the axis.",
+)
+@click.option(
+    "--coefficients",
+    type=click.Choice(["lighthill", "gray-hancock", "brokaw", "gamma", "cox"]),
+    default="lighthill",
+    show_default=True,
+    help="Local drag-coefficient law (SPEC §4.1).",
+)
+@click.option(
+    "--gamma", type=float, default=None, help="C_n/C_s for --coefficients gamma (default 2)."
+)
+@click.option(
+    "--waves", type=float, default=1.0, show_default=True, help="Number of helical waves."
+)
 @click.option("--eukaryotic", is_flag=True, help="Helical wave instead of a rotating rigid helix.")
 @click.option("--left-handed", is_flag=True, help="Mirror the helix.")
 @geometry_options
 @json_option
 @handle_errors
-def rft_command(omega: str, dof: str, coefficients: str, gamma: float | None, waves: float,
-                eukaryotic: bool, left_handed: bool, wavelength: float, amplitude: float,
-                filament_radius: float, body_radius: float, viscosity: float, density: float,
-                n_links: int, as_json: bool) -> None:
+def rft_command(
+    omega: str,
+    dof: str,
+    coefficients: str,
+    gamma: float | None,
+    waves: float,
+    eukaryotic: bool,
+    left_handed: bool,
+    wavelength: float,
+    amplitude: float,
+    filament_radius: float,
+    body_radius: float,
+    viscosity: float,
+    density: float,
+    n_links: int,
+    as_json: bool,
+) -> None:
     """Resistive-force theory for a rigid helix (thesis eqs 4.19–4.29, corrected).
 
     With --dof 0 prints propulsive_force [N] and motor_torque [N·m]; with --dof 2 also
@@ -119,12 +184,18 @@ def rft_command(omega: str, dof: str, coefficients: str, gamma: float | None, wa
     """
     w = parse_omega(omega)
     result = flagellum.rft(
-        w, dof=int(dof), helix=_helix(wavelength, amplitude, filament_radius),
-        fluid=flagellum.Fluid(viscosity, density), body_radius=body_radius, waves=waves,
-        coefficients=coefficients, gamma=gamma,  # type: ignore[arg-type]
-        handedness="left" if left_handed else "right", eukaryotic=eukaryotic,
+        w,
+        dof=int(dof),
+        helix=_helix(wavelength, amplitude, filament_radius),
+        fluid=flagellum.Fluid(viscosity, density),
+        body_radius=body_radius,
+        waves=waves,
+        coefficients=coefficients,  # type: ignore[arg-type]
+        gamma=gamma,
+        handedness="left" if left_handed else "right",
+        eukaryotic=eukaryotic,
     )
-    data = result.to_dict()
+    data: dict[str, Any] = result.to_dict()
     if np.ndim(w) == 0:
         data = {k: v[0] for k, v in data.items()}
     emit(data, as_json, OUTPUT_UNITS, title=f"RFT ({coefficients}), {dof} DOF")
@@ -132,18 +203,41 @@ def rft_command(omega: str, dof: str, coefficients: str, gamma: float | None, wa
 
 @analytic.command("lighthill")
 @click.option("--omega", required=True, help="Rotation rate [rad/s], or a range start:stop:num.")
-@click.option("--chi", type=float, default=None,
-              help="Lighthill's χ from his chart (thesis Fig. 4.4); default: 0.24, the reference helix's.")
-@click.option("--waves", type=float, default=1.0, show_default=True, help="Number of helical waves.")
+@click.option(
+    "--chi",
+    type=float,
+    default=None,
+    help="Lighthill's χ from his chart (thesis Fig. 4.4); default: 0.24, the reference helix's.",
+)
+@click.option(
+    "--waves", type=float, default=1.0, show_default=True, help="Number of helical waves."
+)
 @click.option("--left-handed", is_flag=True, help="Mirror the helix.")
-@click.option("--dof", type=click.Choice(["2", "0"]), default="2", show_default=True,
-              help="Only 2: the model gives no fixed-body thrust.")
+@click.option(
+    "--dof",
+    type=click.Choice(["2", "0"]),
+    default="2",
+    show_default=True,
+    help="Only 2: the model gives no fixed-body thrust.",
+)
 @geometry_options
 @json_option
 @handle_errors
-def lighthill_command(omega: str, chi: float | None, waves: float, left_handed: bool, dof: str,
-                      wavelength: float, amplitude: float, filament_radius: float, body_radius: float,
-                      viscosity: float, density: float, n_links: int, as_json: bool) -> None:
+def lighthill_command(
+    omega: str,
+    chi: float | None,
+    waves: float,
+    left_handed: bool,
+    dof: str,
+    wavelength: float,
+    amplitude: float,
+    filament_radius: float,
+    body_radius: float,
+    viscosity: float,
+    density: float,
+    n_links: int,
+    as_json: bool,
+) -> None:
     """Lighthill's helical-Stokeslet model of a helix on a free body (thesis §4.1.2).
 
     Prints swimming_speed [m/s], body_rotation_rate [rad/s], propulsive_force [N], motor_torque
@@ -154,11 +248,15 @@ def lighthill_command(omega: str, chi: float | None, waves: float, left_handed: 
         flagellum.lighthill_fixed()
     w = parse_omega(omega)
     result = flagellum.lighthill(
-        w, helix=_helix(wavelength, amplitude, filament_radius),
-        fluid=flagellum.Fluid(viscosity, density), body_radius=body_radius, waves=waves,
-        handedness="left" if left_handed else "right", chi=chi,
+        w,
+        helix=_helix(wavelength, amplitude, filament_radius),
+        fluid=flagellum.Fluid(viscosity, density),
+        body_radius=body_radius,
+        waves=waves,
+        handedness="left" if left_handed else "right",
+        chi=chi,
     )
-    data = result.to_dict()
+    data: dict[str, Any] = result.to_dict()
     if np.ndim(w) == 0:
         data = {k: v[0] for k, v in data.items()}
     emit(data, as_json, OUTPUT_UNITS, title="Lighthill helical-Stokeslet model, 2 DOF")
@@ -166,18 +264,54 @@ def lighthill_command(omega: str, chi: float | None, waves: float, left_handed: 
 
 @main.command()
 @click.option("--scale", type=float, default=20.0, show_default=True, help="L_B/L_A.")
-@click.option("--density-b", type=float, default=875.0, show_default=True, help="Density of fluid B [kg/m³].")
-@click.option("--viscosity-b", type=float, default=0.299, show_default=True, help="Viscosity of fluid B [Pa·s].")
-@click.option("--density-a", type=float, default=1000.0, show_default=True, help="Density of fluid A [kg/m³].")
-@click.option("--viscosity-a", type=float, default=1e-3, show_default=True, help="Viscosity of fluid A [Pa·s].")
-@click.option("--omega-a", type=float, default=math.pi, show_default=True, callback=at_least(0, open_=True),
-              help="Rate of system A for the Π values [rad/s].")
-@click.option("--length-a", type=float, default=5e-3, show_default=True, callback=at_least(0, open_=True),
-              help="Reference length of system A for the Π values [m].")
+@click.option(
+    "--density-b", type=float, default=875.0, show_default=True, help="Density of fluid B [kg/m³]."
+)
+@click.option(
+    "--viscosity-b",
+    type=float,
+    default=0.299,
+    show_default=True,
+    help="Viscosity of fluid B [Pa·s].",
+)
+@click.option(
+    "--density-a", type=float, default=1000.0, show_default=True, help="Density of fluid A [kg/m³]."
+)
+@click.option(
+    "--viscosity-a",
+    type=float,
+    default=1e-3,
+    show_default=True,
+    help="Viscosity of fluid A [Pa·s].",
+)
+@click.option(
+    "--omega-a",
+    type=float,
+    default=math.pi,
+    show_default=True,
+    callback=at_least(0, open_=True),
+    help="Rate of system A for the Π values [rad/s].",
+)
+@click.option(
+    "--length-a",
+    type=float,
+    default=5e-3,
+    show_default=True,
+    callback=at_least(0, open_=True),
+    help="Reference length of system A for the Π values [m].",
+)
 @json_option
 @handle_errors
-def scale(scale: float, density_b: float, viscosity_b: float, density_a: float, viscosity_a: float,
-          omega_a: float, length_a: float, as_json: bool) -> None:
+def scale(
+    scale: float,
+    density_b: float,
+    viscosity_b: float,
+    density_a: float,
+    viscosity_a: float,
+    omega_a: float,
+    length_a: float,
+    as_json: bool,
+) -> None:
     """Similitude between a system A and a scaled model B (thesis §4.2.2, §5.1).
 
     Prints omega_ratio (ω_B/ω_A), force_ratio (F_B/F_A), torque_ratio (M_B/M_A) and the Π groups
@@ -191,11 +325,17 @@ def scale(scale: float, density_b: float, viscosity_b: float, density_a: float, 
         pa = flagellum.pi_groups(fa, omega_a, length_a)
         pb = flagellum.pi_groups(fb, omega_a * s.omega_ratio, length_a * scale)
     except flagellum.InvalidParameterError as err:
-        raise click.BadParameter(str(err), param_hint="'--omega-a' / '--length-a' / '--scale'") from None
+        raise click.BadParameter(
+            str(err), param_hint="'--omega-a' / '--length-a' / '--scale'"
+        ) from None
     data = {
-        "scale": scale, "omega_ratio": s.omega_ratio, "force_ratio": s.force_ratio,
-        "torque_ratio": s.torque_ratio, "pi_viscous_a": pa["pi_viscous"],
-        "pi_viscous_b": pb["pi_viscous"], "omega_b": omega_a * s.omega_ratio,
+        "scale": scale,
+        "omega_ratio": s.omega_ratio,
+        "force_ratio": s.force_ratio,
+        "torque_ratio": s.torque_ratio,
+        "pi_viscous_a": pa["pi_viscous"],
+        "pi_viscous_b": pb["pi_viscous"],
+        "omega_b": omega_a * s.omega_ratio,
         "adams_scaling": ADAMS_SCALING,
     }
     emit(data, as_json, {"omega_b": "rad/s"}, title="Similitude B/A")

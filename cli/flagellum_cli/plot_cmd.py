@@ -25,19 +25,33 @@ def _plots() -> object:
 
 @click.command("plot")
 @click.argument("results", type=click.Path(path_type=Path))
-@click.option("-o", "--output", type=click.Path(file_okay=False, path_type=Path), required=True,
-              help="Directory for the figures (created).")
-@click.option("--kind", "kinds", multiple=True, type=click.Choice(ALL_KINDS),
-              help="Figure(s) to draw (repeatable); default every kind that fits the file: "
-                   "simulation → joints, shape, trajectory (moving body), forces; branch → "
-                   "bifurcation; sweep → map; analytic table → curves; bench results → omega.")
-@click.option("--value", default=None,
-              help="Output column to colour a sweep map by / to draw on a branch (default propulsive_force).")
+@click.option(
+    "-o",
+    "--output",
+    type=click.Path(file_okay=False, path_type=Path),
+    required=True,
+    help="Directory for the figures (created).",
+)
+@click.option(
+    "--kind",
+    "kinds",
+    multiple=True,
+    type=click.Choice(ALL_KINDS),
+    help="Figure(s) to draw (repeatable); default every kind that fits the file: "
+    "simulation → joints, shape, trajectory (moving body), forces; branch → "
+    "bifurcation; sweep → map; analytic table → curves; bench results → omega.",
+)
+@click.option(
+    "--value",
+    default=None,
+    help="Output column to colour a sweep map by / to draw on a branch (default propulsive_force).",
+)
 @click.option("--svg", is_flag=True, help="Also write SVG.")
 @json_option
 @handle_errors
-def plot(results: Path, output: Path, kinds: tuple[str, ...], value: str | None, svg: bool,
-         as_json: bool) -> None:
+def plot(
+    results: Path, output: Path, kinds: tuple[str, ...], value: str | None, svg: bool, as_json: bool
+) -> None:
     """Draw any Parquet file or sweep dataset written by flagellum as PNG (and SVG).
 
     What RESULTS is (simulation, continuation branch, sweep dataset, analytic table, bench
@@ -63,18 +77,34 @@ def plot(results: Path, output: Path, kinds: tuple[str, ...], value: str | None,
 
 
 @click.command("report")
-@click.option("-o", "--output", type=click.Path(file_okay=False, path_type=Path), default=None,
-              help="Directory for the figures and index.html (created).")
+@click.option(
+    "-o",
+    "--output",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=None,
+    help="Directory for the figures and index.html (created).",
+)
 @click.option("--svg", is_flag=True, help="Also write SVG.")
 @click.option("--quick", is_flag=True, help="Fewer ω points (for a fast look).")
 @click.option("--no-gif", is_flag=True, help="Skip the animation.")
-@click.option("--only", multiple=True, metavar="NAME",
-              help="Draw only these figures (repeatable; names as in --list).")
+@click.option(
+    "--only",
+    multiple=True,
+    metavar="NAME",
+    help="Draw only these figures (repeatable; names as in --list).",
+)
 @click.option("--list", "list_only", is_flag=True, help="List the figures and exit.")
 @json_option
 @handle_errors
-def report(output: Path | None, svg: bool, quick: bool, no_gif: bool, only: tuple[str, ...],
-           list_only: bool, as_json: bool) -> None:
+def report(
+    output: Path | None,
+    svg: bool,
+    quick: bool,
+    no_gif: bool,
+    only: tuple[str, ...],
+    list_only: bool,
+    as_json: bool,
+) -> None:
     """Reproduce the thesis's figures from presets in one go, with an index.html.
 
     Figs 4.5–4.10 (analytic models), 4.19–4.24 (rigid tail), 4.29–4.34 (flexible tail),
@@ -86,8 +116,7 @@ def report(output: Path | None, svg: bool, quick: bool, no_gif: bool, only: tupl
     """
     plots = _plots()
     if list_only:
-        figs = [{"name": f.name, "thesis": f.thesis, "caption": f.caption}
-                for f in plots.FIGURES]  # type: ignore[attr-defined]
+        figs = [{"name": f.name, "thesis": f.thesis, "caption": f.caption} for f in plots.FIGURES]  # type: ignore[attr-defined]
         if as_json:
             emit({"figures": figs}, True)
         else:
@@ -100,15 +129,19 @@ def report(output: Path | None, svg: bool, quick: bool, no_gif: bool, only: tupl
     for n in only:
         if n not in names:
             raise flagellum.InvalidParameterError(
-                f"invalid parameter `only` = {n!r}: not a figure of the report (see --list)")
+                f"invalid parameter `only` = {n!r}: not a figure of the report (see --list)"
+            )
     output_dir(output)  # before hours of figures
-    result = plots.report(output, svg=svg, quick=quick, gif=not no_gif,  # type: ignore[attr-defined]
-                          only=list(only) or None)
+    result = plots.report(  # type: ignore[attr-defined]
+        output, svg=svg, quick=quick, gif=not no_gif, only=list(only) or None
+    )
     if as_json:
         emit(result, True)
     else:
-        click.echo(f"{len(result['figures'])} figures in {output} ({result['wall_time']:.1f} s); "
-                   f"open {result['index']}")
+        click.echo(
+            f"{len(result['figures'])} figures in {output} ({result['wall_time']:.1f} s); "
+            f"open {result['index']}"
+        )
         for name, msg in result["failed"].items():
             click.echo(f"failed: {name}: {msg}", err=True)
     if result["failed"]:
@@ -117,19 +150,40 @@ def report(output: Path | None, svg: bool, quick: bool, no_gif: bool, only: tupl
 
 @click.command("animate")
 @click.argument("model", metavar="PRESET|FILE.toml")
-@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), required=True,
-              help="GIF file to write.")
+@click.option(
+    "-o",
+    "--output",
+    type=click.Path(dir_okay=False, path_type=Path),
+    required=True,
+    help="GIF file to write.",
+)
 @click.option("--dof", type=click.Choice(["0", "2", "6"]), default=None, help="Body freedom.")
-@click.option("--omega", type=float, default=None, help="Motor rate ω [rad/s] (default: the model's).")
+@click.option(
+    "--omega", type=float, default=None, help="Motor rate ω [rad/s] (default: the model's)."
+)
 @click.option("--revolutions", type=float, default=None, help="Length of the run in revolutions.")
 @click.option("--frames", type=int, default=60, show_default=True, help="Frames in the GIF.")
 @click.option("--fps", type=int, default=15, show_default=True, help="Frames per second.")
-@click.option("--set", "settings", multiple=True, metavar="PATH=VALUE",
-              help="Override any model field by dotted path (repeatable).")
+@click.option(
+    "--set",
+    "settings",
+    multiple=True,
+    metavar="PATH=VALUE",
+    help="Override any model field by dotted path (repeatable).",
+)
 @json_option
 @handle_errors
-def animate(model: str, output: Path, dof: str | None, omega: float | None, revolutions: float | None,
-            frames: int, fps: int, settings: tuple[str, ...], as_json: bool) -> None:
+def animate(
+    model: str,
+    output: Path,
+    dof: str | None,
+    omega: float | None,
+    revolutions: float | None,
+    frames: int,
+    fps: int,
+    settings: tuple[str, ...],
+    as_json: bool,
+) -> None:
     """An animated GIF of the tail from its start: watch a flexible filament form its helix.
 
     \b
@@ -140,14 +194,20 @@ def animate(model: str, output: Path, dof: str | None, omega: float | None, revo
 
     plots = _plots()
     if frames < 2:
-        raise click.BadParameter(f"{frames} is out of range: expected an integer >= 2", param_hint="--frames")
+        raise click.BadParameter(
+            f"{frames} is out of range: expected an integer >= 2", param_hint="--frames"
+        )
     if fps < 1:
-        raise click.BadParameter(f"{fps} is out of range: expected an integer >= 1", param_hint="--fps")
+        raise click.BadParameter(
+            f"{fps} is out of range: expected an integer >= 1", param_hint="--fps"
+        )
     if output.suffix.lower() != ".gif":
         raise flagellum.InvalidParameterError(
-            f"invalid parameter `--output` = {str(output)!r}: expected a .gif file (e.g. tail.gif)")
-    m = build_model(model, dof, omega, None, None, None, None, settings,
-                    {"solver.revolutions": revolutions})
+            f"invalid parameter `--output` = {str(output)!r}: expected a .gif file (e.g. tail.gif)"
+        )
+    m = build_model(
+        model, dof, omega, None, None, None, None, settings, {"solver.revolutions": revolutions}
+    )
     dest = output_file(output)  # checked before the run, written after it
     assert dest is not None
     with dest:
@@ -156,6 +216,11 @@ def animate(model: str, output: Path, dof: str | None, omega: float | None, revo
             raise flagellum.SolverError(f"the run failed ({sim.status}): {sim.message}")
         dest.write(lambda place: plots.animate(sim, place, frames=frames, fps=fps))  # type: ignore[attr-defined]
     path = dest.path
-    data = {"output": str(path), "frames": min(frames, len(sim.time)), "time": float(sim.time[-1]),
-            "revolutions": float(sim.time[-1] * m["drive.omega"] / (2 * math.pi)), "status": sim.status}
+    data = {
+        "output": str(path),
+        "frames": min(frames, len(sim.time)),
+        "time": float(sim.time[-1]),
+        "revolutions": float(sim.time[-1] * m["drive.omega"] / (2 * math.pi)),
+        "status": sim.status,
+    }
     emit(data, as_json, {"time": "s"}, title=f"animate {model}")

@@ -8,39 +8,96 @@ import flagellum
 from flagellum.resistance import HYDRODYNAMICS
 from flagellum_cli.common import REFERENCE, emit, handle_errors, json_option
 
-UNITS = {"A": "N·s/m", "B": "N·s", "D": "N·m·s", "efficiency_bound": "", "epsilon": "m", "spacing": "m"}
+UNITS = {
+    "A": "N·s/m",
+    "B": "N·s",
+    "D": "N·m·s",
+    "efficiency_bound": "",
+    "epsilon": "m",
+    "spacing": "m",
+}
 
 
 @click.command("resistance")
-@click.option("--wavelength", type=float, default=REFERENCE["wavelength"], show_default=True,
-              metavar="M", help="Helix pitch λ [m].")
-@click.option("--amplitude", type=float, default=REFERENCE["amplitude"], show_default=True,
-              metavar="M", help="Helix radius b [m].")
-@click.option("--filament-radius", type=float, default=REFERENCE["filament_radius"],
-              show_default=True, metavar="M", help="Filament radius a [m]; must be < amplitude.")
-@click.option("--axial-length", type=float, default=REFERENCE["wavelength"], show_default=True,
-              metavar="M", help="Length of the helix along its axis [m].")
-@click.option("--hydrodynamics", type=click.Choice(list(HYDRODYNAMICS)), default="stokeslet",
-              show_default=True, help="Nonlocal regularized Stokeslets, or RFT (local).")
-@click.option("--viscosity", type=float, default=REFERENCE["viscosity"], show_default=True,
-              metavar="PA_S", help="Fluid viscosity μ [Pa·s].")
-@click.option("--points-per-epsilon", type=float, default=2.0, show_default=True,
-              help="stokeslet: points per ε of arc length.")
+@click.option(
+    "--wavelength",
+    type=float,
+    default=REFERENCE["wavelength"],
+    show_default=True,
+    metavar="M",
+    help="Helix pitch λ [m].",
+)
+@click.option(
+    "--amplitude",
+    type=float,
+    default=REFERENCE["amplitude"],
+    show_default=True,
+    metavar="M",
+    help="Helix radius b [m].",
+)
+@click.option(
+    "--filament-radius",
+    type=float,
+    default=REFERENCE["filament_radius"],
+    show_default=True,
+    metavar="M",
+    help="Filament radius a [m]; must be < amplitude.",
+)
+@click.option(
+    "--axial-length",
+    type=float,
+    default=REFERENCE["wavelength"],
+    show_default=True,
+    metavar="M",
+    help="Length of the helix along its axis [m].",
+)
+@click.option(
+    "--hydrodynamics",
+    type=click.Choice(list(HYDRODYNAMICS)),
+    default="stokeslet",
+    show_default=True,
+    help="Nonlocal regularized Stokeslets, or RFT (local).",
+)
+@click.option(
+    "--viscosity",
+    type=float,
+    default=REFERENCE["viscosity"],
+    show_default=True,
+    metavar="PA_S",
+    help="Fluid viscosity μ [Pa·s].",
+)
+@click.option(
+    "--points-per-epsilon",
+    type=float,
+    default=2.0,
+    show_default=True,
+    help="stokeslet: points per ε of arc length.",
+)
 @click.option("--left-handed", is_flag=True, help="Mirror the helix (B changes sign).")
 @json_option
 @handle_errors
-def resistance(wavelength: float, amplitude: float, filament_radius: float, axial_length: float,
-               hydrodynamics: str, viscosity: float, points_per_epsilon: float, left_handed: bool,
-               as_json: bool) -> None:
+def resistance(
+    wavelength: float,
+    amplitude: float,
+    filament_radius: float,
+    axial_length: float,
+    hydrodynamics: str,
+    viscosity: float,
+    points_per_epsilon: float,
+    left_handed: bool,
+    as_json: bool,
+) -> None:
     """Propulsion matrix of a rigid helix: force −A·U + B·ω, torque B·U − D·ω along the axis.
 
     Prints A [N·s/m], B [N·s], D [N·m·s], the efficiency bound B²/(4AD) and, for
     --hydrodynamics stokeslet, the discretisation (points, epsilon [m], spacing [m]).
     """
     r = flagellum.resistance(
-        flagellum.Helix(wavelength, amplitude, filament_radius), axial_length,
+        flagellum.Helix(wavelength, amplitude, filament_radius),
+        axial_length,
         hydrodynamics,  # type: ignore[arg-type]
-        viscosity, handedness="left" if left_handed else "right",
+        viscosity,
+        handedness="left" if left_handed else "right",
         points_per_epsilon=points_per_epsilon,
     )
     data = r.to_dict()

@@ -34,9 +34,16 @@ PRESET_HELP = {
 }
 
 SUMMARY_UNITS = {
-    "propulsive_force": "N", "motor_torque": "N·m", "lateral_force": "N", "swimming_speed": "m/s",
-    "body_rotation_rate": "rad/s", "efficiency": "", "helix_error": "", "revolutions_to_steady": "rev",
-    "wall_time": "s", "residual": "rad/s",
+    "propulsive_force": "N",
+    "motor_torque": "N·m",
+    "lateral_force": "N",
+    "swimming_speed": "m/s",
+    "body_rotation_rate": "rad/s",
+    "efficiency": "",
+    "helix_error": "",
+    "revolutions_to_steady": "rev",
+    "wall_time": "s",
+    "residual": "rad/s",
 }
 
 
@@ -51,38 +58,80 @@ def model_options(func: F) -> F:
     """Flags that override common model fields."""
     options = [
         click.argument("model", metavar="PRESET|FILE.toml"),
-        click.option("--dof", type=click.Choice(["0", "2", "6"]), default=None,
-                     help="Body freedom: 0 held, 2 along/about the axis, 6 free."),
+        click.option(
+            "--dof",
+            type=click.Choice(["0", "2", "6"]),
+            default=None,
+            help="Body freedom: 0 held, 2 along/about the axis, 6 free.",
+        ),
         click.option("--omega", type=float, default=None, help="Motor rate ω [rad/s]."),
-        click.option("--n-links", type=int, default=None, callback=at_least(1), help="Number of links N."),
-        click.option("--drag", type=click.Choice(["cox", "lighthill", "gray-hancock", "gamma", "brokaw"]),
-                     default=None, help="Local drag law."),
-        click.option("--application", type=click.Choice(["centroid", "integrated"]), default=None,
-                     help="centroid: force at the link centre (ADAMS); integrated: exact along the link."),
-        click.option("--taper", type=float, default=None, help="r_tip/r_base − 1 (negative: thinning)."),
-        click.option("--hydrodynamics", type=click.Choice(["local", "stokeslet"]), default=None,
-                     help="local: drag per link (--drag law, walls); stokeslet: nonlocal regularized Stokeslets "
-                          "for crank and links (free space; body as an exact sphere, no body-tail interaction)."),
-        click.option("--set", "settings", multiple=True, metavar="PATH=VALUE",
-                     help="Override any model field by dotted path, e.g. --set tail.stiffness_scale=2 (repeatable)."),
+        click.option(
+            "--n-links", type=int, default=None, callback=at_least(1), help="Number of links N."
+        ),
+        click.option(
+            "--drag",
+            type=click.Choice(["cox", "lighthill", "gray-hancock", "gamma", "brokaw"]),
+            default=None,
+            help="Local drag law.",
+        ),
+        click.option(
+            "--application",
+            type=click.Choice(["centroid", "integrated"]),
+            default=None,
+            help="centroid: force at the link centre (ADAMS); integrated: exact along the link.",
+        ),
+        click.option(
+            "--taper", type=float, default=None, help="r_tip/r_base − 1 (negative: thinning)."
+        ),
+        click.option(
+            "--hydrodynamics",
+            type=click.Choice(["local", "stokeslet"]),
+            default=None,
+            help="local: drag per link (--drag law, walls); stokeslet: nonlocal regularized Stokeslets "
+            "for crank and links (free space; body as an exact sphere, no body-tail interaction).",
+        ),
+        click.option(
+            "--set",
+            "settings",
+            multiple=True,
+            metavar="PATH=VALUE",
+            help="Override any model field by dotted path, e.g. --set tail.stiffness_scale=2 (repeatable).",
+        ),
     ]
     for option in reversed(options):
         func = option(func)
     return func
 
 
-def build_model(model: str, dof: str | None, omega: float | None, n_links: int | None, drag: str | None,
-                application: str | None, taper: float | None, settings: tuple[str, ...],
-                extra: dict[str, Any] | None = None, *, hydrodynamics: str | None = None) -> flagellum.Model:
+def build_model(
+    model: str,
+    dof: str | None,
+    omega: float | None,
+    n_links: int | None,
+    drag: str | None,
+    application: str | None,
+    taper: float | None,
+    settings: tuple[str, ...],
+    extra: dict[str, Any] | None = None,
+    *,
+    hydrodynamics: str | None = None,
+) -> flagellum.Model:
     changes: dict[str, Any] = {}
     for item in settings:
         if "=" not in item:
             raise click.BadParameter(f"{item!r} is not PATH=VALUE", param_hint="--set")
         path, value = item.split("=", 1)
         changes[path.strip()] = _parse_value(value)
-    for path, value in {"dof": int(dof) if dof is not None else None, "drive.omega": omega,
-                        "tail.n_links": n_links, "drag.law": drag, "drag.application": application,
-                        "tail.taper": taper, "hydrodynamics": hydrodynamics, **(extra or {})}.items():
+    for path, value in {
+        "dof": int(dof) if dof is not None else None,
+        "drive.omega": omega,
+        "tail.n_links": n_links,
+        "drag.law": drag,
+        "drag.application": application,
+        "tail.taper": taper,
+        "hydrodynamics": hydrodynamics,
+        **(extra or {}),
+    }.items():
         if value is not None:
             changes[path] = value
     return flagellum.simulation.resolve_model(model, changes)
@@ -104,14 +153,32 @@ def presets(as_json: bool) -> None:
 
 @click.command("simulate")
 @model_options
-@click.option("--revolutions", type=float, default=None, help="Length of the run in motor revolutions.")
-@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None,
-              help="Write the time series to this Parquet file (units in the schema metadata).")
+@click.option(
+    "--revolutions", type=float, default=None, help="Length of the run in motor revolutions."
+)
+@click.option(
+    "-o",
+    "--output",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="Write the time series to this Parquet file (units in the schema metadata).",
+)
 @json_option
 @handle_errors
-def simulate(model: str, dof: str | None, omega: float | None, n_links: int | None, drag: str | None,
-             application: str | None, taper: float | None, hydrodynamics: str | None, settings: tuple[str, ...],
-             revolutions: float | None, output: Path | None, as_json: bool) -> None:
+def simulate(
+    model: str,
+    dof: str | None,
+    omega: float | None,
+    n_links: int | None,
+    drag: str | None,
+    application: str | None,
+    taper: float | None,
+    hydrodynamics: str | None,
+    settings: tuple[str, ...],
+    revolutions: float | None,
+    output: Path | None,
+    as_json: bool,
+) -> None:
     """Integrate a lumped-link tail from its start position (transient).
 
     Prints the steady summary over the last full revolution: propulsive_force [N], motor_torque
@@ -131,8 +198,18 @@ def simulate(model: str, dof: str | None, omega: float | None, n_links: int | No
     space without gravity, ros34pw2 otherwise), ros34pw2 or rodas4; each has its own default
     solver.rtol (1e-6, 1e-5) giving the same accuracy (docs/simulator.md).
     """
-    m = build_model(model, dof, omega, n_links, drag, application, taper, settings,
-                    {"solver.revolutions": revolutions}, hydrodynamics=hydrodynamics)
+    m = build_model(
+        model,
+        dof,
+        omega,
+        n_links,
+        drag,
+        application,
+        taper,
+        settings,
+        {"solver.revolutions": revolutions},
+        hydrodynamics=hydrodynamics,
+    )
     dest = output_file(output)  # checked before the run, written after it
     try:
         sim = flagellum.simulate(m)
@@ -141,13 +218,19 @@ def simulate(model: str, dof: str | None, omega: float | None, n_links: int | No
     finally:
         if dest is not None:
             dest.discard()
-    data: dict[str, Any] = {**sim.summary.to_dict(), "status": sim.status, "message": sim.message,
-                            "stats": sim.stats}
+    data: dict[str, Any] = {
+        **sim.summary.to_dict(),
+        "status": sim.status,
+        "message": sim.message,
+        "stats": sim.stats,
+    }
     if output is not None:
         data["output"] = str(output)
     if not as_json:
         shown = dict(data)
-        shown["joint_angles_deg"] = " ".join(f"{math.degrees(a):.2f}" for a in sim.summary.joint_angles)
+        shown["joint_angles_deg"] = " ".join(
+            f"{math.degrees(a):.2f}" for a in sim.summary.joint_angles
+        )
         shown.pop("joint_angles")
         shown.pop("stats")
         emit(shown, False, SUMMARY_UNITS, title=f"simulate {model}: {m!r}")
@@ -169,21 +252,36 @@ def _parse_guess(text: str | None) -> list[float] | None:
         if not math.isfinite(v):
             raise click.BadParameter(
                 f"{text!r}: entry {i + 1} ({item.strip()!r}) is not a finite number; give the joint coordinates "
-                "in rad separated by commas, e.g. 0.2,0.4,0.4", param_hint="--guess")
+                "in rad separated by commas, e.g. 0.2,0.4,0.4",
+                param_hint="--guess",
+            )
         values.append(v)
     return values
 
 
 @click.command("steady")
 @model_options
-@click.option("--guess", default=None, metavar="A1,A2,...",
-              help="Starting joint coordinates [rad], comma-separated (default: the design helix, then the start position).")
+@click.option(
+    "--guess",
+    default=None,
+    metavar="A1,A2,...",
+    help="Starting joint coordinates [rad], comma-separated (default: the design helix, then the start position).",
+)
 @json_option
 @handle_errors
-def steady(model: str, dof: str | None, omega: float | None, n_links: int | None, drag: str | None,
-           application: str | None, taper: float | None, hydrodynamics: str | None, settings: tuple[str, ...],
-           guess: str | None,
-           as_json: bool) -> None:
+def steady(
+    model: str,
+    dof: str | None,
+    omega: float | None,
+    n_links: int | None,
+    drag: str | None,
+    application: str | None,
+    taper: float | None,
+    hydrodynamics: str | None,
+    settings: tuple[str, ...],
+    guess: str | None,
+    as_json: bool,
+) -> None:
     """Solve for the steady state directly: a fixed point in the frame turning with the tail.
 
     Needs a set-up invariant under rotation about the motor axis (no plane walls, no gravity;
@@ -197,13 +295,17 @@ def steady(model: str, dof: str | None, omega: float | None, n_links: int | None
       flagellum steady thesis-flex --dof 2 --set tail.stiffness_scale=0.5
     """
     g = _parse_guess(guess)
-    m = build_model(model, dof, omega, n_links, drag, application, taper, settings, hydrodynamics=hydrodynamics)
+    m = build_model(
+        model, dof, omega, n_links, drag, application, taper, settings, hydrodynamics=hydrodynamics
+    )
     s = flagellum.steady(m, guess=g)
     data: dict[str, Any] = s.to_dict()
     if not as_json:
         shown = dict(data)
         shown["joint_angles_deg"] = " ".join(f"{math.degrees(a):.2f}" for a in s.joint_angles)
-        shown["eigenvalues"] = " ".join(f"{re:.3g}{im:+.3g}j" for re, im in s.eigenvalues[:4]) + (" ..." if len(s.eigenvalues) > 4 else "")
+        shown["eigenvalues"] = " ".join(f"{re:.3g}{im:+.3g}j" for re, im in s.eigenvalues[:4]) + (
+            " ..." if len(s.eigenvalues) > 4 else ""
+        )
         shown.pop("joint_angles")
         shown.pop("warnings")
         emit(shown, False, SUMMARY_UNITS, title=f"steady {model}: {m!r}")
@@ -216,23 +318,66 @@ def steady(model: str, dof: str | None, omega: float | None, n_links: int | None
 
 @click.command("continue")
 @model_options
-@click.option("--param", default="drive.omega", show_default=True,
-              help=f"Parameter to continue in ({', '.join(CONTINUATION_PARAMETERS)}).")
-@click.option("--from", "start", type=float, required=True, callback=finite, help="Start value of the parameter.")
-@click.option("--to", "stop", type=float, required=True, callback=finite, help="End value of the parameter.")
-@click.option("--max-points", type=int, default=2000, show_default=True, callback=at_least(1),
-              help="Most points on the branch.")
-@click.option("--max-step", type=float, default=0.02, show_default=True, callback=at_least(0, open_=True),
-              help="Largest arclength step, parameter in units of |to − from|.")
-@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None,
-              help="Write the branch to this Parquet file.")
+@click.option(
+    "--param",
+    default="drive.omega",
+    show_default=True,
+    help=f"Parameter to continue in ({', '.join(CONTINUATION_PARAMETERS)}).",
+)
+@click.option(
+    "--from",
+    "start",
+    type=float,
+    required=True,
+    callback=finite,
+    help="Start value of the parameter.",
+)
+@click.option(
+    "--to", "stop", type=float, required=True, callback=finite, help="End value of the parameter."
+)
+@click.option(
+    "--max-points",
+    type=int,
+    default=2000,
+    show_default=True,
+    callback=at_least(1),
+    help="Most points on the branch.",
+)
+@click.option(
+    "--max-step",
+    type=float,
+    default=0.02,
+    show_default=True,
+    callback=at_least(0, open_=True),
+    help="Largest arclength step, parameter in units of |to − from|.",
+)
+@click.option(
+    "-o",
+    "--output",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="Write the branch to this Parquet file.",
+)
 @json_option
 @handle_errors
-def continue_(model: str, dof: str | None, omega: float | None, n_links: int | None, drag: str | None,
-              application: str | None, taper: float | None, hydrodynamics: str | None, settings: tuple[str, ...],
-              param: str,
-              start: float, stop: float, max_points: int, max_step: float, output: Path | None,
-              as_json: bool) -> None:
+def continue_(
+    model: str,
+    dof: str | None,
+    omega: float | None,
+    n_links: int | None,
+    drag: str | None,
+    application: str | None,
+    taper: float | None,
+    hydrodynamics: str | None,
+    settings: tuple[str, ...],
+    param: str,
+    start: float,
+    stop: float,
+    max_points: int,
+    max_step: float,
+    output: Path | None,
+    as_json: bool,
+) -> None:
     """Follow the steady state in a parameter (pseudo-arclength continuation), marking folds.
 
     The branch is written as rows (parameter, summary keys, joint angles, stable, fold); --json
@@ -243,17 +388,29 @@ def continue_(model: str, dof: str | None, omega: float | None, n_links: int | N
       flagellum continue thesis-flex --param drive.omega --from 1 --to 21.99 -o branch.parquet --json
     """
     if start == stop:
-        raise click.BadParameter(f"{stop} is the --from value: give a different end", param_hint="--to")
-    m = build_model(model, dof, omega, n_links, drag, application, taper, settings, hydrodynamics=hydrodynamics)
+        raise click.BadParameter(
+            f"{stop} is the --from value: give a different end", param_hint="--to"
+        )
+    m = build_model(
+        model, dof, omega, n_links, drag, application, taper, settings, hydrodynamics=hydrodynamics
+    )
     dest = output_file(output)  # checked before the branch is followed, written after
     try:
-        b = flagellum.continuation(m, param=param, start=start, stop=stop, max_points=max_points, max_step=max_step)
+        b = flagellum.continuation(
+            m, param=param, start=start, stop=stop, max_points=max_points, max_step=max_step
+        )
         if dest is not None:
             write_table(dest, b.to_arrow())
     finally:
         if dest is not None:
             dest.discard()
-    data = {"points": len(b), "folds": b.folds, "end": b.end, "parameter": b.parameter,
-            "stable_points": int(sum(s.stable for s in b.states)), "wall_time": b.wall_time,
-            "output": str(output) if output else None}
+    data = {
+        "points": len(b),
+        "folds": b.folds,
+        "end": b.end,
+        "parameter": b.parameter,
+        "stable_points": int(sum(s.stable for s in b.states)),
+        "wall_time": b.wall_time,
+        "output": str(output) if output else None,
+    }
     emit(data, as_json, {"wall_time": "s"}, title=f"continuation in {param}")

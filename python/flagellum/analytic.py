@@ -177,7 +177,9 @@ def rft(
     dof = _as_int("dof", dof, 0, "0 or 2")
     body_radius, waves = as_number("body_radius", body_radius), as_number("waves", waves)
     gamma = None if gamma is None else as_number("gamma", gamma)
-    tangential_drag = None if tangential_drag is None else as_number("tangential_drag", tangential_drag)
+    tangential_drag = (
+        None if tangential_drag is None else as_number("tangential_drag", tangential_drag)
+    )
     normal_drag = None if normal_drag is None else as_number("normal_drag", normal_drag)
     coefficients = as_choice("coefficients", coefficients, COEFFICIENT_SETS)  # type: ignore[assignment]
     handedness = as_choice("handedness", handedness, ("right", "left"))  # type: ignore[assignment]
@@ -244,7 +246,9 @@ def rft_matrix(
         waves=as_number("waves", waves),
         coefficients=as_choice("coefficients", coefficients, COEFFICIENT_SETS),
         gamma=None if gamma is None else as_number("gamma", gamma),
-        tangential_drag=None if tangential_drag is None else as_number("tangential_drag", tangential_drag),
+        tangential_drag=None
+        if tangential_drag is None
+        else as_number("tangential_drag", tangential_drag),
         normal_drag=None if normal_drag is None else as_number("normal_drag", normal_drag),
         handedness=as_choice("handedness", handedness, ("right", "left")),
     )
@@ -256,8 +260,11 @@ def zero_thrust_speed_ratio(pitch_angle: float, drag_ratio: float) -> float:
 
     ``pitch_angle`` β [rad], ``drag_ratio`` ρ = C_n/C_s.
     """
-    return float(_core.zero_thrust_speed_ratio(as_number("pitch_angle", pitch_angle),
-                                               as_number("drag_ratio", drag_ratio)))
+    return float(
+        _core.zero_thrust_speed_ratio(
+            as_number("pitch_angle", pitch_angle), as_number("drag_ratio", drag_ratio)
+        )
+    )
 
 
 def lighthill(
@@ -318,10 +325,17 @@ def lighthill(
         chi=chi,
     )
     inputs = {
-        "dof": 2, "wavelength": helix.wavelength, "amplitude": helix.amplitude,
-        "filament_radius": helix.filament_radius, "body_radius": body_radius,
-        "viscosity": fluid.viscosity, "density": fluid.density, "waves": waves,
-        "handedness": handedness, "chi": chi, "model": "lighthill",
+        "dof": 2,
+        "wavelength": helix.wavelength,
+        "amplitude": helix.amplitude,
+        "filament_radius": helix.filament_radius,
+        "body_radius": body_radius,
+        "viscosity": fluid.viscosity,
+        "density": fluid.density,
+        "waves": waves,
+        "handedness": handedness,
+        "chi": chi,
+        "model": "lighthill",
     }
     return RftResult(omega=w, dof=2, columns=dict(columns), inputs=inputs)
 

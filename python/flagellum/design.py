@@ -22,9 +22,12 @@ def as_number(name: str, value: Any) -> float:
     the range and names the parameter); anything else is refused by name."""
     if isinstance(value, np.ndarray) and value.ndim == 0:
         value = value.item()
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (numbers.Real, np.floating, np.integer)):
+    if isinstance(value, (bool, np.bool_)) or not isinstance(
+        value, (numbers.Real, np.floating, np.integer)
+    ):
         raise InvalidParameterError(
-            f"invalid parameter `{name}` = {value!r} (a {type(value).__name__}): expected a number")
+            f"invalid parameter `{name}` = {value!r} (a {type(value).__name__}): expected a number"
+        )
     return float(value)
 
 
@@ -32,7 +35,9 @@ def as_choice(name: str, value: Any, choices: tuple[str, ...] | list[str]) -> st
     """``value`` if it is a string (the core checks the name against its own list), else a clear
     refusal listing ``choices``."""
     if not isinstance(value, str):
-        raise InvalidParameterError(f"invalid parameter `{name}` = {value!r}: expected one of {', '.join(choices)}")
+        raise InvalidParameterError(
+            f"invalid parameter `{name}` = {value!r}: expected one of {', '.join(choices)}"
+        )
     return value
 
 
@@ -46,14 +51,15 @@ def _as_int(name: str, value: object, low: int = 1, expected: str | None = None)
     if isinstance(value, (numbers.Integral, np.integer)):
         return int(value)
     if isinstance(value, (numbers.Real, np.floating)) and float(value).is_integer():
-        return int(value)
+        return int(float(value))
     raise InvalidParameterError(f"invalid parameter `{name}` = {value!r}: expected {wanted}")
 
 
 def _instance(name: str, value: Any, cls: type) -> Any:
     if not isinstance(value, cls):
         raise InvalidParameterError(
-            f"invalid parameter `{name}` = {value!r}: expected a flagellum.{cls.__name__}(...)")
+            f"invalid parameter `{name}` = {value!r}: expected a flagellum.{cls.__name__}(...)"
+        )
     return value
 
 

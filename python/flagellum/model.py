@@ -80,7 +80,9 @@ def plain(value: Any, path: str = "model") -> Any:
     if isinstance(value, (numbers.Real, np.floating)):
         v = float(value)
         if not math.isfinite(v):
-            raise InvalidParameterError(f"invalid parameter `{path}` = {v}: expected a finite number")
+            raise InvalidParameterError(
+                f"invalid parameter `{path}` = {v}: expected a finite number"
+            )
         return v
     if isinstance(value, np.ndarray):
         if value.ndim == 0:
@@ -91,14 +93,16 @@ def plain(value: Any, path: str = "model") -> Any:
         for key, v in value.items():
             if not isinstance(key, str):
                 raise InvalidParameterError(
-                    f"invalid parameter `{path}`: key {_show(key)} is not a string; fields are named by strings")
+                    f"invalid parameter `{path}`: key {_show(key)} is not a string; fields are named by strings"
+                )
             out[key] = plain(v, key if path == "model" else f"{path}.{key}")
         return out
     if isinstance(value, (list, tuple)):
         return [plain(v, f"{path}[{i}]") for i, v in enumerate(value)]
     raise InvalidParameterError(
         f"invalid parameter `{path}` = {_show(value)} (a {type(value).__name__}): expected a number, a "
-        "string, a boolean, a list or a table")
+        "string, a boolean, a list or a table"
+    )
 
 
 def _none_conventions(data: dict[str, Any]) -> None:
@@ -106,8 +110,13 @@ def _none_conventions(data: dict[str, Any]) -> None:
     ``container = {}``; ``walls = []`` is the core's own empty list."""
     for key in _ZERO_MEANS_NONE:
         value = data.get(key)
-        if isinstance(value, list) and value and all(
-                isinstance(v, (int, float)) and not isinstance(v, bool) and v == 0 for v in value):
+        if (
+            isinstance(value, list)
+            and value
+            and all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) and v == 0 for v in value
+            )
+        ):
             data[key] = None
     for key in _EMPTY_MEANS_NONE:
         if data.get(key) == {}:
@@ -115,8 +124,11 @@ def _none_conventions(data: dict[str, Any]) -> None:
 
 
 def _read_toml(p: Path, named_by: Path | None = None) -> dict[str, Any]:
-    where = (f"invalid parameter `model` = {str(p)!r}" if named_by is None
-             else f"invalid parameter `base` = {str(p)!r} (named in {str(named_by)!r})")
+    where = (
+        f"invalid parameter `model` = {str(p)!r}"
+        if named_by is None
+        else f"invalid parameter `base` = {str(p)!r} (named in {str(named_by)!r})"
+    )
     try:
         raw = p.read_bytes()
     except FileNotFoundError:
@@ -133,7 +145,8 @@ def _read_toml(p: Path, named_by: Path | None = None) -> dict[str, Any]:
         line = raw[: err.start].count(b"\n") + 1
         raise InvalidParameterError(
             f"{where}: not UTF-8 text (byte 0x{raw[err.start]:02x} on line {line}); TOML files are UTF-8, "
-            "save it in that encoding") from None
+            "save it in that encoding"
+        ) from None
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
@@ -153,7 +166,8 @@ class Model:
         if not isinstance(data, Mapping):
             raise InvalidParameterError(
                 f"invalid parameter `model` = {_show(data)} (a {type(data).__name__}): expected a table of "
-                "model fields (a dict), a preset name or a TOML path")
+                "model fields (a dict), a preset name or a TOML path"
+            )
         clean = plain(data)
         _none_conventions(clean)
         text = json.dumps(clean, sort_keys=True, allow_nan=False)
@@ -185,7 +199,9 @@ class Model:
         return cls._from_dict(data, None, ())
 
     @classmethod
-    def _from_dict(cls, data: Mapping[str, Any], folder: Path | None, chain: tuple[Path, ...]) -> Model:
+    def _from_dict(
+        cls, data: Mapping[str, Any], folder: Path | None, chain: tuple[Path, ...]
+    ) -> Model:
         if not isinstance(data, Mapping):
             return cls(data)  # refused with the type named
         data = dict(data)
@@ -195,7 +211,8 @@ class Model:
         if not isinstance(base, (str, PathLike)):
             raise InvalidParameterError(
                 f"invalid parameter `base` = {_show(base)}: expected a preset name ({', '.join(preset_names())}) "
-                "or the path of a TOML model file")
+                "or the path of a TOML model file"
+            )
         root = cls._load(base, folder, chain)
         return root.replace(dict(_walk(data)))
 
@@ -209,14 +226,16 @@ class Model:
     def _from_toml(cls, p: Path, chain: tuple[Path, ...]) -> Model:
         key = p.resolve()
         if key in chain:
-            cycle = " -> ".join(str(c) for c in (*chain[chain.index(key):], key))
+            cycle = " -> ".join(str(c) for c in (*chain[chain.index(key) :], key))
             raise InvalidParameterError(
                 f"invalid parameter `base` in {str(p)!r}: the model files are built on one another in a circle "
-                f"({cycle}); one of them must start from a preset or a complete model")
+                f"({cycle}); one of them must start from a preset or a complete model"
+            )
         if len(chain) >= _MAX_BASE_DEPTH:
             raise InvalidParameterError(
                 f"invalid parameter `base` in {str(p)!r}: more than {_MAX_BASE_DEPTH} model files built on one "
-                "another; start one of them from a preset or a complete model")
+                "another; start one of them from a preset or a complete model"
+            )
         data = _read_toml(p, chain[-1] if chain else None)
         return cls._from_dict(data, p.parent, (*chain, key))
 
@@ -226,11 +245,14 @@ class Model:
         return cls._load(name_or_path, None, ())
 
     @classmethod
-    def _load(cls, name_or_path: str | PathLike[str], folder: Path | None, chain: tuple[Path, ...]) -> Model:
+    def _load(
+        cls, name_or_path: str | PathLike[str], folder: Path | None, chain: tuple[Path, ...]
+    ) -> Model:
         if not isinstance(name_or_path, (str, PathLike)):
             raise InvalidParameterError(
                 f"invalid parameter `model` = {_show(name_or_path)} (a {type(name_or_path).__name__}): expected "
-                f"a preset name ({', '.join(preset_names())}), a TOML path, a dict or a Model")
+                f"a preset name ({', '.join(preset_names())}), a TOML path, a dict or a Model"
+            )
         text = str(name_or_path)
         if text in preset_names():
             return cls.preset(text)
@@ -275,12 +297,14 @@ class Model:
         """
         if changes is not None and not isinstance(changes, Mapping):
             raise InvalidParameterError(
-                f"invalid parameter `changes` = {_show(changes)}: expected a dict of dotted paths and values")
+                f"invalid parameter `changes` = {_show(changes)}: expected a dict of dotted paths and values"
+            )
         merged = {**(changes or {}), **kwargs}
         for path in merged:
             if not isinstance(path, str) or not path or any(not part for part in path.split(".")):
                 raise InvalidParameterError(
-                    f"invalid parameter {_show(path)}: expected a dotted path of field names, e.g. \"drive.omega\"")
+                    f'invalid parameter {_show(path)}: expected a dotted path of field names, e.g. "drive.omega"'
+                )
         data = json.loads(self._json)
         # a new kind first (shallowest first), so the other changes land in the new table
         kinds = sorted((p for p in merged if p.endswith(".kind")), key=lambda p: p.count("."))
@@ -330,7 +354,9 @@ def _set_path(data: dict[str, Any], path: str, value: Any) -> None:
     node: Any = data
     for i, part in enumerate(parts[:-1]):
         if not isinstance(node, dict):
-            raise InvalidParameterError(f"invalid parameter `{path}`: `{'.'.join(parts[:i])}` is not a table")
+            raise InvalidParameterError(
+                f"invalid parameter `{path}`: `{'.'.join(parts[:i])}` is not a table"
+            )
         if part not in node and i == 0:
             raise InvalidParameterError(
                 f"invalid parameter `{path}`: unknown field `{part}`; top-level fields: {', '.join(sorted(data))}"
@@ -341,5 +367,7 @@ def _set_path(data: dict[str, Any], path: str, value: Any) -> None:
             node[part] = {}
         node = node[part]
     if not isinstance(node, dict):
-        raise InvalidParameterError(f"invalid parameter `{path}`: `{'.'.join(parts[:-1])}` is not a table")
+        raise InvalidParameterError(
+            f"invalid parameter `{path}`: `{'.'.join(parts[:-1])}` is not a table"
+        )
     node[parts[-1]] = value

@@ -115,7 +115,9 @@ def resistance(
         hydrodynamics=as_choice("hydrodynamics", hydrodynamics, HYDRODYNAMICS),
         handedness=as_choice("handedness", handedness, ("right", "left")),
         points_per_epsilon=as_number("points_per_epsilon", points_per_epsilon),
-        epsilon_factor=None if epsilon_factor is None else as_number("epsilon_factor", epsilon_factor),
+        epsilon_factor=None
+        if epsilon_factor is None
+        else as_number("epsilon_factor", epsilon_factor),
         walls=_walls(walls),
     )
     return HelixResistance(
@@ -137,7 +139,9 @@ def _walls(walls: Any) -> list[tuple[tuple[float, ...], tuple[float, ...]]]:
         except TypeError:
             items = []
         if len(items) != 3:
-            raise InvalidParameterError(f"invalid parameter `{where}` = {v!r}: expected 3 numbers [x, y, z]")
+            raise InvalidParameterError(
+                f"invalid parameter `{where}` = {v!r}: expected 3 numbers [x, y, z]"
+            )
         return tuple(as_number(f"{where}[{k}]", x) for k, x in enumerate(items))
 
     try:
@@ -145,13 +149,16 @@ def _walls(walls: Any) -> list[tuple[tuple[float, ...], tuple[float, ...]]]:
     except TypeError:
         pairs = None
     if pairs is None or isinstance(walls, (str, bytes)):
-        raise InvalidParameterError(f"invalid parameter `walls` = {walls!r}: expected a list of (point, normal) pairs")
+        raise InvalidParameterError(
+            f"invalid parameter `walls` = {walls!r}: expected a list of (point, normal) pairs"
+        )
     out = []
     for i, pair in enumerate(pairs):
         try:
             point, normal = pair
         except (TypeError, ValueError):
             raise InvalidParameterError(
-                f"invalid parameter `walls[{i}]` = {pair!r}: expected a (point, normal) pair") from None
+                f"invalid parameter `walls[{i}]` = {pair!r}: expected a (point, normal) pair"
+            ) from None
         out.append((vector(f"walls[{i}].point", point), vector(f"walls[{i}].normal", normal)))
     return out

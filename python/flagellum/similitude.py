@@ -66,7 +66,9 @@ class Similitude:
         return d
 
 
-def similitude(scale: float = 20.0, fluid_b: Fluid = TELLUS_100, fluid_a: Fluid = WATER) -> Similitude:
+def similitude(
+    scale: float = 20.0, fluid_b: Fluid = TELLUS_100, fluid_a: Fluid = WATER
+) -> Similitude:
     """Similitude ratios for a model B that is ``scale`` times system A, in ``fluid_b``.
 
     The defaults are the thesis's test bench: 20× scale in Shell Tellus 100 against water, giving
@@ -74,7 +76,9 @@ def similitude(scale: float = 20.0, fluid_b: Fluid = TELLUS_100, fluid_a: Fluid 
     """
     scale = as_number("scale", scale)
     fluid_a, fluid_b = _instance("fluid_a", fluid_a, Fluid), _instance("fluid_b", fluid_b, Fluid)
-    w, f, m = _core.similitude(scale, fluid_a.viscosity, fluid_a.density, fluid_b.viscosity, fluid_b.density)
+    w, f, m = _core.similitude(
+        scale, fluid_a.viscosity, fluid_a.density, fluid_b.viscosity, fluid_b.density
+    )
     return Similitude(scale, w, f, m, fluid_a, fluid_b)
 
 
@@ -84,13 +88,20 @@ def pi_groups(
     """Π₁ = μ/(ρωL²), Π_F = F/(ρω²L⁴), Π_M = M/(ρω²L⁵) of one system (SI inputs)."""
     fluid = _instance("fluid", fluid, Fluid)
     omega, length = as_number("omega", omega), as_number("length", length)
-    p1, pf, pm = _core.pi_groups(fluid.viscosity, fluid.density, omega, length, as_number("force", force),
-                                 as_number("torque", torque))
+    p1, pf, pm = _core.pi_groups(
+        fluid.viscosity,
+        fluid.density,
+        omega,
+        length,
+        as_number("force", force),
+        as_number("torque", torque),
+    )
     for name, value in (("pi_viscous", p1), ("pi_force", pf), ("pi_torque", pm)):
         if not math.isfinite(value) or (name == "pi_viscous" and value == 0.0):
             raise InvalidParameterError(
                 f"invalid parameter `length` = {length:g} with `omega` = {omega:g}: {name} = {value:g} over- or "
-                "underflows; expected a length and a rate whose Π groups are representable numbers")
+                "underflows; expected a length and a rate whose Π groups are representable numbers"
+            )
     return {"pi_viscous": p1, "pi_force": pf, "pi_torque": pm}
 
 
@@ -101,6 +112,11 @@ def motor_speed_to_omega(
 
     ω_B = rpm/60/G_r·2π and ω_A = ω_B/(ω_B/ω_A); ``omega_ratio`` defaults to the thesis bench's.
     """
-    ratio = similitude().omega_ratio if omega_ratio is None else as_number("omega_ratio", omega_ratio)
-    return float(_core.motor_speed_to_omega(as_number("motor_rpm", motor_rpm), as_number("gear_ratio", gear_ratio),
-                                            ratio))
+    ratio = (
+        similitude().omega_ratio if omega_ratio is None else as_number("omega_ratio", omega_ratio)
+    )
+    return float(
+        _core.motor_speed_to_omega(
+            as_number("motor_rpm", motor_rpm), as_number("gear_ratio", gear_ratio), ratio
+        )
+    )

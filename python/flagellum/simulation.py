@@ -50,7 +50,8 @@ def fields_from_core(cls: type, data: Mapping[str, Any], what: str) -> dict[str,
     if missing:
         raise InternalError(
             f"the core's {what} lacks {', '.join(missing)}: the installed extension flagellum._core does not "
-            "match this flagellum package; reinstall both from one build")
+            "match this flagellum package; reinstall both from one build"
+        )
     kwargs = {n: data[n] for n in names if n in data}
     kwargs["extra"] = {k: v for k, v in data.items() if k not in kwargs}
     return kwargs
@@ -82,7 +83,9 @@ class OutputFile:
 
     def __init__(self, path: str | PathLike[str], name: str = "path") -> None:
         if not isinstance(path, (str, PathLike)) or not str(path):
-            raise InvalidParameterError(f"invalid parameter `{name}` = {path!r}: expected a file path")
+            raise InvalidParameterError(
+                f"invalid parameter `{name}` = {path!r}: expected a file path"
+            )
         self.path = Path(path)
         self.name = name
         self._temp: Path | None = None
@@ -94,7 +97,9 @@ class OutputFile:
         except FileNotFoundError:
             st = None
         except OSError as err:
-            raise InvalidParameterError(f"{where}: cannot reach it ({err.strerror or err})") from None
+            raise InvalidParameterError(
+                f"{where}: cannot reach it ({err.strerror or err})"
+            ) from None
         if st is not None and stat.S_ISDIR(st.st_mode):
             raise InvalidParameterError(f"{where}: a directory; give the path of a file to write")
         self._device = st is not None and not stat.S_ISREG(st.st_mode)
@@ -106,7 +111,8 @@ class OutputFile:
         folder = real.parent
         if not folder.exists():
             raise InvalidParameterError(
-                f"{where}: the folder {str(folder)!r} does not exist; create it first or choose another path")
+                f"{where}: the folder {str(folder)!r} does not exist; create it first or choose another path"
+            )
         if not folder.is_dir():
             raise InvalidParameterError(f"{where}: {str(folder)!r} is not a folder")
         if st is not None and not os.access(real, os.W_OK):
@@ -119,7 +125,8 @@ class OutputFile:
             fd = os.open(temp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
         except OSError as err:
             raise InvalidParameterError(
-                f"{where}: cannot write in the folder {str(folder)!r} ({err.strerror or err})") from None
+                f"{where}: cannot write in the folder {str(folder)!r} ({err.strerror or err})"
+            ) from None
         os.close(fd)
         self._temp = temp
 
@@ -167,8 +174,12 @@ class OutputFile:
     def __enter__(self) -> OutputFile:
         return self
 
-    def __exit__(self, kind: type[BaseException] | None, value: BaseException | None,
-                 tb: TracebackType | None) -> None:
+    def __exit__(
+        self,
+        kind: type[BaseException] | None,
+        value: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
         self.discard()
 
 
@@ -276,8 +287,14 @@ class Simulation:
 
     @property
     def ok(self) -> bool:
-        """True when the run finished (status ``ok``)."""
+        """True when the run finished and settled (status ``ok``): the summary is a steady one."""
         return self.status == "ok"
+
+    @property
+    def finished(self) -> bool:
+        """True when the run reached its end time: status ``ok``, or ``not_steady`` (the motion
+        had not settled, or the run is shorter than a revolution; the time series is complete)."""
+        return self.status in ("ok", "not_steady")
 
     def to_arrow(self) -> pa.Table:
         """The time series as an Arrow table (one row per output time), with units in the
@@ -292,7 +309,13 @@ class Simulation:
             cols[f"body_position_{axis}"] = self.body_position[:, k]
         for k, comp in enumerate("wxyz"):
             cols[f"body_orientation_{comp}"] = self.body_orientation[:, k]
-        for name in ("propulsive_force", "lateral_force", "motor_torque", "swimming_speed", "body_rotation_rate"):
+        for name in (
+            "propulsive_force",
+            "lateral_force",
+            "motor_torque",
+            "swimming_speed",
+            "body_rotation_rate",
+        ):
             cols[name] = getattr(self, name)
         for p in range(self.link_points.shape[1]):
             for k, axis in enumerate("xyz"):
@@ -317,7 +340,9 @@ class Simulation:
         write_parquet(self.to_arrow(), path)
 
 
-def resolve_model(model: Model | str | Mapping[str, Any], overrides: Mapping[str, Any] | None = None) -> Model:
+def resolve_model(
+    model: Model | str | Mapping[str, Any], overrides: Mapping[str, Any] | None = None
+) -> Model:
     """A :class:`Model` from a model, a preset name / TOML path, or a dict, with overrides by path."""
     if isinstance(model, Model):
         m = model
@@ -328,7 +353,8 @@ def resolve_model(model: Model | str | Mapping[str, Any], overrides: Mapping[str
     else:
         raise InvalidParameterError(
             f"invalid parameter `model` = {model!r} (a {type(model).__name__}): expected a Model, a preset name "
-            f"({', '.join(preset_names())}), the path of a TOML model file, or a dict of model fields")
+            f"({', '.join(preset_names())}), the path of a TOML model file, or a dict of model fields"
+        )
     changes = {k: v for k, v in (overrides or {}).items() if v is not None}
     return m.replace(changes) if changes else m
 

@@ -31,13 +31,24 @@ if TYPE_CHECKING:
 
 __all__ = ["CONTINUATION_PARAMETERS", "SteadyState", "Branch", "steady", "continuation"]
 
+
 def _continuation_parameters() -> tuple[str, ...]:
     listing = getattr(_core, "continuation_parameters", None)
     if listing is not None:
         return tuple(listing())
     # an extension built before the core listed them: its fixed set
-    return ("drive.omega", "tail.stiffness_scale", "tail.taper", "crank.tilt", "crank.length", "fluid.viscosity",
-            "drag.scale", "tail.filament_radius", "tail.amplitude", "tail.wavelength")
+    return (
+        "drive.omega",
+        "tail.stiffness_scale",
+        "tail.taper",
+        "crank.tilt",
+        "crank.length",
+        "fluid.viscosity",
+        "drag.scale",
+        "tail.filament_radius",
+        "tail.amplitude",
+        "tail.wavelength",
+    )
 
 
 CONTINUATION_PARAMETERS: tuple[str, ...] = _continuation_parameters()
@@ -113,10 +124,14 @@ class SteadyState:
 
 
 def _finite(name: str, value: Any) -> float:
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (numbers.Real, np.floating, np.integer)):
+    if isinstance(value, (bool, np.bool_)) or not isinstance(
+        value, (numbers.Real, np.floating, np.integer)
+    ):
         if isinstance(value, np.ndarray) and value.ndim == 0:
             return _finite(name, value.item())
-        raise InvalidParameterError(f"invalid parameter `{name}` = {value!r}: expected a finite number")
+        raise InvalidParameterError(
+            f"invalid parameter `{name}` = {value!r}: expected a finite number"
+        )
     v = float(value)
     if not math.isfinite(v):
         raise InvalidParameterError(f"invalid parameter `{name}` = {v}: expected a finite number")
@@ -128,8 +143,11 @@ def _guess(guess: Any) -> list[float] | None:
         return None
     if isinstance(guess, (str, bytes, Mapping)) or not isinstance(guess, (Sequence, np.ndarray)):
         raise InvalidParameterError(
-            f"invalid parameter `guess` = {guess!r}: expected a list of joint coordinates [rad]")
-    values = np.asarray(guess, dtype=object).ravel() if isinstance(guess, np.ndarray) else list(guess)
+            f"invalid parameter `guess` = {guess!r}: expected a list of joint coordinates [rad]"
+        )
+    values = (
+        np.asarray(guess, dtype=object).ravel() if isinstance(guess, np.ndarray) else list(guess)
+    )
     return [_finite(f"guess[{i}]", g) for i, g in enumerate(values)]
 
 
@@ -195,17 +213,32 @@ class Branch:
     def to_arrow(self) -> pa.Table:
         """One row per point: the parameter, the summary outputs, stable, fold."""
         cols: dict[str, Any] = {self.parameter.replace(".", "_"): self.values}
-        for name in ("propulsive_force", "motor_torque", "lateral_force", "swimming_speed",
-                     "body_rotation_rate", "efficiency", "helix_error", "residual"):
+        for name in (
+            "propulsive_force",
+            "motor_torque",
+            "lateral_force",
+            "swimming_speed",
+            "body_rotation_rate",
+            "efficiency",
+            "helix_error",
+            "residual",
+        ):
             cols[name] = np.array([getattr(s, name) for s in self.states])
         n = len(self.states[0].joint_angles) if self.states else 0
         for j in range(n):
             cols[f"joint_angle_{j + 1}"] = np.array([s.joint_angles[j] for s in self.states])
-        cols["max_eigenvalue_real"] = np.array([s.eigenvalues[0][0] if s.eigenvalues else np.nan for s in self.states])
+        cols["max_eigenvalue_real"] = np.array(
+            [s.eigenvalues[0][0] if s.eigenvalues else np.nan for s in self.states]
+        )
         cols["stable"] = np.array([s.stable for s in self.states])
         cols["fold"] = self.fold
-        meta = {"kind": "branch", "parameter": self.parameter, "folds": self.folds, "end": self.end,
-                "model": self.model.to_dict()}
+        meta = {
+            "kind": "branch",
+            "parameter": self.parameter,
+            "folds": self.folds,
+            "end": self.end,
+            "model": self.model.to_dict(),
+        }
         return arrow_table(cols, meta)
 
     def to_pandas(self) -> pd.DataFrame:
@@ -247,19 +280,24 @@ def continuation(
     start_value, stop_value = _finite("start", start), _finite("stop", stop)
     if start_value == stop_value:
         raise InvalidParameterError(
-            f"invalid parameter `stop` = {stop_value}: expected a value different from start = {start_value}")
+            f"invalid parameter `stop` = {stop_value}: expected a value different from start = {start_value}"
+        )
     points = _count("max_points", max_points)
     step = _finite("max_step", max_step)
     if step <= 0:
         raise InvalidParameterError(
-            f"invalid parameter `max_step` = {step}: expected a number > 0 (a fraction of |stop - start|, e.g. 0.02)")
+            f"invalid parameter `max_step` = {step}: expected a number > 0 (a fraction of |stop - start|, e.g. 0.02)"
+        )
     if not isinstance(param, str):
         raise InvalidParameterError(
-            f"invalid parameter `param` = {param!r}: expected one of {', '.join(CONTINUATION_PARAMETERS)}")
+            f"invalid parameter `param` = {param!r}: expected one of {', '.join(CONTINUATION_PARAMETERS)}"
+        )
     changes: dict[str, Any] = {"dof": dof}
     changes.update({k.replace("__", "."): v for k, v in overrides.items()})
     m = resolve_model(model, changes)
-    text = _core.continue_branch_json(m.to_json(), param, start_value, stop_value, points, step, _guess(guess))
+    text = _core.continue_branch_json(
+        m.to_json(), param, start_value, stop_value, points, step, _guess(guess)
+    )
     d = json.loads(text)
     states = [SteadyState._from_core(p["state"]) for p in d["points"]]
     known_top = {"parameter", "points", "folds", "end", "wall_time"}
@@ -269,9 +307,15 @@ def continuation(
     if point_extra:
         extra["points"] = [{k: p[k] for k in point_extra if k in p} for p in d["points"]]
     return Branch(
-        parameter=d["parameter"], values=np.array([p["parameter"] for p in d["points"]]), states=states,
-        fold=np.array([p["fold"] for p in d["points"]], dtype=bool), folds=list(d["folds"]), end=d["end"],
-        wall_time=d["wall_time"], model=m, extra=extra,
+        parameter=d["parameter"],
+        values=np.array([p["parameter"] for p in d["points"]]),
+        states=states,
+        fold=np.array([p["fold"] for p in d["points"]], dtype=bool),
+        folds=list(d["folds"]),
+        end=d["end"],
+        wall_time=d["wall_time"],
+        model=m,
+        extra=extra,
     )
 
 
@@ -279,13 +323,17 @@ def _count(name: str, value: Any) -> int:
     if isinstance(value, np.ndarray) and value.ndim == 0:
         value = value.item()
     if isinstance(value, (bool, np.bool_)):
-        raise InvalidParameterError(f"invalid parameter `{name}` = {value!r}: expected an integer >= 1")
+        raise InvalidParameterError(
+            f"invalid parameter `{name}` = {value!r}: expected an integer >= 1"
+        )
     if isinstance(value, (numbers.Integral, np.integer)):
         n = int(value)
     elif isinstance(value, (numbers.Real, np.floating)) and float(value).is_integer():
-        n = int(value)
+        n = int(float(value))
     else:
-        raise InvalidParameterError(f"invalid parameter `{name}` = {value!r}: expected an integer >= 1")
+        raise InvalidParameterError(
+            f"invalid parameter `{name}` = {value!r}: expected an integer >= 1"
+        )
     if n < 1:
         raise InvalidParameterError(f"invalid parameter `{name}` = {n}: expected an integer >= 1")
     return n
