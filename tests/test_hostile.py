@@ -710,6 +710,18 @@ def test_a_changed_stiffness_kind_replaces_the_stiffness_table(tmp_path: Path) -
     assert proc.returncode == 0, proc.stderr
 
 
+def test_the_order_of_the_changes_does_not_matter() -> None:
+    from flagellum.model import set_paths
+
+    flex = flagellum.Model.preset("thesis-flex")
+    # "k" sorts before "kind": the new kind must still not drop it
+    changes = {"tail.stiffness.k": [1e-6] * 8, "tail.stiffness.kind": "linear"}
+    assert flex.replace(changes)["tail.stiffness.k"] == [1e-6] * 8
+    data = set_paths(flex.to_dict(), changes)
+    assert data["tail"]["stiffness"] == {"kind": "linear", "k": [1e-6] * 8}
+    assert flagellum.Model(data) == flex.replace(changes)
+
+
 def test_a_named_start_becomes_a_table_of_angles() -> None:
     m = flagellum.Model.preset("thesis-flex").replace({"tail.start.angles": [0.1] * 8})
     assert m["tail.start"] == {"angles": [0.1] * 8}

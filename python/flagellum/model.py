@@ -33,7 +33,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = ["Model", "preset_names"]
+__all__ = ["Model", "preset_names", "set_paths"]
 
 
 def preset_names() -> list[str]:
@@ -299,20 +299,7 @@ class Model:
             raise InvalidParameterError(
                 f"invalid parameter `changes` = {_show(changes)}: expected a dict of dotted paths and values"
             )
-        merged = {**(changes or {}), **kwargs}
-        for path in merged:
-            if not isinstance(path, str) or not path or any(not part for part in path.split(".")):
-                raise InvalidParameterError(
-                    f'invalid parameter {_show(path)}: expected a dotted path of field names, e.g. "drive.omega"'
-                )
-        data = json.loads(self._json)
-        # a new kind first (shallowest first), so the other changes land in the new table
-        kinds = sorted((p for p in merged if p.endswith(".kind")), key=lambda p: p.count("."))
-        for path in kinds:
-            _switch_kind(data, path, plain(merged[path], path))
-        for path, value in merged.items():
-            _set_path(data, path, plain(value, path))
-        return Model(data)
+        return Model(set_paths(json.loads(self._json), {**(changes or {}), **kwargs}))
 
     def to_dict(self) -> dict[str, Any]:
         """The full normalised model as a nested dict."""
@@ -334,6 +321,28 @@ class Model:
             f"Model(dof={self._data.get('dof')}, omega={self['drive.omega']:.4g} rad/s, "
             f"n_links={self['tail.n_links']}, joint={self['tail.joint']!r}, drag={self['drag.law']!r})"
         )
+
+
+def set_paths(data: dict[str, Any], changes: Mapping[str, Any]) -> dict[str, Any]:
+    """Apply ``changes`` (dotted path -> value) to the model dict ``data`` in place, as
+    :meth:`Model.replace` does, and return it (not yet validated by the core).
+
+    A new ``kind`` of a tagged table replaces the table (whatever the order of the changes); a
+    table of fields replaces a named variant (``tail.start.angles``); values become plain JSON
+    data (numpy numbers too), and a NaN or an infinity is refused by its path.
+    """
+    for path in changes:
+        if not isinstance(path, str) or not path or any(not part for part in path.split(".")):
+            raise InvalidParameterError(
+                f'invalid parameter {_show(path)}: expected a dotted path of field names, e.g. "drive.omega"'
+            )
+    # a new kind first (shallowest first), so the other changes land in the new table
+    kinds = sorted((p for p in changes if p.endswith(".kind")), key=lambda p: p.count("."))
+    for path in kinds:
+        _switch_kind(data, path, plain(changes[path], path))
+    for path, value in changes.items():
+        _set_path(data, path, plain(value, path))
+    return data
 
 
 def _switch_kind(data: dict[str, Any], path: str, kind: Any) -> None:
