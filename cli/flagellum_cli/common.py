@@ -135,14 +135,6 @@ def fail(err: BaseException) -> NoReturn:
     if isinstance(err, (flagellum.SolverError, flagellum.InternalError)):
         click.echo(f"error: {err}", err=True)
         sys.exit(1)
-    if isinstance(err, BrokenPipeError):
-        # the reader of stdout went away (``| head``): nothing more to say to it
-        try:
-            devnull = os.open(os.devnull, os.O_WRONLY)
-            os.dup2(devnull, sys.stdout.fileno())
-        except (OSError, ValueError):
-            pass
-        sys.exit(1)
     if isinstance(err, WriteError):
         click.echo(f"error: {err}", err=True)
         sys.exit(1)
@@ -163,11 +155,13 @@ def fail(err: BaseException) -> NoReturn:
     sys.exit(1)
 
 
+# click's own: usage errors (exit 2), exits, and a closed stdout (``| head``: exit 1 quietly)
 _PASS_THROUGH = (
     click.exceptions.ClickException,
     click.exceptions.Exit,
     click.exceptions.Abort,
     SystemExit,
+    BrokenPipeError,
 )
 
 
