@@ -37,7 +37,8 @@ def test_rigid_tail_is_linear_and_odd_in_omega() -> None:
 
 def test_flexible_tail_forms_its_helix_near_table_a2() -> None:
     s = flagellum.simulate("thesis-flex", omega=2 * PI, dof=0, revolutions=10)
-    assert s.ok
+    # ten revolutions come close to the helix without settling within 1e-3 rad: not_steady
+    assert s.finished, s.message
     angles = np.degrees(s.summary.joint_angles)
     assert np.all(angles > 5), "every joint bends toward the design helix"
     assert s.summary.helix_error < 0.15
@@ -114,7 +115,7 @@ def test_both_integration_formulas_give_the_same_tail() -> None:
     rodas = flagellum.simulate(
         "thesis-flex", revolutions=3, solver__method="rodas4"
     )  # its default rtol 1e-5
-    assert ros.ok and rodas.ok
+    assert ros.finished and rodas.finished  # mid-transient by design: not_steady
     assert rodas.summary.propulsive_force == pytest.approx(ros.summary.propulsive_force, rel=2.5e-4)
     assert rodas.summary.motor_torque == pytest.approx(ros.summary.motor_torque, rel=2.5e-4)
     np.testing.assert_allclose(rodas.joint_angles[-1], ros.joint_angles[-1], atol=1e-4)
