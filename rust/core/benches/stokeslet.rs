@@ -4,7 +4,7 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use flagellum_core::analytic::rft::Handedness;
 use flagellum_core::design::Helix;
 use flagellum_core::stokeslet::{
-    discretise, helix_resistance, piece_resistance, thesis_tail_pieces, Hydrodynamics, StokesletOptions,
+    discretise, helix_resistance, piece_resistance, thesis_tail_pieces, HelixModel, StokesletOptions,
 };
 use std::hint::black_box;
 
@@ -25,14 +25,13 @@ fn bench(c: &mut Criterion) {
     group.bench_function(format!("thesis_tail_with_body_{fine}_points_no_extrapolation"), |b| {
         b.iter(|| piece_resistance(black_box(&pieces), 1e-3, &no_extrapolation).unwrap())
     });
-    let points = helix_resistance(&helix, 5e-3, 1e-3, Hydrodynamics::Stokeslet, Handedness::Right, &options)
+    let points = helix_resistance(&helix, 5e-3, 1e-3, HelixModel::Stokeslet, Handedness::Right, &options)
         .unwrap()
         .points
         .unwrap();
     group.bench_function(format!("reference_helix_{points}_points"), |b| {
         b.iter(|| {
-            helix_resistance(black_box(&helix), 5e-3, 1e-3, Hydrodynamics::Stokeslet, Handedness::Right, &options)
-                .unwrap()
+            helix_resistance(black_box(&helix), 5e-3, 1e-3, HelixModel::Stokeslet, Handedness::Right, &options).unwrap()
         })
     });
     group.finish();

@@ -105,9 +105,6 @@ pub struct Assembly {
     application: Application,
     drive: DriveSpec,
     n_joint: usize,
-    /// Integrator Jacobian by finite differences in every column even where the exact joint
-    /// block is available ([`Assembly::joint_jacobian`]; false by default).
-    pub finite_difference_jacobian: bool,
     hydrodynamics: Hydrodynamics,
     /// Reuse the cached Stokeslet resistance while max |q − q_cached| < this [rad].
     pub resistance_tolerance: f64,
@@ -326,7 +323,6 @@ impl Assembly {
             application: model.drag.application,
             drive: model.drive,
             n_joint: model.joint_coordinates(),
-            finite_difference_jacobian: false,
             hydrodynamics: model.hydrodynamics,
             resistance_tolerance: model.solver.resistance_tolerance,
             method: model.solver.method,
@@ -483,7 +479,9 @@ impl Assembly {
 
     /// q̇ at (t, y) and the full balance.
     pub fn evaluate_vector(&self, time: f64, y: &[f64]) -> std::result::Result<Evaluation, Stop> {
-        self.evaluate_inner(time, y, None, false)
+        let mut rates = vec![0.0; y.len()];
+        let e = self.balance(time, y, None, false, &mut rates, true)?;
+        Ok(e.expect("read-out requested"))
     }
 
     /// Whether [`Assembly::joint_jacobian`] is exact for this model: local drag that moves
@@ -507,18 +505,6 @@ impl Assembly {
         }
         let mut rates = vec![0.0; y.len()];
         Some(self.balance(time, y, Some(jacobian), true, &mut rates, false).map(|_| ()))
-    }
-
-    fn evaluate_inner(
-        &self,
-        time: f64,
-        y: &[f64],
-        jacobian: Option<&mut DMatrix<f64>>,
-        frozen: bool,
-    ) -> std::result::Result<Evaluation, Stop> {
-        let mut rates = vec![0.0; y.len()];
-        let e = self.balance(time, y, jacobian, frozen, &mut rates, true)?;
-        Ok(e.expect("read-out requested"))
     }
 
     /// The balance at (t, y): q̇ into `dydt`, and with `readout` the forces and torques too.
@@ -915,8 +901,11 @@ impl Assembly {
         }))
     }
 
-    /// q̇ at (t, y) into `dydt` (the steady solver reuses this).
-    pub fn rates(&self, time: f64, state: &[f64], dydt: &mut [f64]) -> std::result::Result<(), Stop> {
+    /// q̇ at (t, y) into `dydt`, with a cached Stokeslet resistance refreshed first when the joints
+    /// have moved past `solver.resistance_tolerance` (the steady solver's residual). Within an
+    /// integrator step, [`OdeSystem::rates`] instead keeps the cached resistance frozen and
+    /// refreshes it only between steps.
+    pub fn rates_refreshed(&self, time: f64, state: &[f64], dydt: &mut [f64]) -> std::result::Result<(), Stop> {
         self.balance(time, state, None, false, dydt, false).map(|_| ())
     }
 
@@ -1015,9 +1004,6 @@ impl OdeSystem for Assembly {
         state: &[f64],
         jacobian: &mut DMatrix<f64>,
     ) -> Option<std::result::Result<Vec<usize>, Stop>> {
-        if self.finite_difference_jacobian {
-            return None;
-        }
         self.joint_jacobian(time, state, jacobian)
             .map(|r| r.map(|()| (JOINT_OFFSET..JOINT_OFFSET + self.n_joint).collect()))
     }

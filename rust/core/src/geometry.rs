@@ -72,7 +72,7 @@ pub struct ChainPose {
 impl Chain {
     /// Build from a validated model.
     pub fn new(model: &Model) -> Chain {
-        let hand = model.tail.handedness.handedness().sign();
+        let hand = model.tail.handedness.sign();
         let beta = model.helix().pitch_angle();
         let (sb, cb) = beta.sin_cos();
         let z1 = Vector3::new(0.0, sb, cb);
@@ -213,7 +213,7 @@ mod tests {
         let mut model = preset("thesis-flex").unwrap();
         let q: Vec<f64> = (0..8).map(|i| 0.1 + 0.02 * i as f64).collect();
         let right = Chain::new(&model).pose(&q);
-        model.tail.handedness = crate::model::HandednessSpec::Left;
+        model.tail.handedness = crate::analytic::rft::Handedness::Left;
         let left = Chain::new(&model).pose(&q);
         for (a, b) in right.points.iter().zip(&left.points) {
             assert!((a.x - b.x).abs() < 1e-15 && (a.y + b.y).abs() < 1e-15 && (a.z - b.z).abs() < 1e-15);

@@ -20,7 +20,8 @@
 //! - [`dynamics`]: the inertialess balance; [`integrate`]: the stiff Rosenbrock integrator.
 //! - [`simulate`]: one transient run; [`outputs`]: derived outputs shared by transient and steady
 //!   summaries.
-//! - [`steady`], [`steady_model`]: fixed points, stability and continuation (SPEC §6).
+//! - [`nonlinear`]: generic Newton, stability and pseudo-arclength continuation; [`steady`]: the
+//!   model's steady state in the frame turning with the motor, its stability and branches (SPEC §6).
 //! - [`points`]: many design points of any mode in parallel, each reduced to one row (the unit of
 //!   work of a sweep), and the row schema; [`units`]: the unit of every output.
 //! - [`cancel`]: cooperative interruption (Ctrl-C) of long computations.
@@ -40,13 +41,13 @@ pub mod error;
 pub mod geometry;
 pub mod integrate;
 pub mod model;
+pub mod nonlinear;
 pub mod outputs;
 pub mod points;
 pub mod presets;
 pub mod similitude;
 pub mod simulate;
 pub mod steady;
-pub mod steady_model;
 pub mod stokeslet;
 pub mod units;
 

@@ -79,27 +79,6 @@ pub struct CrankSpec {
     pub drag: bool,
 }
 
-/// Handedness as spelled in the model.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "kebab-case")]
-pub enum HandednessSpec {
-    /// Right-handed (the thesis design).
-    #[default]
-    Right,
-    /// Left-handed (mirror image in y).
-    Left,
-}
-
-impl HandednessSpec {
-    /// As the analytic module's [`Handedness`].
-    pub fn handedness(self) -> Handedness {
-        match self {
-            HandednessSpec::Right => Handedness::Right,
-            HandednessSpec::Left => Handedness::Left,
-        }
-    }
-}
-
 /// Kind of the joints between links (SPEC §2).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
@@ -245,7 +224,7 @@ pub struct TailSpec {
     pub filament_radius: f64,
     /// Handedness of the design helix.
     #[serde(default)]
-    pub handedness: HandednessSpec,
+    pub handedness: Handedness,
     /// Link lengths [m] (length N); default Λ/N each.
     #[serde(default)]
     pub link_lengths: Option<Vec<f64>>,
@@ -612,10 +591,6 @@ pub const MAX_REVOLUTIONS: f64 = 1e5;
 /// The most output values (f64) one transient may store: 2.5e8, 2 GB.
 pub const MAX_OUTPUT_VALUES: usize = 250_000_000;
 
-/// Fields of each JSON object, for the error paths of [`Model::from_json`].
-const TOP_FIELDS: &str =
-    "fluid, body, crank, tail, drag, hydrodynamics, couple_body, walls, container, gravity, drive, dof, solver";
-
 fn serde_error(path: &str, err: serde_json::Error) -> CoreError {
     let text = err.to_string();
     let text = match text.find(" at line ") {
@@ -629,27 +604,6 @@ fn serde_error(path: &str, err: serde_json::Error) -> CoreError {
     CoreError::invalid(path, value, &expected)
 }
 
-/// Find the deepest path at which `value` fails to deserialize as `T`.
-fn locate<T: serde::de::DeserializeOwned>(path: &str, value: &serde_json::Value) -> Option<CoreError> {
-    serde_json::from_value::<T>(value.clone()).err().map(|e| serde_error(path, e))
-}
-
-macro_rules! locate_fields {
-    ($path:expr, $obj:expr, { $($key:literal => $ty:ty),* $(,)? }) => {{
-        let mut found: Option<CoreError> = None;
-        if let Some(map) = $obj.as_object() {
-            $(
-                if found.is_none() {
-                    if let Some(v) = map.get($key) {
-                        found = locate::<$ty>(&format!("{}.{}", $path, $key), v);
-                    }
-                }
-            )*
-        }
-        found
-    }};
-}
-
 impl Model {
     /// Parse a JSON model. Serde errors become [`CoreError::InvalidParameter`] naming the field
     /// path (`tail.joint`, `drag.law`, `walls[1].normal`, ...) and the valid set.
@@ -659,95 +613,20 @@ impl Model {
         Model::from_value(&value)
     }
 
-    /// Parse a JSON value (see [`Model::from_json`]).
+    /// Parse a JSON value (see [`Model::from_json`]). The error names the path of the first field
+    /// that does not fit (`tail.stiffness.m`, `walls[1].normal`; found by `serde_path_to_error`,
+    /// so every field of the serde structure is covered without a list of them here).
     pub fn from_value(value: &serde_json::Value) -> Result<Model> {
-        match serde_json::from_value::<Model>(value.clone()) {
-            Ok(mut m) => {
-                // no gravity is written `gravity = [0, 0, 0]` in a file (TOML has no null)
-                if m.gravity == Some([0.0; 3]) {
-                    m.gravity = None;
-                }
-                Ok(m)
-            }
-            Err(top) => {
-                if let Some(map) = value.as_object() {
-                    let known: Vec<&str> = TOP_FIELDS.split(", ").collect();
-                    for key in map.keys() {
-                        if !known.contains(&key.as_str()) {
-                            return Err(CoreError::invalid(key, "unknown field", &format!("one of {TOP_FIELDS}")));
-                        }
-                    }
-                }
-                let located = locate_fields!("model", value, {
-                    "fluid" => FluidSpec, "body" => BodySpec, "crank" => CrankSpec, "drag" => DragSpec,
-                    "hydrodynamics" => Hydrodynamics, "container" => Option<ContainerSpec>, "gravity" => Option<[f64; 3]>, "drive" => DriveSpec,
-                    "dof" => Dof, "solver" => SolverSpec,
-                });
-                let nested = locate_fields!("drag", value.get("drag").unwrap_or(&serde_json::Value::Null), {
-                    "law" => DragLaw, "gamma" => Option<f64>, "tangential" => Option<f64>, "normal" => Option<f64>,
-                    "application" => Application, "scale" => f64,
-                })
-                .or_else(|| {
-                    locate_fields!("crank", value.get("crank").unwrap_or(&serde_json::Value::Null), {
-                        "length" => f64, "tilt" => f64, "attachment" => Option<[f64; 3]>, "radius" => Option<f64>,
-                        "drag" => bool,
-                    })
-                })
-                .or_else(|| {
-                    locate_fields!("solver", value.get("solver").unwrap_or(&serde_json::Value::Null), {
-                        "rtol" => Option<f64>, "atol" => f64, "max_steps" => usize, "revolutions" => f64,
-                        "output_per_revolution" => usize, "steady_tolerance" => f64,
-                        "resistance_tolerance" => f64, "method" => IntegratorMethod, "jacobian_reuse" => Option<usize>,
-                    })
-                })
-                .or_else(|| {
-                    locate_fields!("drive", value.get("drive").unwrap_or(&serde_json::Value::Null), {
-                        "omega" => f64, "ramp_time" => f64,
-                    })
-                })
-                .or_else(|| {
-                    locate_fields!("fluid", value.get("fluid").unwrap_or(&serde_json::Value::Null), {
-                        "viscosity" => f64, "density" => f64,
-                    })
-                });
-                if let Some(e) = nested {
-                    return Err(e);
-                }
-                if let Some(e) = located {
-                    return Err(strip_model_prefix(e));
-                }
-                if let Some(tail) = value.get("tail") {
-                    let e = locate_fields!("tail", tail, {
-                        "n_links" => usize, "wavelength" => f64, "amplitude" => f64, "filament_radius" => f64,
-                        "handedness" => HandednessSpec, "link_lengths" => Option<Vec<f64>>,
-                        "link_radii" => Option<Vec<f64>>, "taper" => f64, "joint" => JointKind,
-                        "stiffness" => Option<StiffnessSpec>, "stiffness_scale" => f64, "start" => StartSpec,
-                        "locked_angles" => Option<Vec<f64>>, "joint_twists" => Option<Vec<f64>>,
-                        "density" => Option<f64>,
-                    });
-                    if let Some(e) = e {
-                        return Err(e);
-                    }
-                    if let Some(e) = locate::<TailSpec>("tail", tail) {
-                        return Err(e);
-                    }
-                }
-                if let Some(serde_json::Value::Array(walls)) = value.get("walls") {
-                    for (i, w) in walls.iter().enumerate() {
-                        let p = format!("walls[{i}]");
-                        if let Some(e) =
-                            locate_fields!(p, w, {"point" => [f64; 3], "normal" => [f64; 3], "kind" => WallKind})
-                        {
-                            return Err(e);
-                        }
-                        if let Some(e) = locate::<WallSpec>(&p, w) {
-                            return Err(e);
-                        }
-                    }
-                }
-                Err(serde_error("model", top))
-            }
+        let mut m: Model = serde_path_to_error::deserialize(value).map_err(|e| {
+            let path = e.path().to_string();
+            let path = if path.is_empty() || path == "." { "model".to_string() } else { path };
+            serde_error(&path, e.into_inner())
+        })?;
+        // no gravity is written `gravity = [0, 0, 0]` in a file (TOML has no null)
+        if m.gravity == Some([0.0; 3]) {
+            m.gravity = None;
         }
+        Ok(m)
     }
 
     /// Serialize to JSON.
@@ -1212,15 +1091,4 @@ fn profile(name: &str, v: &[f64], n: usize, positive_entries: bool) -> Result<()
 }
 fn vector_finite(name: &str, v: &[f64], n: usize) -> Result<()> {
     vector(name, v, n, false)
-}
-
-fn strip_model_prefix(e: CoreError) -> CoreError {
-    match e {
-        CoreError::InvalidParameter { name, value, expected } => CoreError::InvalidParameter {
-            name: name.strip_prefix("model.").map(str::to_string).unwrap_or(name),
-            value,
-            expected,
-        },
-        other => other,
-    }
 }

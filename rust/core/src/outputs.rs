@@ -1,5 +1,5 @@
 //! Derived outputs that the transient summary ([`crate::simulate`]) and the steady state
-//! ([`crate::steady_model`]) both report, defined once.
+//! ([`crate::steady`]) both report, defined once.
 
 use crate::model::{BodySpec, Dof, Model};
 use std::f64::consts::PI;

@@ -12,7 +12,7 @@ use crate::design::{Fluid, Helix};
 use crate::error::{CoreError, Result};
 use crate::model::{Dof, Model};
 use crate::simulate::simulate;
-use crate::steady_model::steady;
+use crate::steady::steady;
 use rayon::prelude::*;
 use serde_json::{json, Map, Value};
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -216,7 +216,7 @@ fn steady_outputs(model: &Model) -> Result<Evaluated> {
             format!(
                 "no steady state found: {} stopped at joint rates {:.3e} rad/s; the tail may not settle (a \
                  periodic or drifting shape): run `simulate` to see it",
-                crate::steady_model::fallback_description(),
+                crate::steady::fallback_description(),
                 s.residual
             ),
         )
@@ -237,7 +237,7 @@ fn rft_outputs(model: &Model) -> Result<Evaluated> {
         body_radius,
         waves: 1.0,
         coefficients: model.drag.coefficient_set(),
-        handedness: model.tail.handedness.handedness(),
+        handedness: model.tail.handedness,
         motion: Motion::Prokaryotic,
     };
     let omega = model.drive.omega;
@@ -274,7 +274,7 @@ fn lighthill_outputs(model: &Model) -> Result<Evaluated> {
         fluid,
         body_radius,
         waves: 1.0,
-        handedness: model.tail.handedness.handedness(),
+        handedness: model.tail.handedness,
         chi: THESIS_REFERENCE_CHI,
     };
     let r = l.free(model.drive.omega)?;
@@ -301,7 +301,9 @@ fn evaluate_point(mode: &str, base: &Value, overrides: &str) -> Value {
             "steady" => steady_outputs(&model)?,
             "rft" => rft_outputs(&model)?,
             "lighthill" => lighthill_outputs(&model)?,
-            other => return Err(check_mode(other).err().unwrap_or_else(|| CoreError::invalid("mode", other, "a mode"))),
+            other => {
+                return Err(check_mode(other).err().unwrap_or_else(|| CoreError::invalid("mode", other, "a mode")))
+            }
         };
         let mut row = Map::new();
         for column in output_columns(mode, model.dof.into())? {

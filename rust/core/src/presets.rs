@@ -13,11 +13,12 @@
 //! pose, so that link is at h₂ = 204.5 mm. The free surface (≈113 mm above the last link centre) is
 //! not modelled. These are half-space walls: the container is not coaxial with the tail.
 
+use crate::analytic::rft::Handedness;
 use crate::error::{CoreError, Result};
 use crate::geometry::Chain;
 use crate::model::{
-    Application, BodySpec, CrankSpec, DragLaw, DragSpec, DriveSpec, FluidSpec, HandednessSpec, JointKind, Model,
-    SectionSpec, SolverSpec, StartName, StartSpec, StiffnessSpec, TailSpec, WallKind, WallSpec,
+    Application, BodySpec, CrankSpec, DragLaw, DragSpec, DriveSpec, FluidSpec, JointKind, Model, SectionSpec,
+    SolverSpec, StartName, StartSpec, StiffnessSpec, TailSpec, WallKind, WallSpec,
 };
 use std::f64::consts::PI;
 
@@ -47,7 +48,7 @@ fn thesis_base(joint: JointKind, stiffness: Option<StiffnessSpec>, omega: f64) -
             wavelength: 5.0e-3,
             amplitude: 0.5e-3,
             filament_radius: 0.06e-3,
-            handedness: HandednessSpec::Right,
+            handedness: Handedness::Right,
             link_lengths: None,
             link_radii: None,
             taper: 0.0,

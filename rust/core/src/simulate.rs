@@ -170,7 +170,7 @@ fn run(assembly: &Assembly, warnings: Vec<String>) -> Simulation {
     // a rigid tail in a set-up invariant under rotation about the motor axis moves steadily as
     // soon as the drive has ramped up: its summary needs no whole revolution
     let steady_at_once = locked
-        && crate::steady_model::check_invariant(model).is_ok()
+        && crate::steady::check_invariant(model).is_ok()
         && model.solver.revolutions * period >= model.drive.ramp_time;
     if sim.status == Status::Ok && model.solver.revolutions < 1.0 && !steady_at_once {
         sim.status = Status::NotSteady;

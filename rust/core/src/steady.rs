@@ -1,482 +1,509 @@
-//! Fixed points, their linear stability, and pseudo-arclength continuation (SPEC §6).
+//! Steady states of a lumped-link tail without time stepping (SPEC §6).
 //!
-//! The numerics here are generic over a residual F(x) (or F(x, p) for continuation) so that they
-//! can be tested on problems with known answers; [`crate::steady_model`] applies them to the
-//! joint dynamics of a lumped-link tail in the frame that rotates with it.
+//! When the set-up is invariant under rotation about the motor axis (no plane walls, no gravity,
+//! an axisymmetric body; a coaxial cylindrical container is allowed for 0 and 2 DOF), the steady
+//! state is a fixed point of the joint dynamics in the frame that turns with the tail: the joint
+//! rates q̇(q) = 0. Body velocities, forces and torques then follow from one evaluation of the
+//! inertialess balance at the fixed point. Stability is read off the eigenvalues of ∂q̇/∂q.
 
+use crate::dynamics::{Assembly, Evaluation, JOINT_OFFSET};
 use crate::error::{CoreError, Result};
-use nalgebra::{DMatrix, DVector};
+use crate::model::{BodySpec, Dof, Model, StartName, StartSpec};
+use crate::nonlinear::{
+    continuation, eigenvalues, is_stable, newton_with, ContinuationEnd, ContinuationOptions, NewtonOptions,
+};
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
 
-/// Options of [`newton`].
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct NewtonOptions {
-    /// Converged when the residual's max-norm is below this (in the residual's units).
-    pub residual_tolerance: f64,
-    /// Or when the Newton step's max-norm is below this (in x's units) and the residual is
-    /// below 1e3 × `residual_tolerance`.
-    pub step_tolerance: f64,
-    /// Iteration limit.
-    pub max_iterations: usize,
-    /// Relative finite-difference step for the Jacobian.
-    pub fd_step: f64,
-}
-
-impl Default for NewtonOptions {
-    fn default() -> Self {
-        NewtonOptions { residual_tolerance: 1e-10, step_tolerance: 1e-12, max_iterations: 50, fd_step: 1e-6 }
-    }
-}
-
-/// Result of [`newton`].
-#[derive(Debug, Clone, PartialEq)]
-pub struct NewtonResult {
-    /// The solution (the last iterate when not converged).
-    pub x: Vec<f64>,
-    /// Max-norm of the residual at `x`.
-    pub residual: f64,
-    /// Iterations used.
-    pub iterations: usize,
-    /// Whether a tolerance was met.
+/// Result of [`steady`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct SteadyState {
+    /// Joint coordinates at the fixed point [rad].
+    pub joint_angles: Vec<f64>,
+    /// Axial force of the fluid on the tail toward the body [N].
+    pub propulsive_force: f64,
+    /// Motor torque [N·m].
+    pub motor_torque: f64,
+    /// Lateral force magnitude [N].
+    pub lateral_force: f64,
+    /// Forward speed along the screw axis (2 DOF: the motor axis) [m/s]; 0 at 0 DOF.
+    pub swimming_speed: f64,
+    /// Body rotation rate about the screw axis, against the tail's design sense [rad/s].
+    pub body_rotation_rate: f64,
+    /// Body drag F_R = 6πμRU [N] (sphere) or A_b U.
+    pub body_drag_force: f64,
+    /// Body torque M_R = 8πμR³Ω [N·m] (sphere) or D_b Ω.
+    pub body_drag_torque: f64,
+    /// η = F_R U/(M_R ω) [-]; None for 0 DOF (undefined).
+    pub efficiency: Option<f64>,
+    /// RMS relative deviation of the bending angles from the design deflections [-].
+    pub helix_error: f64,
+    /// Newton converged.
     pub converged: bool,
-    /// ∂F/∂x at the solution (central differences).
-    pub jacobian: DMatrix<f64>,
-    /// Residual evaluations used.
+    /// Every eigenvalue of ∂q̇/∂q has a negative real part.
+    pub stable: bool,
+    /// Newton iterations.
+    pub iterations: usize,
+    /// Max-norm of the joint rates at the solution [rad/s].
+    pub residual: f64,
+    /// Eigenvalues (re, im) of ∂q̇/∂q [1/s], by decreasing real part.
+    pub eigenvalues: Vec<(f64, f64)>,
+    /// Seconds spent solving.
+    pub wall_time: f64,
+    /// Residual evaluations.
     pub evaluations: usize,
+    /// Validation warnings.
+    pub warnings: Vec<String>,
+    /// Where the solution came from: `guess`, `design` (Newton from the design helix), `start`
+    /// (Newton from the start position), `omega-homotopy` (Newton along ω/4, ω/2, 3ω/4, ω from the
+    /// design helix) or `transient` (Newton from the end of a 12-revolution transient from the
+    /// start position).
+    pub started_from: String,
 }
 
-fn max_norm(v: &[f64]) -> f64 {
-    v.iter().fold(0.0_f64, |m, x| m.max(x.abs()))
-}
-
-fn check_finite_vec(what: &str, v: &[f64]) -> Result<()> {
-    if v.iter().all(|x| x.is_finite()) {
-        Ok(())
-    } else {
-        Err(CoreError::Solver(format!("{what} is not finite")))
+/// Refuse set-ups that are not invariant under rotation about the motor axis.
+pub fn check_invariant(model: &Model) -> Result<()> {
+    let use_simulate = "; use `simulate` (transient) for this set-up";
+    if !model.walls.is_empty() {
+        return Err(CoreError::ModelValidity(format!(
+            "steady states need a set-up invariant under rotation about the motor axis: plane walls break it{use_simulate}"
+        )));
     }
-}
-
-/// Central-difference Jacobian of `f` at `x` (`f0` unused but kept for a forward variant).
-pub fn jacobian<F>(f: &mut F, x: &[f64], fd_step: f64, evaluations: &mut usize) -> Result<DMatrix<f64>>
-where
-    F: FnMut(&[f64]) -> Result<Vec<f64>>,
-{
-    let n = x.len();
-    let mut m: Option<DMatrix<f64>> = None;
-    let mut xp = x.to_vec();
-    for j in 0..n {
-        let h = fd_step * x[j].abs().max(1.0);
-        xp[j] = x[j] + h;
-        let fp = f(&xp)?;
-        xp[j] = x[j] - h;
-        let fm = f(&xp)?;
-        xp[j] = x[j];
-        *evaluations += 2;
-        let rows = fp.len();
-        let mat = m.get_or_insert_with(|| DMatrix::zeros(rows, n));
-        for i in 0..rows {
-            mat[(i, j)] = (fp[i] - fm[i]) / (2.0 * h);
-        }
+    if model.gravity.is_some() {
+        return Err(CoreError::ModelValidity(format!(
+            "steady states need a set-up invariant under rotation about the motor axis: gravity breaks it{use_simulate}"
+        )));
     }
-    m.ok_or_else(|| CoreError::Solver("empty system".into()))
-}
-
-/// Forward-difference Jacobian of `f` at `x`, reusing f(x) = `fx` (n evaluations).
-pub fn jacobian_forward<F>(
-    f: &mut F,
-    x: &[f64],
-    fx: &[f64],
-    fd_step: f64,
-    evaluations: &mut usize,
-) -> Result<DMatrix<f64>>
-where
-    F: FnMut(&[f64]) -> Result<Vec<f64>>,
-{
-    let n = x.len();
-    let mut m = DMatrix::zeros(fx.len(), n);
-    let mut xp = x.to_vec();
-    for j in 0..n {
-        let h = fd_step.sqrt() * 1e-1 * x[j].abs().max(1.0);
-        xp[j] = x[j] + h;
-        let fp = f(&xp)?;
-        xp[j] = x[j];
-        *evaluations += 1;
-        for i in 0..fx.len() {
-            m[(i, j)] = (fp[i] - fx[i]) / h;
-        }
+    if model.container.is_some() && model.dof == Dof::Free {
+        return Err(CoreError::ModelValidity(format!(
+            "a free (6 DOF) body drifts off the axis of a cylindrical container, so there is no fixed point in the rotating frame{use_simulate}"
+        )));
     }
-    Ok(m)
-}
-
-/// Newton's method with a backtracking (Armijo) line search on ½‖F‖².
-pub fn newton<F>(f: F, x0: &[f64], options: &NewtonOptions) -> Result<NewtonResult>
-where
-    F: FnMut(&[f64]) -> Result<Vec<f64>>,
-{
-    newton_with(f, |_: &[f64]| Ok(None), x0, options)
-}
-
-/// [`newton`] with a Jacobian supplied by `jacobian(x)` where it returns `Some` (counted as one
-/// evaluation), by forward differences where it returns `None`.
-pub fn newton_with<F, J>(mut f: F, mut jacobian: J, x0: &[f64], options: &NewtonOptions) -> Result<NewtonResult>
-where
-    F: FnMut(&[f64]) -> Result<Vec<f64>>,
-    J: FnMut(&[f64]) -> Result<Option<DMatrix<f64>>>,
-{
-    let mut jacobian_at = |f: &mut F, x: &[f64], fx: &[f64], evaluations: &mut usize| -> Result<DMatrix<f64>> {
-        match jacobian(x)? {
-            Some(j) => {
-                *evaluations += 1;
-                Ok(j)
+    if let BodySpec::Resistance { matrix } = &model.body {
+        // axisymmetric about z: invariant under a quarter turn about z
+        let r = |i: usize, j: usize| matrix[i][j];
+        let scale = (0..6).map(|i| r(i, i).abs()).fold(0.0_f64, f64::max).max(f64::MIN_POSITIVE);
+        let q = [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]];
+        let mut rot = [[0.0; 6]; 6];
+        for b in 0..2 {
+            for i in 0..3 {
+                for j in 0..3 {
+                    rot[3 * b + i][3 * b + j] = q[i][j];
+                }
             }
-            None => jacobian_forward(f, x, fx, options.fd_step, evaluations),
         }
-    };
-    let mut x = x0.to_vec();
-    let mut evaluations = 1;
-    let mut fx = f(&x)?;
-    if x.is_empty() {
-        // nothing to solve (e.g. a tail with every joint locked)
-        return Ok(NewtonResult {
-            residual: max_norm(&fx),
-            x,
-            iterations: 0,
-            converged: true,
-            jacobian: DMatrix::zeros(fx.len(), 0),
-            evaluations,
-        });
-    }
-    check_finite_vec("the residual at the initial guess", &fx)?;
-    let mut iterations = 0;
-    let mut converged = max_norm(&fx) < options.residual_tolerance;
-    // quasi-Newton steps: the Jacobian is updated by Broyden's formula while the residual falls
-    // fast (ratio < 0.5) with full steps, and refreshed by finite differences otherwise
-    let mut current: Option<DMatrix<f64>> = None;
-    let mut refresh = true;
-    while !converged && iterations < options.max_iterations {
-        crate::cancel::check()?;
-        iterations += 1;
-        if refresh || current.is_none() {
-            current = Some(jacobian_at(&mut f, &x, &fx, &mut evaluations)?);
-        }
-        let jac = current.as_ref().expect("Jacobian computed above");
-        let rhs = -DVector::from_column_slice(&fx);
-        let step = jac
-            .clone()
-            .lu()
-            .solve(&rhs)
-            .or_else(|| jac.clone().svd(true, true).solve(&rhs, 1e-14).ok())
-            .ok_or_else(|| CoreError::Solver("singular Jacobian in Newton iteration".into()))?;
-        let merit0 = 0.5 * fx.iter().map(|v| v * v).sum::<f64>();
-        let mut alpha = 1.0;
-        let mut accepted = false;
-        let mut trial = x.clone();
-        let mut f_trial = fx.clone();
-        for _ in 0..30 {
-            for i in 0..x.len() {
-                trial[i] = x[i] + alpha * step[i];
-            }
-            match f(&trial) {
-                Ok(v) if v.iter().all(|y| y.is_finite()) => {
-                    evaluations += 1;
-                    let merit = 0.5 * v.iter().map(|y| y * y).sum::<f64>();
-                    if merit <= (1.0 - 1e-4 * alpha) * merit0 || merit < 0.25 * options.residual_tolerance.powi(2) {
-                        f_trial = v;
-                        accepted = true;
-                        break;
+        for i in 0..6 {
+            for j in 0..6 {
+                let mut v = 0.0;
+                for k in 0..6 {
+                    for l in 0..6 {
+                        v += rot[i][k] * r(k, l) * rot[j][l];
                     }
                 }
-                _ => evaluations += 1,
+                if (v - r(i, j)).abs() > 1e-9 * scale {
+                    return Err(CoreError::ModelValidity(format!(
+                        "the body's resistance matrix is not axisymmetric about the motor axis{use_simulate}"
+                    )));
+                }
             }
-            alpha *= 0.5;
         }
-        if !accepted {
-            if !refresh {
-                // a stale Jacobian may be the reason: retry with a fresh one
-                refresh = true;
-                continue;
+    }
+    Ok(())
+}
+
+/// The joint-rate residual of a model: q ↦ q̇ at the steady drive rate.
+pub struct Residual {
+    assembly: Assembly,
+    base: Vec<f64>,
+    time: f64,
+    /// Warnings of the validation.
+    pub warnings: Vec<String>,
+}
+
+impl Residual {
+    /// Assemble `model` (validated, checked for rotation invariance).
+    pub fn new(model: &Model) -> Result<Residual> {
+        check_invariant(model)?;
+        let (mut assembly, warnings) = Assembly::new(model)?;
+        // The fixed point and its eigenvalues with the resistance at exactly q (no cache).
+        assembly.resistance_tolerance = 0.0;
+        let base = assembly.initial_state();
+        // after any ramp the drive is at its full rate
+        let time = model.drive.ramp_time.max(0.0) + 1.0;
+        Ok(Residual { assembly, base, time, warnings })
+    }
+
+    /// State vector for joint coordinates `q` (body at the origin, axis along z, θ = 0).
+    fn state(&self, q: &[f64]) -> Vec<f64> {
+        let mut y = self.base.clone();
+        y[..JOINT_OFFSET].copy_from_slice(&[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0]);
+        y[JOINT_OFFSET..].copy_from_slice(q);
+        y
+    }
+
+    /// Full evaluation of the balance at `q`.
+    pub fn evaluate(&self, q: &[f64]) -> Result<Evaluation> {
+        self.assembly.evaluate_vector(self.time, &self.state(q)).map_err(CoreError::from)
+    }
+
+    /// Joint rates at `q` [rad/s].
+    pub fn rates(&self, q: &[f64]) -> Result<Vec<f64>> {
+        let y = self.state(q);
+        let mut dydt = vec![0.0; y.len()];
+        self.assembly.rates_refreshed(self.time, &y, &mut dydt).map_err(CoreError::from)?;
+        dydt.drain(..JOINT_OFFSET);
+        Ok(dydt)
+    }
+
+    /// The exact Jacobian ∂q̇/∂q of the joint rates where the assembly has it
+    /// ([`Assembly::joint_jacobian`]), else `None` (finite differences).
+    pub fn jacobian(&self, q: &[f64]) -> Result<Option<nalgebra::DMatrix<f64>>> {
+        let y = self.state(q);
+        let n = y.len();
+        let mut full = nalgebra::DMatrix::<f64>::zeros(n, n);
+        match self.assembly.joint_jacobian(self.time, &y, &mut full) {
+            None => Ok(None),
+            Some(Err(stop)) => Err(stop.into()),
+            Some(Ok(())) => {
+                let m = q.len();
+                Ok(Some(full.view((JOINT_OFFSET, JOINT_OFFSET), (m, m)).into_owned()))
             }
+        }
+    }
+
+    /// Start position of the model's joints.
+    pub fn start(&self) -> Vec<f64> {
+        self.base[JOINT_OFFSET..].to_vec()
+    }
+
+    /// The assembly.
+    pub fn assembly(&self) -> &Assembly {
+        &self.assembly
+    }
+}
+
+fn newton_options(model: &Model) -> NewtonOptions {
+    // joint rates scale with ω; converge to a tiny fraction of it
+    let omega = model.drive.omega.abs().max(1e-12);
+    NewtonOptions { residual_tolerance: 1e-9 * omega, step_tolerance: 1e-12, max_iterations: 40, fd_step: 1e-7 }
+}
+
+/// Fill a [`SteadyState`] from the fixed point `q`.
+fn summarise(model: &Model, res: &Residual, q: &[f64], jac: &nalgebra::DMatrix<f64>) -> Result<SteadyState> {
+    let e = res.evaluate(q)?;
+    let ev = eigenvalues(jac);
+    let stable = is_stable(&ev);
+    let (u, w) = screw_velocities(model, &e);
+    let (ab, db) = crate::outputs::body_axial_resistance(model);
+    let (f_r, m_r) = (ab * u, db * w);
+    let efficiency = crate::outputs::efficiency(model, u, w);
+    let helix_error = crate::outputs::helix_error(&res.assembly().chain.bending_angles(q), &model.design_angles());
+    Ok(SteadyState {
+        joint_angles: q.to_vec(),
+        propulsive_force: e.propulsive_force,
+        motor_torque: e.motor_torque,
+        lateral_force: e.lateral_force,
+        swimming_speed: u,
+        body_rotation_rate: w,
+        body_drag_force: if model.dof == Dof::Fixed { 0.0 } else { f_r },
+        body_drag_torque: if model.dof == Dof::Fixed { 0.0 } else { m_r },
+        efficiency,
+        helix_error,
+        stable,
+        eigenvalues: ev,
+        warnings: res.warnings.clone(),
+        ..SteadyState::default()
+    })
+}
+
+/// Forward speed and body rotation rate about the screw axis of the steady motion.
+///
+/// 0 DOF: zero. 2 DOF: along −z and about z (the evaluation's own values). 6 DOF: the tail moves
+/// rigidly with angular velocity Ω_t = Ω_body − ω e_z (constant in the tail frame), so its motion
+/// is a screw about n̂ = Ω_t/|Ω_t|; the speed along the axis is V·n̂ for any point (signed forward,
+/// toward the body side) and the body's rotation rate about the axis is Ω_body·n̂.
+fn screw_velocities(model: &Model, e: &Evaluation) -> (f64, f64) {
+    match model.dof {
+        Dof::Fixed => (0.0, 0.0),
+        Dof::Axial => (e.swimming_speed, e.body_rotation_rate),
+        Dof::Free => {
+            let hand = model.tail.handedness.sign();
+            let wb = nalgebra::Vector3::from(e.body_angular_velocity);
+            let v = nalgebra::Vector3::from(e.body_velocity);
+            // motor axis is +z at the evaluation state; the tail turns at −ω e_z (right-handed)
+            let wt = wb - hand * model.drive.omega * nalgebra::Vector3::z();
+            let norm = wt.norm();
+            if norm == 0.0 {
+                return (e.swimming_speed, e.body_rotation_rate);
+            }
+            let mut n = wt / norm;
+            // orient the axis so that "forward" (toward the body, −z) is positive
+            if n.z > 0.0 {
+                n = -n;
+            }
+            let u = v.dot(&n);
+            // body rotation counter to the tail's design sense about the forward axis
+            let w = wb.dot(&n) * hand;
+            (u, -w)
+        }
+    }
+}
+
+/// Fractions of the drive rate at which the ω-homotopy fallback solves on its way to ω.
+pub const HOMOTOPY_FRACTIONS: [f64; 3] = [0.25, 0.5, 0.75];
+/// Revolutions of the transient whose end the last fallback polishes with Newton.
+pub const FALLBACK_TRANSIENT_REVOLUTIONS: f64 = 12.0;
+
+/// The fallback schedule of [`steady`] in words (for messages), generated from the constants.
+pub fn fallback_description() -> String {
+    let fractions: Vec<String> = HOMOTOPY_FRACTIONS.iter().map(|f| format!("{f}")).collect();
+    format!(
+        "Newton from the design helix, from the start position, along ω (through {} of it) and from the end of a \
+         {FALLBACK_TRANSIENT_REVOLUTIONS}-revolution transient",
+        fractions.join(", ")
+    )
+}
+
+/// Solve for the steady state of `model`.
+///
+/// With `guess`, Newton starts there. Without, it starts from the design helix (φ₁ = φ/2,
+/// φ₂..N = φ: the shape the tail is designed to form) and, if that does not converge, from the
+/// model's start position, then along the drive rate through [`HOMOTOPY_FRACTIONS`] of it
+/// (natural continuation), and, if none converges, from the end of a
+/// [`FALLBACK_TRANSIENT_REVOLUTIONS`]-revolution transient (the attracting state a simulation
+/// reaches); `started_from` says which one gave the answer.
+pub fn steady(model: &Model, guess: Option<&[f64]>) -> Result<SteadyState> {
+    let res = Residual::new(model)?;
+    let clock = Instant::now();
+    let n = res.start().len();
+    let mut candidates: Vec<(&'static str, Vec<f64>)> = Vec::new();
+    match guess {
+        Some(g) => {
+            if g.len() != n {
+                return Err(CoreError::invalid("guess", g.len(), &format!("{n} joint coordinates")));
+            }
+            candidates.push(("guess", g.to_vec()));
+        }
+        None => {
+            let mut design = model.clone();
+            design.tail.start = StartSpec::Named(StartName::Design);
+            candidates.push(("design", design.start_angles()));
+            candidates.push(("start", res.start()));
+        }
+    }
+    let options = newton_options(model);
+    let mut best: Option<(&'static str, crate::nonlinear::NewtonResult)> = None;
+    let mut evaluations = 0;
+    for (name, x0) in candidates {
+        let r = newton_with(|q: &[f64]| res.rates(q), |q: &[f64]| res.jacobian(q), &x0, &options)?;
+        evaluations += r.evaluations;
+        let better = match &best {
+            None => true,
+            Some((_, b)) => (r.converged && !b.converged) || (r.converged == b.converged && r.residual < b.residual),
+        };
+        let done = r.converged;
+        if better {
+            best = Some((name, r));
+        }
+        if done {
             break;
         }
-        let step_norm = alpha * step.iter().fold(0.0_f64, |m, s| m.max(s.abs()));
-        let previous = max_norm(&fx);
-        // Broyden's rank-one update J ← J + (Δf − JΔx)Δxᵀ/(ΔxᵀΔx) keeps the Jacobian current
-        // between finite-difference refreshes at the cost of no extra evaluation
-        if let Some(jac) = current.as_mut() {
-            let dx = DVector::from_iterator(x.len(), trial.iter().zip(&x).map(|(a, b)| a - b));
-            let df = DVector::from_iterator(fx.len(), f_trial.iter().zip(&fx).map(|(a, b)| a - b));
-            let denom = dx.dot(&dx);
-            if denom > 0.0 {
-                let residual = &df - &*jac * &dx;
-                *jac += residual * dx.transpose() / denom;
+    }
+    // globalise (1): natural continuation in the drive rate from a quarter of it, where the
+    // deflection is small and Newton converges from the design helix
+    if !best.as_ref().is_some_and(|(_, b)| b.converged) && guess.is_none() {
+        let mut design = model.clone();
+        design.tail.start = StartSpec::Named(StartName::Design);
+        let mut q = design.start_angles();
+        let mut ok = true;
+        for fraction in HOMOTOPY_FRACTIONS {
+            let mut stage = model.clone();
+            stage.drive.omega = fraction * model.drive.omega;
+            let stage_res = Residual::new(&stage)?;
+            let r = newton_with(
+                |x: &[f64]| stage_res.rates(x),
+                |x: &[f64]| stage_res.jacobian(x),
+                &q,
+                &newton_options(&stage),
+            )?;
+            evaluations += r.evaluations;
+            if !r.converged {
+                ok = false;
+                break;
+            }
+            q = r.x;
+        }
+        if ok {
+            let r = newton_with(|x: &[f64]| res.rates(x), |x: &[f64]| res.jacobian(x), &q, &options)?;
+            evaluations += r.evaluations;
+            if r.converged || best.as_ref().map_or(true, |(_, b)| r.residual < b.residual) {
+                best = Some(("omega-homotopy", r));
             }
         }
-        x.clone_from(&trial);
-        fx = f_trial;
-        let r = max_norm(&fx);
-        refresh = alpha < 1.0 || r > 0.25 * previous;
-        converged = r < options.residual_tolerance
-            || (step_norm < options.step_tolerance && r < 1e3 * options.residual_tolerance);
     }
-    let jac = jacobian_at(&mut f, &x, &fx, &mut evaluations)?;
-    Ok(NewtonResult { residual: max_norm(&fx), x, iterations, converged, jacobian: jac, evaluations })
-}
-
-/// Eigenvalues (re, im) of a real square matrix, sorted by decreasing real part.
-pub fn eigenvalues(matrix: &DMatrix<f64>) -> Vec<(f64, f64)> {
-    if matrix.nrows() == 0 {
-        return Vec::new();
-    }
-    let mut ev: Vec<(f64, f64)> = matrix.clone().complex_eigenvalues().iter().map(|c| (c.re, c.im)).collect();
-    ev.sort_by(|a, b| b.0.partial_cmp(&a.0).unwrap_or(std::cmp::Ordering::Equal));
-    ev
-}
-
-/// Linearly stable when every eigenvalue has a negative real part (a tolerance relative to the
-/// largest magnitude guards the marginal directions of finite differences).
-pub fn is_stable(eigenvalues: &[(f64, f64)]) -> bool {
-    let scale = eigenvalues.iter().fold(0.0_f64, |m, (re, im)| m.max(re.hypot(*im)));
-    eigenvalues.iter().all(|(re, _)| *re < 1e-9 * scale.max(1e-300))
-}
-
-/// Options of [`continuation`].
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ContinuationOptions {
-    /// Parameter value where the branch ends.
-    pub p_end: f64,
-    /// First step in the scaled arclength (parameter measured in units of |p_end − p_start|).
-    pub initial_step: f64,
-    /// Smallest step before giving up.
-    pub min_step: f64,
-    /// Largest step.
-    pub max_step: f64,
-    /// Most points on the branch.
-    pub max_points: usize,
-    /// Corrector options.
-    pub newton: NewtonOptions,
-}
-
-impl Default for ContinuationOptions {
-    fn default() -> Self {
-        ContinuationOptions {
-            p_end: 1.0,
-            initial_step: 0.01,
-            min_step: 1e-7,
-            max_step: 0.05,
-            max_points: 2000,
-            newton: NewtonOptions { max_iterations: 12, ..NewtonOptions::default() },
+    // globalise (2): integrate the transient from the start position for a while and polish its
+    // end with Newton: this lands on the attracting state a transient run reaches
+    if !best.as_ref().is_some_and(|(_, b)| b.converged) && guess.is_none() {
+        let mut transient = model.clone();
+        transient.solver.revolutions = FALLBACK_TRANSIENT_REVOLUTIONS;
+        transient.solver.rtol = Some(transient.solver.rtol.unwrap_or(1e-5).max(1e-5));
+        transient.solver.output_per_revolution = 4;
+        let transient_run = crate::simulate::simulate(&transient);
+        if matches!(transient_run, Err(CoreError::Interrupted)) {
+            return Err(CoreError::Interrupted);
+        }
+        if let Ok(sim) = transient_run {
+            if let Some(end) = sim.joint_angles.last() {
+                let r = newton_with(|q: &[f64]| res.rates(q), |q: &[f64]| res.jacobian(q), end, &options)?;
+                evaluations += r.evaluations + sim.stats.rhs_evals;
+                if r.converged || best.as_ref().map_or(true, |(_, b)| r.residual < b.residual) {
+                    best = Some(("transient", r));
+                }
+            }
         }
     }
+    let (name, r) = best.ok_or_else(|| CoreError::Solver("no starting point".into()))?;
+    let mut out = summarise(model, &res, &r.x, &r.jacobian)?;
+    out.converged = r.converged;
+    out.iterations = r.iterations;
+    out.residual = r.residual;
+    out.evaluations = evaluations;
+    out.started_from = name.to_string();
+    out.wall_time = clock.elapsed().as_secs_f64();
+    Ok(out)
 }
 
-/// One point of a branch.
-#[derive(Debug, Clone, PartialEq)]
+/// A scalar model parameter to continue in, by dotted path.
+/// The scalar model fields [`continue_branch`] can follow a branch in.
+pub const CONTINUATION_PARAMETERS: &[&str] = &[
+    "drive.omega",
+    "tail.stiffness_scale",
+    "tail.taper",
+    "crank.tilt",
+    "crank.length",
+    "fluid.viscosity",
+    "drag.scale",
+    "tail.filament_radius",
+    "tail.amplitude",
+    "tail.wavelength",
+];
+
+/// Set one of [`CONTINUATION_PARAMETERS`] (or `omega` for `drive.omega`).
+pub fn set_parameter(model: &mut Model, path: &str, value: f64) -> Result<()> {
+    match path {
+        "drive.omega" | "omega" => model.drive.omega = value,
+        "tail.stiffness_scale" => model.tail.stiffness_scale = value,
+        "tail.taper" => model.tail.taper = value,
+        "crank.tilt" => model.crank.tilt = value,
+        "crank.length" => model.crank.length = value,
+        "fluid.viscosity" => model.fluid.viscosity = value,
+        "drag.scale" => model.drag.scale = value,
+        "tail.filament_radius" => model.tail.filament_radius = value,
+        "tail.amplitude" => model.tail.amplitude = value,
+        "tail.wavelength" => model.tail.wavelength = value,
+        other => {
+            return Err(CoreError::invalid("param", other, &format!("one of {}", CONTINUATION_PARAMETERS.join(", "))))
+        }
+    }
+    Ok(())
+}
+
+/// One point of a continuation branch.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct BranchPoint {
     /// Parameter value.
     pub parameter: f64,
-    /// State.
-    pub x: Vec<f64>,
-    /// Residual max-norm.
-    pub residual: f64,
-    /// Corrector iterations.
-    pub iterations: usize,
-    /// dp/ds changed sign between the previous point and this one (a fold / turning point).
+    /// Steady state at that value.
+    pub state: SteadyState,
+    /// A fold (turning point) lies between the previous point and this one.
     pub fold: bool,
-    /// ∂F/∂x at the point.
-    pub jacobian: DMatrix<f64>,
 }
 
-/// How a continuation ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ContinuationEnd {
-    /// Reached `p_end`.
-    Reached,
-    /// Hit `max_points`.
-    MaxPoints,
-    /// The step fell below `min_step`.
-    StepTooSmall,
+/// A continuation branch.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Branch {
+    /// Parameter path.
+    pub parameter: String,
+    /// Points in arclength order.
+    pub points: Vec<BranchPoint>,
+    /// Parameter values of the folds found.
+    pub folds: Vec<f64>,
+    /// `reached`, `max_points` or `step_too_small`.
+    pub end: String,
+    /// Seconds spent.
+    pub wall_time: f64,
 }
 
-/// Pseudo-arclength continuation of F(x, p) = 0 from a solution `x0` at `p_start` toward
-/// `options.p_end`, with folds detected as sign changes of dp/ds.
-///
-/// The parameter is scaled by |p_end − p_start| so that steps are comparable with the state.
-pub fn continuation<F>(
-    mut f: F,
-    x0: &[f64],
-    p_start: f64,
-    options: &ContinuationOptions,
-) -> Result<(Vec<BranchPoint>, ContinuationEnd)>
-where
-    F: FnMut(&[f64], f64) -> Result<Vec<f64>>,
-{
-    let span = options.p_end - p_start;
-    if span == 0.0 || !span.is_finite() {
-        return Err(CoreError::invalid("to", options.p_end, "a finite value different from the start"));
+/// The most points one branch may have.
+pub const MAX_BRANCH_POINTS: usize = 1_000_000;
+
+/// Pseudo-arclength continuation of the steady state of `model` in `parameter` from `from` to
+/// `to`, starting from the steady state at `from` (solved from `guess` or the start position).
+pub fn continue_branch(
+    model: &Model,
+    parameter: &str,
+    from: f64,
+    to: f64,
+    max_points: usize,
+    max_step: f64,
+    guess: Option<&[f64]>,
+) -> Result<Branch> {
+    let clock = Instant::now();
+    crate::error::check_finite("from", from)?;
+    crate::error::check_finite("to", to)?;
+    if !(1..=MAX_BRANCH_POINTS).contains(&max_points) {
+        return Err(CoreError::invalid("max_points", max_points, &format!("an integer in 1..={MAX_BRANCH_POINTS}")));
     }
-    let scale = span.abs();
-    let n = x0.len();
-    let to_p = |lam: f64| p_start + scale * lam;
-    let lam_end = span / scale; // ±1
-    let mut g = |y: &[f64]| -> Result<Vec<f64>> { f(&y[..n], to_p(y[n])) };
-
-    let mut evaluations = 0usize;
-    let mut y: Vec<f64> = x0.iter().copied().chain(std::iter::once(0.0)).collect();
-    let mut tangent = vec![0.0; n + 1];
-    tangent[n] = lam_end.signum();
-    let mut jy = jacobian(&mut g, &y, options.newton.fd_step, &mut evaluations)?;
-    tangent = new_tangent(&jy, &tangent)?;
-
-    let mut points = vec![BranchPoint {
-        parameter: p_start,
-        x: x0.to_vec(),
-        residual: max_norm(&g(&y)?),
-        iterations: 0,
-        fold: false,
-        jacobian: jy.columns(0, n).into_owned(),
-    }];
-    let mut ds = options.initial_step;
-    while points.len() < options.max_points {
-        crate::cancel::check()?;
-        // predictor
-        let predicted: Vec<f64> = y.iter().zip(&tangent).map(|(a, t)| a + ds * t).collect();
-        // does this step cross p_end? then land exactly on it with a natural-parameter solve
-        let crosses = (predicted[n] - lam_end) * lam_end.signum() >= 0.0;
-        let corrected = if crosses {
-            let mut fx = |x: &[f64]| -> Result<Vec<f64>> {
-                let mut z = x.to_vec();
-                z.push(lam_end);
-                g(&z)
-            };
-            newton(&mut fx, &predicted[..n], &options.newton).map(|r| {
-                let mut yy = r.x.clone();
-                yy.push(lam_end);
-                (yy, r.residual, r.iterations, r.converged)
-            })
-        } else {
-            let t = tangent.clone();
-            let pred = predicted.clone();
-            let mut aug = |z: &[f64]| -> Result<Vec<f64>> {
-                let mut r = g(z)?;
-                r.push(z.iter().zip(&pred).zip(&t).map(|((zi, pi), ti)| (zi - pi) * ti).sum());
-                Ok(r)
-            };
-            newton(&mut aug, &predicted, &options.newton).map(|r| (r.x.clone(), r.residual, r.iterations, r.converged))
-        };
-        match corrected {
-            Err(CoreError::Interrupted) => return Err(CoreError::Interrupted),
-            Ok((y_new, residual, iterations, true)) => {
-                let jy_new = jacobian(&mut g, &y_new, options.newton.fd_step, &mut evaluations)?;
-                let t_new = new_tangent(&jy_new, &tangent)?;
-                let fold = t_new[n].signum() != tangent[n].signum() && !crosses;
-                y = y_new;
-                jy = jy_new;
-                tangent = t_new;
-                points.push(BranchPoint {
-                    parameter: to_p(y[n]),
-                    x: y[..n].to_vec(),
-                    residual,
-                    iterations,
-                    fold,
-                    jacobian: jy.columns(0, n).into_owned(),
-                });
-                if crosses {
-                    return Ok((points, ContinuationEnd::Reached));
-                }
-                if iterations <= 3 {
-                    ds = (ds * 1.3).min(options.max_step);
-                }
-            }
-            _ => {
-                ds *= 0.5;
-                if ds < options.min_step {
-                    return Ok((points, ContinuationEnd::StepTooSmall));
-                }
-            }
+    crate::error::check_positive("max_step", max_step)?;
+    let mut start_model = model.clone();
+    set_parameter(&mut start_model, parameter, from)?;
+    start_model.validate()?;
+    let first = steady(&start_model, guess)?;
+    if !first.converged {
+        return Err(CoreError::Solver(format!(
+            "no steady state at {parameter} = {from} to start the branch from (residual {:.3e}); give a guess",
+            first.residual
+        )));
+    }
+    let residual_at = |q: &[f64], p: f64| -> Result<Vec<f64>> {
+        let mut m = model.clone();
+        set_parameter(&mut m, parameter, p)?;
+        Residual::new(&m)?.rates(q)
+    };
+    let options = ContinuationOptions {
+        p_end: to,
+        initial_step: (max_step / 4.0).max(1e-4),
+        max_step,
+        max_points,
+        newton: NewtonOptions { max_iterations: 12, ..newton_options(model) },
+        ..ContinuationOptions::default()
+    };
+    let (points, end) = continuation(residual_at, &first.joint_angles, from, &options)?;
+    let mut out = Vec::with_capacity(points.len());
+    let mut folds = Vec::new();
+    for p in points {
+        let mut m = model.clone();
+        set_parameter(&mut m, parameter, p.parameter)?;
+        let res = Residual::new(&m)?;
+        let mut s = summarise(&m, &res, &p.x, &p.jacobian)?;
+        s.converged = true;
+        s.iterations = p.iterations;
+        s.residual = p.residual;
+        if p.fold {
+            folds.push(p.parameter);
         }
+        out.push(BranchPoint { parameter: p.parameter, state: s, fold: p.fold });
     }
-    Ok((points, ContinuationEnd::MaxPoints))
-}
-
-/// Unit null vector of the n × (n+1) matrix `jy`, oriented along `previous`.
-fn new_tangent(jy: &DMatrix<f64>, previous: &[f64]) -> Result<Vec<f64>> {
-    let n = jy.nrows();
-    let mut a = DMatrix::zeros(n + 1, n + 1);
-    a.view_mut((0, 0), (n, n + 1)).copy_from(jy);
-    for j in 0..=n {
-        a[(n, j)] = previous[j];
-    }
-    let mut rhs = DVector::zeros(n + 1);
-    rhs[n] = 1.0;
-    let t = a
-        .clone()
-        .lu()
-        .solve(&rhs)
-        .or_else(|| a.svd(true, true).solve(&rhs, 1e-14).ok())
-        .ok_or_else(|| CoreError::Solver("cannot compute the branch tangent".into()))?;
-    let norm = t.norm();
-    if !(norm.is_finite() && norm > 0.0) {
-        return Err(CoreError::Solver("degenerate branch tangent".into()));
-    }
-    let sign = if t.iter().zip(previous).map(|(a, b)| a * b).sum::<f64>() < 0.0 { -1.0 } else { 1.0 };
-    Ok(t.iter().map(|v| sign * v / norm).collect())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn newton_finds_a_root_fast() {
-        let f = |x: &[f64]| Ok(vec![x[0] * x[0] - 2.0, x[1] - x[0]]);
-        let options = NewtonOptions { residual_tolerance: 1e-14, ..NewtonOptions::default() };
-        let r = newton(f, &[1.0, 0.0], &options).unwrap();
-        assert!(r.converged);
-        assert!((r.x[0] - 2f64.sqrt()).abs() < 1e-12);
-        assert!(r.iterations <= 10, "{}", r.iterations);
-    }
-
-    #[test]
-    fn line_search_rescues_a_bad_start() {
-        // atan has a Newton iteration that diverges from |x0| > 1.39 without damping
-        let f = |x: &[f64]| Ok(vec![x[0].atan()]);
-        let r = newton(f, &[3.0], &NewtonOptions::default()).unwrap();
-        assert!(r.converged && r.x[0].abs() < 1e-10);
-    }
-
-    #[test]
-    fn stability_of_a_linear_system() {
-        let a = DMatrix::from_row_slice(2, 2, &[-1.0, 5.0, -5.0, -1.0]);
-        let ev = eigenvalues(&a);
-        assert!((ev[0].0 + 1.0).abs() < 1e-12 && (ev[0].1.abs() - 5.0).abs() < 1e-12);
-        assert!(is_stable(&ev));
-        let b = DMatrix::from_row_slice(2, 2, &[0.5, 0.0, 0.0, -1.0]);
-        assert!(!is_stable(&eigenvalues(&b)));
-    }
-
-    #[test]
-    fn continuation_goes_around_the_two_folds_of_a_cubic() {
-        // x' = -(x³ - x + p): an S-shaped branch p = x − x³ with folds at p = ∓2/(3√3);
-        // the outer branches are stable, the middle one unstable.
-        let f = |x: &[f64], p: f64| Ok(vec![-(x[0].powi(3) - x[0] + p)]);
-        let x0 = newton(|x: &[f64]| f(x, 1.0), &[-1.5], &NewtonOptions::default()).unwrap().x;
-        let options = ContinuationOptions { p_end: -1.0, ..ContinuationOptions::default() };
-        let (points, end) = continuation(f, &x0, 1.0, &options).unwrap();
-        assert_eq!(end, ContinuationEnd::Reached);
-        let fold_p = 2.0 / (3.0 * 3f64.sqrt());
-        let folds: Vec<&BranchPoint> = points.iter().filter(|p| p.fold).collect();
-        assert_eq!(folds.len(), 2);
-        assert!((folds[0].parameter + fold_p).abs() < 0.02, "{}", folds[0].parameter);
-        assert!((folds[1].parameter - fold_p).abs() < 0.02, "{}", folds[1].parameter);
-        let last = points.last().unwrap();
-        assert_eq!(last.parameter, -1.0);
-        assert!((last.x[0].powi(3) - last.x[0] - 1.0).abs() < 1e-9 && last.x[0] > 1.0);
-        for p in &points {
-            let stable = is_stable(&eigenvalues(&p.jacobian));
-            let expected = p.x[0].abs() > 1.0 / 3f64.sqrt();
-            if (p.x[0].abs() - 1.0 / 3f64.sqrt()).abs() > 0.02 {
-                assert_eq!(stable, expected, "x = {}", p.x[0]);
-            }
-        }
-    }
+    let end = match end {
+        ContinuationEnd::Reached => "reached",
+        ContinuationEnd::MaxPoints => "max_points",
+        ContinuationEnd::StepTooSmall => "step_too_small",
+    };
+    Ok(Branch {
+        parameter: parameter.to_string(),
+        points: out,
+        folds,
+        end: end.to_string(),
+        wall_time: clock.elapsed().as_secs_f64(),
+    })
 }

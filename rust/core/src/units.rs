@@ -48,5 +48,8 @@ pub const UNITS: &[(&str, &str)] = &[
 
 /// The unit of `name` ("" when it has none, e.g. a status or a name).
 pub fn unit_of(name: &str) -> &'static str {
-    UNITS.iter().find(|(n, _)| *n == name).map_or_else(|| if name.starts_with("joint_angle") { "rad" } else { "" }, |(_, u)| *u)
+    UNITS
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map_or_else(|| if name.starts_with("joint_angle") { "rad" } else { "" }, |(_, u)| *u)
 }

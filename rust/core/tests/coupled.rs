@@ -5,7 +5,7 @@
 use flagellum_core::analytic::rft::Handedness;
 use flagellum_core::design::Helix;
 use flagellum_core::model::{Application, ContainerSpec, DragLaw, Hydrodynamics, WallKind, WallSpec};
-use flagellum_core::steady_model::steady;
+use flagellum_core::steady::steady;
 use flagellum_core::stokeslet::{self, piece_resistance, RigidPiece, StokesletOptions};
 use flagellum_core::*;
 use nalgebra::{DMatrix, Matrix3, UnitQuaternion, Vector3};
@@ -75,7 +75,7 @@ fn helix_resistance_reference() -> stokeslet::HelixResistance {
         &helix,
         helix.wavelength,
         1.0e-3,
-        stokeslet::Hydrodynamics::Stokeslet,
+        stokeslet::HelixModel::Stokeslet,
         Handedness::Right,
         &StokesletOptions::default(),
     )

@@ -8,7 +8,7 @@ use flagellum_core::design::{Fluid, Helix};
 use flagellum_core::dynamics::{evaluate, Assembly, State};
 use flagellum_core::model::{Dof, JointKind};
 use flagellum_core::points::run_point_overrides;
-use flagellum_core::steady_model::{continue_branch, fallback_description, steady};
+use flagellum_core::steady::{continue_branch, fallback_description, steady};
 use flagellum_core::*;
 use serde_json::Value;
 use std::sync::atomic::{AtomicBool, AtomicUsize};
@@ -41,7 +41,8 @@ fn sizes_derived_from_input_are_bounded_before_anything_is_allocated() {
     let base = preset("thesis-rigid").unwrap().to_json();
     let cancel = Arc::new(AtomicBool::new(false));
     for threads in [0, 100_000] {
-        let err = run_point_overrides("rft", &base, &["{}".into()], threads, &cancel, &AtomicUsize::new(0)).unwrap_err();
+        let err =
+            run_point_overrides("rft", &base, &["{}".into()], threads, &cancel, &AtomicUsize::new(0)).unwrap_err();
         assert_eq!(invalid_name(err), "threads");
     }
     // a continuation's point count and step
@@ -97,7 +98,7 @@ fn rotation_above_the_low_reynolds_limit_warns_in_every_mode() {
 #[test]
 fn the_tail_may_not_start_inside_the_body_nor_enter_it() {
     let mut m = preset("thesis-flex").unwrap();
-    m.crank.tilt = 3.1416;
+    m.crank.tilt = 3.0; // the crank points back through the body
     let err = simulate(&m).unwrap_err();
     assert!(err.to_string().contains("inside the body"), "{err}");
     assert_eq!(invalid_name(err), "tail.start");
@@ -159,7 +160,11 @@ fn rft_speeds_do_not_depend_on_viscosity_over_the_whole_range() {
     let water = at(1e-3);
     for mu in [1e-200, 1e-3, 1e100, 1e160, 1e300] {
         let r = at(mu);
-        assert!((r.swimming_speed / water.swimming_speed - 1.0).abs() < 1e-12, "μ = {mu:e}: U = {:e}", r.swimming_speed);
+        assert!(
+            (r.swimming_speed / water.swimming_speed - 1.0).abs() < 1e-12,
+            "μ = {mu:e}: U = {:e}",
+            r.swimming_speed
+        );
         assert!((r.body_rotation_rate / water.body_rotation_rate - 1.0).abs() < 1e-12, "μ = {mu:e}");
         assert!((r.propulsive_force / (water.propulsive_force * mu / 1e-3) - 1.0).abs() < 1e-12, "μ = {mu:e}");
     }
@@ -183,8 +188,15 @@ fn zero_gravity_is_no_gravity_and_a_new_variant_replaces_its_table() {
     // a sweep point switching the stiffness law gets the new law's fields only
     let base = preset("thesis-flex").unwrap().to_json();
     let point = r#"{"tail.stiffness.kind": "linear", "tail.stiffness.k": [1e-10, 1e-10]}"#;
-    let rows = run_point_overrides("steady", &base, &[point.into()], 1, &Arc::new(AtomicBool::new(false)), &AtomicUsize::new(0))
-        .unwrap();
+    let rows = run_point_overrides(
+        "steady",
+        &base,
+        &[point.into()],
+        1,
+        &Arc::new(AtomicBool::new(false)),
+        &AtomicUsize::new(0),
+    )
+    .unwrap();
     let row: Value = serde_json::from_str(&rows[0]).unwrap();
     assert_eq!(row["status"], "ok", "{row}");
 }
@@ -220,8 +232,8 @@ fn an_installed_interruption_stops_long_computations() {
 #[test]
 fn the_fallback_message_is_generated_from_the_schedule() {
     let text = fallback_description();
-    assert!(text.contains(&format!("{}-revolution", flagellum_core::steady_model::FALLBACK_TRANSIENT_REVOLUTIONS)), "{text}");
-    for f in flagellum_core::steady_model::HOMOTOPY_FRACTIONS {
+    assert!(text.contains(&format!("{}-revolution", flagellum_core::steady::FALLBACK_TRANSIENT_REVOLUTIONS)), "{text}");
+    for f in flagellum_core::steady::HOMOTOPY_FRACTIONS {
         assert!(text.contains(&format!("{f}")), "{text}");
     }
 }

@@ -3,11 +3,11 @@
 use flagellum_core::analytic::rft::{Handedness, Motion, RftModel};
 use flagellum_core::coefficients::CoefficientSet;
 use flagellum_core::design::{Fluid, Helix};
-use flagellum_core::model::{Application, Dof, DragLaw, HandednessSpec, WallKind, WallSpec};
-use flagellum_core::*;
-use std::f64::consts::PI;
+use flagellum_core::model::{Application, Dof, DragLaw, WallKind, WallSpec};
 use flagellum_core::points::{output_columns, run_point_overrides};
+use flagellum_core::*;
 use serde_json::Value;
+use std::f64::consts::PI;
 use std::sync::atomic::{AtomicBool, AtomicUsize};
 use std::sync::Arc;
 
@@ -208,7 +208,10 @@ fn thesis_flex_2dof_and_6dof_report() {
     );
     println!(
         "  F_R = {:.4e} N (ADAMS 7.615e-10), M_R = {:.4e} N·m (ADAMS 1.311e-11), η = {:.3e}, steady {:?}",
-        s.summary.body_drag_force, s.summary.body_drag_torque, s.summary.efficiency.unwrap_or(f64::NAN), s.summary.revolutions_to_steady
+        s.summary.body_drag_force,
+        s.summary.body_drag_torque,
+        s.summary.efficiency.unwrap_or(f64::NAN),
+        s.summary.revolutions_to_steady
     );
     assert!(rel(u, 4.05e-5 * 2.0 - 2.71e-7).abs() < 0.15);
     assert!(rel(w, 2.09 * 2.0 - 0.011).abs() < 0.15);
@@ -352,8 +355,12 @@ fn rows_have_exactly_the_schema_columns() {
             let row = rows(mode, &base, &[&point], 1, &cancel).remove(0);
             let mut keys: Vec<&str> = row.as_object().unwrap().keys().map(String::as_str).collect();
             keys.sort_unstable();
-            let mut expected: Vec<&str> =
-                output_columns(mode, dof).unwrap().iter().map(|c| c.name).chain(["status", "message", "within_validity"]).collect();
+            let mut expected: Vec<&str> = output_columns(mode, dof)
+                .unwrap()
+                .iter()
+                .map(|c| c.name)
+                .chain(["status", "message", "within_validity"])
+                .collect();
             expected.sort_unstable();
             assert_eq!(keys, expected, "{mode} at {dof} DOF: {}", row["message"]);
         }
@@ -399,7 +406,7 @@ fn mirrored_design_keeps_thrust_and_reversed_drive_flips_it() {
     // right-handed design turned at −ω flips the thrust (rigid tail).
     let right = simulate(&preset("thesis-rigid").unwrap()).unwrap();
     let mut model = preset("thesis-rigid").unwrap();
-    model.tail.handedness = HandednessSpec::Left;
+    model.tail.handedness = Handedness::Left;
     let left = simulate(&model).unwrap();
     assert!(rel(left.summary.propulsive_force, right.summary.propulsive_force).abs() < 1e-10);
     assert!(rel(left.summary.motor_torque, right.summary.motor_torque).abs() < 1e-10);
@@ -407,7 +414,7 @@ fn mirrored_design_keeps_thrust_and_reversed_drive_flips_it() {
     let mut flex = preset("thesis-flex").unwrap();
     flex.solver.revolutions = 2.0;
     let r = simulate(&flex).unwrap();
-    flex.tail.handedness = HandednessSpec::Left;
+    flex.tail.handedness = Handedness::Left;
     let l = simulate(&flex).unwrap();
     for (a, b) in r.summary.joint_angles.iter().zip(&l.summary.joint_angles) {
         assert!((a - b).abs() < 1e-6, "{a} vs {b}");
@@ -499,9 +506,9 @@ fn parameter_errors_name_their_path() {
     assert!(e.to_string().contains("lighthill"), "{e}");
     assert_eq!(name_of(e), "drag.law");
     assert_eq!(name_of(with("\"joint\":\"revolute\"", "\"joint\":\"ball\"")), "tail.joint");
-    assert_eq!(name_of(with("\"kind\":\"odd-power\"", "\"kind\":\"cubic\"")), "tail.stiffness");
+    assert_eq!(name_of(with("\"kind\":\"odd-power\"", "\"kind\":\"cubic\"")), "tail.stiffness.kind");
     assert_eq!(name_of(with("\"dof\":0", "\"dof\":3")), "dof");
-    assert_eq!(name_of(with("\"fluid\":{", "\"fluid\":{\"colour\":1,")), "fluid");
+    assert_eq!(name_of(with("\"fluid\":{", "\"fluid\":{\"colour\":1,")), "fluid.colour");
     assert_eq!(name_of(with("\"fluid\":{", "\"flood\":1,\"fluid\":{")), "flood");
     assert_eq!(name_of(with("\"n_links\":8", "\"n_links\":-8")), "tail.n_links");
 }
@@ -667,8 +674,8 @@ fn the_analytic_joint_jacobian_equals_finite_differences() {
             yp[j] += h;
             ym[j] -= h;
             let (mut fp, mut fm) = (vec![0.0; n], vec![0.0; n]);
-            assembly.rates(0.5, &yp, &mut fp).unwrap();
-            assembly.rates(0.5, &ym, &mut fm).unwrap();
+            assembly.rates_refreshed(0.5, &yp, &mut fp).unwrap();
+            assembly.rates_refreshed(0.5, &ym, &mut fm).unwrap();
             let mut wc: f64 = 0.0;
             for i in 0..n {
                 let fd = (fp[i] - fm[i]) / (2.0 * h);

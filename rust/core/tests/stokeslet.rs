@@ -210,7 +210,7 @@ fn container_and_several_walls_increase_drag() {
 
 fn reference_abd(points_per_epsilon: f64, handedness: Handedness) -> HelixResistance {
     let o = StokesletOptions { points_per_epsilon, ..Default::default() };
-    helix_resistance(&Helix::REFERENCE, 5.0e-3, MU, Hydrodynamics::Stokeslet, handedness, &o).unwrap()
+    helix_resistance(&Helix::REFERENCE, 5.0e-3, MU, HelixModel::Stokeslet, handedness, &o).unwrap()
 }
 
 #[test]
@@ -234,8 +234,7 @@ fn handedness_flips_b_only() {
     assert!(r.b > 0.0);
     // RFT has the same signs.
     let o = StokesletOptions::default();
-    let rft =
-        helix_resistance(&Helix::REFERENCE, 5e-3, MU, Hydrodynamics::RftLighthill, Handedness::Right, &o).unwrap();
+    let rft = helix_resistance(&Helix::REFERENCE, 5e-3, MU, HelixModel::RftLighthill, Handedness::Right, &o).unwrap();
     assert!(rft.b > 0.0 && rft.points.is_none());
 }
 
@@ -320,8 +319,8 @@ fn nonlocal_helix_approaches_rft_trends_and_departs_for_tight_helices() {
     let o = StokesletOptions::default();
     let ratio = |lam: f64, a: f64| {
         let hx = Helix { wavelength: lam, amplitude: 0.5e-3, filament_radius: a };
-        let s = helix_resistance(&hx, 2.0 * lam, MU, Hydrodynamics::Stokeslet, Handedness::Right, &o).unwrap();
-        let l = helix_resistance(&hx, 2.0 * lam, MU, Hydrodynamics::RftLighthill, Handedness::Right, &o).unwrap();
+        let s = helix_resistance(&hx, 2.0 * lam, MU, HelixModel::Stokeslet, Handedness::Right, &o).unwrap();
+        let l = helix_resistance(&hx, 2.0 * lam, MU, HelixModel::RftLighthill, Handedness::Right, &o).unwrap();
         (s.a / l.a, s.b / l.b, s.d / l.d)
     };
     let reference = ratio(5e-3, 0.06e-3);

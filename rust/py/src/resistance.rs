@@ -3,7 +3,7 @@
 use crate::errors::run;
 use flagellum_core::analytic::rft::Handedness;
 use flagellum_core::design::Helix;
-use flagellum_core::stokeslet::{helix_resistance as core_helix_resistance, Hydrodynamics, StokesletOptions, Wall};
+use flagellum_core::stokeslet::{helix_resistance as core_helix_resistance, HelixModel, StokesletOptions, Wall};
 use flagellum_core::CoreError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -31,7 +31,7 @@ fn helix_resistance<'py>(
     let hydrodynamics = hydrodynamics.to_string();
     let handedness = handedness.to_string();
     let r = run(py, move || {
-        let model = Hydrodynamics::from_name(&hydrodynamics)?;
+        let model = HelixModel::from_name(&hydrodynamics)?;
         let hand = Handedness::from_name(&handedness)?;
         let mut options = StokesletOptions {
             points_per_epsilon,

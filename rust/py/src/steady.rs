@@ -2,7 +2,7 @@
 
 use crate::errors::run;
 use flagellum_core::model::Model;
-use flagellum_core::steady_model::{continue_branch, steady as core_steady};
+use flagellum_core::steady::{continue_branch, steady as core_steady};
 use pyo3::prelude::*;
 
 /// Steady state of model JSON from its start position or `guess`; returns the result as JSON.
@@ -50,7 +50,7 @@ fn rotating_frame_rates(py: Python<'_>, text: &str, joint_angles: Vec<f64>) -> P
     run(py, move || {
         let model = Model::from_json(&text)?;
         model.validate()?;
-        let residual = flagellum_core::steady_model::Residual::new(&model)?;
+        let residual = flagellum_core::steady::Residual::new(&model)?;
         if joint_angles.len() != residual.start().len() {
             return Err(flagellum_core::CoreError::invalid(
                 "joint_angles",
@@ -65,7 +65,7 @@ fn rotating_frame_rates(py: Python<'_>, text: &str, joint_angles: Vec<f64>) -> P
 /// The scalar model fields a branch can be continued in.
 #[pyfunction]
 fn continuation_parameters() -> Vec<&'static str> {
-    flagellum_core::steady_model::CONTINUATION_PARAMETERS.to_vec()
+    flagellum_core::steady::CONTINUATION_PARAMETERS.to_vec()
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {

@@ -26,10 +26,12 @@ use crate::design::{Fluid, Helix};
 use crate::error::{check_positive, CoreError, Result};
 use std::f64::consts::PI;
 
-/// Sense of the helix.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// Sense of the helix (`"right"` or `"left"` in a model).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum Handedness {
     /// Right-handed (the thesis's design).
+    #[default]
     Right,
     /// Left-handed (mirror image).
     Left,

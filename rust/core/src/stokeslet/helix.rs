@@ -17,9 +17,10 @@ use crate::design::{Fluid, Helix};
 use crate::error::{check_positive, CoreError, Result};
 use std::f64::consts::PI;
 
-/// Which hydrodynamic model computes A, B, D.
+/// Which model computes the propulsion matrix A, B, D of a rigid helix (the simulator's own
+/// choice of local or nonlocal drag is [`crate::model::Hydrodynamics`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Hydrodynamics {
+pub enum HelixModel {
     /// Regularized Stokeslets along the centreline (nonlocal, converging).
     Stokeslet,
     /// RFT with Lighthill's coefficients.
@@ -30,14 +31,14 @@ pub enum Hydrodynamics {
     Cox,
 }
 
-impl Hydrodynamics {
+impl HelixModel {
     /// Parse `stokeslet`, `rft-lighthill`, `rft-gray-hancock` or `cox`.
     pub fn from_name(name: &str) -> Result<Self> {
         match name {
-            "stokeslet" => Ok(Hydrodynamics::Stokeslet),
-            "rft-lighthill" => Ok(Hydrodynamics::RftLighthill),
-            "rft-gray-hancock" => Ok(Hydrodynamics::RftGrayHancock),
-            "cox" => Ok(Hydrodynamics::Cox),
+            "stokeslet" => Ok(HelixModel::Stokeslet),
+            "rft-lighthill" => Ok(HelixModel::RftLighthill),
+            "rft-gray-hancock" => Ok(HelixModel::RftGrayHancock),
+            "cox" => Ok(HelixModel::Cox),
             other => Err(CoreError::invalid(
                 "hydrodynamics",
                 other,
@@ -116,7 +117,7 @@ pub fn helix_resistance(
     helix: &Helix,
     axial_length: f64,
     viscosity: f64,
-    hydrodynamics: Hydrodynamics,
+    hydrodynamics: HelixModel,
     handedness: Handedness,
     options: &StokesletOptions,
 ) -> Result<HelixResistance> {
@@ -124,7 +125,7 @@ pub fn helix_resistance(
     check_positive("axial_length", axial_length)?;
     let helix = Helix::new(helix.wavelength, helix.amplitude, helix.filament_radius)?;
     let (a, b, d, info) = match hydrodynamics {
-        Hydrodynamics::Stokeslet => {
+        HelixModel::Stokeslet => {
             let disc = helix_discretisation(&helix, axial_length, handedness, options)?;
             check_walls(&disc, helix.filament_radius, options)?;
             let r = resistance(&disc, viscosity, options)?;
@@ -133,8 +134,8 @@ pub fn helix_resistance(
         }
         other => {
             let coefficients = match other {
-                Hydrodynamics::RftLighthill => CoefficientSet::Lighthill,
-                Hydrodynamics::RftGrayHancock => CoefficientSet::GrayHancock,
+                HelixModel::RftLighthill => CoefficientSet::Lighthill,
+                HelixModel::RftGrayHancock => CoefficientSet::GrayHancock,
                 _ => CoefficientSet::Cox,
             };
             let m = RftModel {

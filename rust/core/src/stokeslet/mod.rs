@@ -45,7 +45,7 @@
 pub mod helix;
 pub mod kernel;
 
-pub use helix::{helix_resistance, HelixResistance, Hydrodynamics};
+pub use helix::{helix_resistance, HelixModel, HelixResistance};
 
 use crate::error::{check_positive, CoreError, Result};
 use nalgebra::{DMatrix, Matrix3, Vector3};

@@ -1,0 +1,483 @@
+//! Generic nonlinear solvers: Newton's method for fixed points, their linear stability, and
+//! pseudo-arclength continuation (SPEC §6).
+//!
+//! The numerics here are generic over a residual F(x) (or F(x, p) for continuation) so that they
+//! can be tested on problems with known answers; [`crate::steady`] applies them to the
+//! joint dynamics of a lumped-link tail in the frame that rotates with it.
+
+use crate::error::{CoreError, Result};
+use nalgebra::{DMatrix, DVector};
+
+/// Options of [`newton`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NewtonOptions {
+    /// Converged when the residual's max-norm is below this (in the residual's units).
+    pub residual_tolerance: f64,
+    /// Or when the Newton step's max-norm is below this (in x's units) and the residual is
+    /// below 1e3 × `residual_tolerance`.
+    pub step_tolerance: f64,
+    /// Iteration limit.
+    pub max_iterations: usize,
+    /// Relative finite-difference step for the Jacobian.
+    pub fd_step: f64,
+}
+
+impl Default for NewtonOptions {
+    fn default() -> Self {
+        NewtonOptions { residual_tolerance: 1e-10, step_tolerance: 1e-12, max_iterations: 50, fd_step: 1e-6 }
+    }
+}
+
+/// Result of [`newton`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct NewtonResult {
+    /// The solution (the last iterate when not converged).
+    pub x: Vec<f64>,
+    /// Max-norm of the residual at `x`.
+    pub residual: f64,
+    /// Iterations used.
+    pub iterations: usize,
+    /// Whether a tolerance was met.
+    pub converged: bool,
+    /// ∂F/∂x at the solution (central differences).
+    pub jacobian: DMatrix<f64>,
+    /// Residual evaluations used.
+    pub evaluations: usize,
+}
+
+fn max_norm(v: &[f64]) -> f64 {
+    v.iter().fold(0.0_f64, |m, x| m.max(x.abs()))
+}
+
+fn check_finite_vec(what: &str, v: &[f64]) -> Result<()> {
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(CoreError::Solver(format!("{what} is not finite")))
+    }
+}
+
+/// Central-difference Jacobian of `f` at `x` (`f0` unused but kept for a forward variant).
+pub fn jacobian<F>(f: &mut F, x: &[f64], fd_step: f64, evaluations: &mut usize) -> Result<DMatrix<f64>>
+where
+    F: FnMut(&[f64]) -> Result<Vec<f64>>,
+{
+    let n = x.len();
+    let mut m: Option<DMatrix<f64>> = None;
+    let mut xp = x.to_vec();
+    for j in 0..n {
+        let h = fd_step * x[j].abs().max(1.0);
+        xp[j] = x[j] + h;
+        let fp = f(&xp)?;
+        xp[j] = x[j] - h;
+        let fm = f(&xp)?;
+        xp[j] = x[j];
+        *evaluations += 2;
+        let rows = fp.len();
+        let mat = m.get_or_insert_with(|| DMatrix::zeros(rows, n));
+        for i in 0..rows {
+            mat[(i, j)] = (fp[i] - fm[i]) / (2.0 * h);
+        }
+    }
+    m.ok_or_else(|| CoreError::Solver("empty system".into()))
+}
+
+/// Forward-difference Jacobian of `f` at `x`, reusing f(x) = `fx` (n evaluations).
+pub fn jacobian_forward<F>(
+    f: &mut F,
+    x: &[f64],
+    fx: &[f64],
+    fd_step: f64,
+    evaluations: &mut usize,
+) -> Result<DMatrix<f64>>
+where
+    F: FnMut(&[f64]) -> Result<Vec<f64>>,
+{
+    let n = x.len();
+    let mut m = DMatrix::zeros(fx.len(), n);
+    let mut xp = x.to_vec();
+    for j in 0..n {
+        let h = fd_step.sqrt() * 1e-1 * x[j].abs().max(1.0);
+        xp[j] = x[j] + h;
+        let fp = f(&xp)?;
+        xp[j] = x[j];
+        *evaluations += 1;
+        for i in 0..fx.len() {
+            m[(i, j)] = (fp[i] - fx[i]) / h;
+        }
+    }
+    Ok(m)
+}
+
+/// Newton's method with a backtracking (Armijo) line search on ½‖F‖².
+pub fn newton<F>(f: F, x0: &[f64], options: &NewtonOptions) -> Result<NewtonResult>
+where
+    F: FnMut(&[f64]) -> Result<Vec<f64>>,
+{
+    newton_with(f, |_: &[f64]| Ok(None), x0, options)
+}
+
+/// [`newton`] with a Jacobian supplied by `jacobian(x)` where it returns `Some` (counted as one
+/// evaluation), by forward differences where it returns `None`.
+pub fn newton_with<F, J>(mut f: F, mut jacobian: J, x0: &[f64], options: &NewtonOptions) -> Result<NewtonResult>
+where
+    F: FnMut(&[f64]) -> Result<Vec<f64>>,
+    J: FnMut(&[f64]) -> Result<Option<DMatrix<f64>>>,
+{
+    let mut jacobian_at = |f: &mut F, x: &[f64], fx: &[f64], evaluations: &mut usize| -> Result<DMatrix<f64>> {
+        match jacobian(x)? {
+            Some(j) => {
+                *evaluations += 1;
+                Ok(j)
+            }
+            None => jacobian_forward(f, x, fx, options.fd_step, evaluations),
+        }
+    };
+    let mut x = x0.to_vec();
+    let mut evaluations = 1;
+    let mut fx = f(&x)?;
+    if x.is_empty() {
+        // nothing to solve (e.g. a tail with every joint locked)
+        return Ok(NewtonResult {
+            residual: max_norm(&fx),
+            x,
+            iterations: 0,
+            converged: true,
+            jacobian: DMatrix::zeros(fx.len(), 0),
+            evaluations,
+        });
+    }
+    check_finite_vec("the residual at the initial guess", &fx)?;
+    let mut iterations = 0;
+    let mut converged = max_norm(&fx) < options.residual_tolerance;
+    // quasi-Newton steps: the Jacobian is updated by Broyden's formula while the residual falls
+    // fast (ratio < 0.5) with full steps, and refreshed by finite differences otherwise
+    let mut current: Option<DMatrix<f64>> = None;
+    let mut refresh = true;
+    while !converged && iterations < options.max_iterations {
+        crate::cancel::check()?;
+        iterations += 1;
+        if refresh || current.is_none() {
+            current = Some(jacobian_at(&mut f, &x, &fx, &mut evaluations)?);
+        }
+        let jac = current.as_ref().expect("Jacobian computed above");
+        let rhs = -DVector::from_column_slice(&fx);
+        let step = jac
+            .clone()
+            .lu()
+            .solve(&rhs)
+            .or_else(|| jac.clone().svd(true, true).solve(&rhs, 1e-14).ok())
+            .ok_or_else(|| CoreError::Solver("singular Jacobian in Newton iteration".into()))?;
+        let merit0 = 0.5 * fx.iter().map(|v| v * v).sum::<f64>();
+        let mut alpha = 1.0;
+        let mut accepted = false;
+        let mut trial = x.clone();
+        let mut f_trial = fx.clone();
+        for _ in 0..30 {
+            for i in 0..x.len() {
+                trial[i] = x[i] + alpha * step[i];
+            }
+            match f(&trial) {
+                Ok(v) if v.iter().all(|y| y.is_finite()) => {
+                    evaluations += 1;
+                    let merit = 0.5 * v.iter().map(|y| y * y).sum::<f64>();
+                    if merit <= (1.0 - 1e-4 * alpha) * merit0 || merit < 0.25 * options.residual_tolerance.powi(2) {
+                        f_trial = v;
+                        accepted = true;
+                        break;
+                    }
+                }
+                _ => evaluations += 1,
+            }
+            alpha *= 0.5;
+        }
+        if !accepted {
+            if !refresh {
+                // a stale Jacobian may be the reason: retry with a fresh one
+                refresh = true;
+                continue;
+            }
+            break;
+        }
+        let step_norm = alpha * step.iter().fold(0.0_f64, |m, s| m.max(s.abs()));
+        let previous = max_norm(&fx);
+        // Broyden's rank-one update J ← J + (Δf − JΔx)Δxᵀ/(ΔxᵀΔx) keeps the Jacobian current
+        // between finite-difference refreshes at the cost of no extra evaluation
+        if let Some(jac) = current.as_mut() {
+            let dx = DVector::from_iterator(x.len(), trial.iter().zip(&x).map(|(a, b)| a - b));
+            let df = DVector::from_iterator(fx.len(), f_trial.iter().zip(&fx).map(|(a, b)| a - b));
+            let denom = dx.dot(&dx);
+            if denom > 0.0 {
+                let residual = &df - &*jac * &dx;
+                *jac += residual * dx.transpose() / denom;
+            }
+        }
+        x.clone_from(&trial);
+        fx = f_trial;
+        let r = max_norm(&fx);
+        refresh = alpha < 1.0 || r > 0.25 * previous;
+        converged = r < options.residual_tolerance
+            || (step_norm < options.step_tolerance && r < 1e3 * options.residual_tolerance);
+    }
+    let jac = jacobian_at(&mut f, &x, &fx, &mut evaluations)?;
+    Ok(NewtonResult { residual: max_norm(&fx), x, iterations, converged, jacobian: jac, evaluations })
+}
+
+/// Eigenvalues (re, im) of a real square matrix, sorted by decreasing real part.
+pub fn eigenvalues(matrix: &DMatrix<f64>) -> Vec<(f64, f64)> {
+    if matrix.nrows() == 0 {
+        return Vec::new();
+    }
+    let mut ev: Vec<(f64, f64)> = matrix.clone().complex_eigenvalues().iter().map(|c| (c.re, c.im)).collect();
+    ev.sort_by(|a, b| b.0.partial_cmp(&a.0).unwrap_or(std::cmp::Ordering::Equal));
+    ev
+}
+
+/// Linearly stable when every eigenvalue has a negative real part (a tolerance relative to the
+/// largest magnitude guards the marginal directions of finite differences).
+pub fn is_stable(eigenvalues: &[(f64, f64)]) -> bool {
+    let scale = eigenvalues.iter().fold(0.0_f64, |m, (re, im)| m.max(re.hypot(*im)));
+    eigenvalues.iter().all(|(re, _)| *re < 1e-9 * scale.max(1e-300))
+}
+
+/// Options of [`continuation`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContinuationOptions {
+    /// Parameter value where the branch ends.
+    pub p_end: f64,
+    /// First step in the scaled arclength (parameter measured in units of |p_end − p_start|).
+    pub initial_step: f64,
+    /// Smallest step before giving up.
+    pub min_step: f64,
+    /// Largest step.
+    pub max_step: f64,
+    /// Most points on the branch.
+    pub max_points: usize,
+    /// Corrector options.
+    pub newton: NewtonOptions,
+}
+
+impl Default for ContinuationOptions {
+    fn default() -> Self {
+        ContinuationOptions {
+            p_end: 1.0,
+            initial_step: 0.01,
+            min_step: 1e-7,
+            max_step: 0.05,
+            max_points: 2000,
+            newton: NewtonOptions { max_iterations: 12, ..NewtonOptions::default() },
+        }
+    }
+}
+
+/// One point of a branch.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BranchPoint {
+    /// Parameter value.
+    pub parameter: f64,
+    /// State.
+    pub x: Vec<f64>,
+    /// Residual max-norm.
+    pub residual: f64,
+    /// Corrector iterations.
+    pub iterations: usize,
+    /// dp/ds changed sign between the previous point and this one (a fold / turning point).
+    pub fold: bool,
+    /// ∂F/∂x at the point.
+    pub jacobian: DMatrix<f64>,
+}
+
+/// How a continuation ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ContinuationEnd {
+    /// Reached `p_end`.
+    Reached,
+    /// Hit `max_points`.
+    MaxPoints,
+    /// The step fell below `min_step`.
+    StepTooSmall,
+}
+
+/// Pseudo-arclength continuation of F(x, p) = 0 from a solution `x0` at `p_start` toward
+/// `options.p_end`, with folds detected as sign changes of dp/ds.
+///
+/// The parameter is scaled by |p_end − p_start| so that steps are comparable with the state.
+pub fn continuation<F>(
+    mut f: F,
+    x0: &[f64],
+    p_start: f64,
+    options: &ContinuationOptions,
+) -> Result<(Vec<BranchPoint>, ContinuationEnd)>
+where
+    F: FnMut(&[f64], f64) -> Result<Vec<f64>>,
+{
+    let span = options.p_end - p_start;
+    if span == 0.0 || !span.is_finite() {
+        return Err(CoreError::invalid("to", options.p_end, "a finite value different from the start"));
+    }
+    let scale = span.abs();
+    let n = x0.len();
+    let to_p = |lam: f64| p_start + scale * lam;
+    let lam_end = span / scale; // ±1
+    let mut g = |y: &[f64]| -> Result<Vec<f64>> { f(&y[..n], to_p(y[n])) };
+
+    let mut evaluations = 0usize;
+    let mut y: Vec<f64> = x0.iter().copied().chain(std::iter::once(0.0)).collect();
+    let mut tangent = vec![0.0; n + 1];
+    tangent[n] = lam_end.signum();
+    let mut jy = jacobian(&mut g, &y, options.newton.fd_step, &mut evaluations)?;
+    tangent = new_tangent(&jy, &tangent)?;
+
+    let mut points = vec![BranchPoint {
+        parameter: p_start,
+        x: x0.to_vec(),
+        residual: max_norm(&g(&y)?),
+        iterations: 0,
+        fold: false,
+        jacobian: jy.columns(0, n).into_owned(),
+    }];
+    let mut ds = options.initial_step;
+    while points.len() < options.max_points {
+        crate::cancel::check()?;
+        // predictor
+        let predicted: Vec<f64> = y.iter().zip(&tangent).map(|(a, t)| a + ds * t).collect();
+        // does this step cross p_end? then land exactly on it with a natural-parameter solve
+        let crosses = (predicted[n] - lam_end) * lam_end.signum() >= 0.0;
+        let corrected = if crosses {
+            let mut fx = |x: &[f64]| -> Result<Vec<f64>> {
+                let mut z = x.to_vec();
+                z.push(lam_end);
+                g(&z)
+            };
+            newton(&mut fx, &predicted[..n], &options.newton).map(|r| {
+                let mut yy = r.x.clone();
+                yy.push(lam_end);
+                (yy, r.residual, r.iterations, r.converged)
+            })
+        } else {
+            let t = tangent.clone();
+            let pred = predicted.clone();
+            let mut aug = |z: &[f64]| -> Result<Vec<f64>> {
+                let mut r = g(z)?;
+                r.push(z.iter().zip(&pred).zip(&t).map(|((zi, pi), ti)| (zi - pi) * ti).sum());
+                Ok(r)
+            };
+            newton(&mut aug, &predicted, &options.newton).map(|r| (r.x.clone(), r.residual, r.iterations, r.converged))
+        };
+        match corrected {
+            Err(CoreError::Interrupted) => return Err(CoreError::Interrupted),
+            Ok((y_new, residual, iterations, true)) => {
+                let jy_new = jacobian(&mut g, &y_new, options.newton.fd_step, &mut evaluations)?;
+                let t_new = new_tangent(&jy_new, &tangent)?;
+                let fold = t_new[n].signum() != tangent[n].signum() && !crosses;
+                y = y_new;
+                jy = jy_new;
+                tangent = t_new;
+                points.push(BranchPoint {
+                    parameter: to_p(y[n]),
+                    x: y[..n].to_vec(),
+                    residual,
+                    iterations,
+                    fold,
+                    jacobian: jy.columns(0, n).into_owned(),
+                });
+                if crosses {
+                    return Ok((points, ContinuationEnd::Reached));
+                }
+                if iterations <= 3 {
+                    ds = (ds * 1.3).min(options.max_step);
+                }
+            }
+            _ => {
+                ds *= 0.5;
+                if ds < options.min_step {
+                    return Ok((points, ContinuationEnd::StepTooSmall));
+                }
+            }
+        }
+    }
+    Ok((points, ContinuationEnd::MaxPoints))
+}
+
+/// Unit null vector of the n × (n+1) matrix `jy`, oriented along `previous`.
+fn new_tangent(jy: &DMatrix<f64>, previous: &[f64]) -> Result<Vec<f64>> {
+    let n = jy.nrows();
+    let mut a = DMatrix::zeros(n + 1, n + 1);
+    a.view_mut((0, 0), (n, n + 1)).copy_from(jy);
+    for j in 0..=n {
+        a[(n, j)] = previous[j];
+    }
+    let mut rhs = DVector::zeros(n + 1);
+    rhs[n] = 1.0;
+    let t = a
+        .clone()
+        .lu()
+        .solve(&rhs)
+        .or_else(|| a.svd(true, true).solve(&rhs, 1e-14).ok())
+        .ok_or_else(|| CoreError::Solver("cannot compute the branch tangent".into()))?;
+    let norm = t.norm();
+    if !(norm.is_finite() && norm > 0.0) {
+        return Err(CoreError::Solver("degenerate branch tangent".into()));
+    }
+    let sign = if t.iter().zip(previous).map(|(a, b)| a * b).sum::<f64>() < 0.0 { -1.0 } else { 1.0 };
+    Ok(t.iter().map(|v| sign * v / norm).collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn newton_finds_a_root_fast() {
+        let f = |x: &[f64]| Ok(vec![x[0] * x[0] - 2.0, x[1] - x[0]]);
+        let options = NewtonOptions { residual_tolerance: 1e-14, ..NewtonOptions::default() };
+        let r = newton(f, &[1.0, 0.0], &options).unwrap();
+        assert!(r.converged);
+        assert!((r.x[0] - 2f64.sqrt()).abs() < 1e-12);
+        assert!(r.iterations <= 10, "{}", r.iterations);
+    }
+
+    #[test]
+    fn line_search_rescues_a_bad_start() {
+        // atan has a Newton iteration that diverges from |x0| > 1.39 without damping
+        let f = |x: &[f64]| Ok(vec![x[0].atan()]);
+        let r = newton(f, &[3.0], &NewtonOptions::default()).unwrap();
+        assert!(r.converged && r.x[0].abs() < 1e-10);
+    }
+
+    #[test]
+    fn stability_of_a_linear_system() {
+        let a = DMatrix::from_row_slice(2, 2, &[-1.0, 5.0, -5.0, -1.0]);
+        let ev = eigenvalues(&a);
+        assert!((ev[0].0 + 1.0).abs() < 1e-12 && (ev[0].1.abs() - 5.0).abs() < 1e-12);
+        assert!(is_stable(&ev));
+        let b = DMatrix::from_row_slice(2, 2, &[0.5, 0.0, 0.0, -1.0]);
+        assert!(!is_stable(&eigenvalues(&b)));
+    }
+
+    #[test]
+    fn continuation_goes_around_the_two_folds_of_a_cubic() {
+        // x' = -(x³ - x + p): an S-shaped branch p = x − x³ with folds at p = ∓2/(3√3);
+        // the outer branches are stable, the middle one unstable.
+        let f = |x: &[f64], p: f64| Ok(vec![-(x[0].powi(3) - x[0] + p)]);
+        let x0 = newton(|x: &[f64]| f(x, 1.0), &[-1.5], &NewtonOptions::default()).unwrap().x;
+        let options = ContinuationOptions { p_end: -1.0, ..ContinuationOptions::default() };
+        let (points, end) = continuation(f, &x0, 1.0, &options).unwrap();
+        assert_eq!(end, ContinuationEnd::Reached);
+        let fold_p = 2.0 / (3.0 * 3f64.sqrt());
+        let folds: Vec<&BranchPoint> = points.iter().filter(|p| p.fold).collect();
+        assert_eq!(folds.len(), 2);
+        assert!((folds[0].parameter + fold_p).abs() < 0.02, "{}", folds[0].parameter);
+        assert!((folds[1].parameter - fold_p).abs() < 0.02, "{}", folds[1].parameter);
+        let last = points.last().unwrap();
+        assert_eq!(last.parameter, -1.0);
+        assert!((last.x[0].powi(3) - last.x[0] - 1.0).abs() < 1e-9 && last.x[0] > 1.0);
+        for p in &points {
+            let stable = is_stable(&eigenvalues(&p.jacobian));
+            let expected = p.x[0].abs() > 1.0 / 3f64.sqrt();
+            if (p.x[0].abs() - 1.0 / 3f64.sqrt()).abs() > 0.02 {
+                assert_eq!(stable, expected, "x = {}", p.x[0]);
+            }
+        }
+    }
+}
