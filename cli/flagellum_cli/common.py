@@ -138,6 +138,13 @@ def fail(err: BaseException) -> NoReturn:
     if isinstance(err, WriteError):
         click.echo(f"error: {err}", err=True)
         sys.exit(1)
+    if isinstance(err, ModuleNotFoundError):
+        # an optional package (matplotlib, dask, scipy, ruptures) that this command needs
+        click.echo(
+            f"error: {err}. Install what the command needs, e.g. pip install 'flagellum[plot,dask,bench]'",
+            err=True,
+        )
+        sys.exit(1)
     if isinstance(err, OSError):
         reason = err.strerror or str(err) or type(err).__name__
         names = [str(n) for n in (err.filename, err.filename2) if n is not None]

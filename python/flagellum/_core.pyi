@@ -1,8 +1,46 @@
-# Type stubs of the Rust extension module (rust/py). Kept by hand; checked by tests/test_stubs.py.
+# Type stubs of the Rust extension module (rust/py). Kept by hand; checked by `python -m mypy.stubtest
+# flagellum._core` (make lint) and tests/test_stubs.py.
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+
+__all__ = [
+    "__version__",
+    "InvalidParameterError",
+    "ModelValidityError",
+    "SolverError",
+    "InternalError",
+    "_panic_for_tests",
+    "design_quantities",
+    "max_body_diameter",
+    "omega_max",
+    "bejan_marden",
+    "lighthill",
+    "lighthill_a1",
+    "THESIS_REFERENCE_CHI",
+    "rft",
+    "rft_matrix",
+    "zero_thrust_speed_ratio",
+    "similitude",
+    "pi_groups",
+    "motor_speed_to_omega",
+    "adams_scaling",
+    "SLENDER_BODY_EPSILON_RATIO",
+    "helix_resistance",
+    "preset_names",
+    "preset",
+    "normalise_model",
+    "simulate",
+    "output_columns",
+    "point_modes",
+    "units",
+    "run_point_overrides",
+    "continuation_parameters",
+    "rotating_frame_rates",
+    "steady",
+    "continue_branch_json",
+]
 
 __version__: str
 THESIS_REFERENCE_CHI: float

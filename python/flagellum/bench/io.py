@@ -461,15 +461,20 @@ def write_table(table: pa.Table, path: str | Path) -> Path:
     p = Path(path)
     check_table_suffix(p)
     _output_directory(p)
+    # through OutputFile: a new file beside the target renamed over it when complete, so that a
+    # failed write (pyarrow removes the file it was writing) never takes the user's file or a device
+    from flagellum.simulation import OutputFile
+
     try:
-        if p.suffix.lower() == ".csv":
-            import pyarrow.csv as pacsv
+        with OutputFile(p, "output") as out:
+            if p.suffix.lower() == ".csv":
+                import pyarrow.csv as pacsv
 
-            pacsv.write_csv(table, p)
-        else:
-            import pyarrow.parquet as pq
+                out.write(lambda f: pacsv.write_csv(table, f), binary_file=True)
+            else:
+                import pyarrow.parquet as pq
 
-            pq.write_table(table, p)
+                out.write(lambda f: pq.write_table(table, f), binary_file=True)
     except OSError as err:
         raise _write_failure(err, p) from None
     return p

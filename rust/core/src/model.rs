@@ -601,6 +601,14 @@ fn serde_error(path: &str, err: serde_json::Error) -> CoreError {
         Some(i) => (text[..i].to_string(), text[i + ", expected ".len()..].to_string()),
         None => (text.clone(), "a value of the documented type".to_string()),
     };
+    // Rust's type names mean nothing to a user
+    let expected = match expected.as_str() {
+        "usize" | "u64" | "u32" => "an integer >= 0".to_string(),
+        "u8" => "an integer in 0..=255".to_string(),
+        "f64" | "f32" => "a number".to_string(),
+        "a boolean" | "bool" => "true or false".to_string(),
+        _ => expected,
+    };
     CoreError::invalid(path, value, &expected)
 }
 
@@ -617,6 +625,17 @@ impl Model {
     /// that does not fit (`tail.stiffness.m`, `walls[1].normal`; found by `serde_path_to_error`,
     /// so every field of the serde structure is covered without a list of them here).
     pub fn from_value(value: &serde_json::Value) -> Result<Model> {
+        // no container is written `container = {}` in a file (TOML has no null)
+        let emptied;
+        let value = match value.get("container") {
+            Some(serde_json::Value::Object(c)) if c.is_empty() => {
+                let mut v = value.clone();
+                v["container"] = serde_json::Value::Null;
+                emptied = v;
+                &emptied
+            }
+            _ => value,
+        };
         let mut m: Model = serde_path_to_error::deserialize(value).map_err(|e| {
             let path = e.path().to_string();
             let path = if path.is_empty() || path == "." { "model".to_string() } else { path };

@@ -151,7 +151,9 @@ fn set_path(root: &mut Value, path: &str, value: Value) -> Result<()> {
             return Ok(());
         }
         node = map.entry((*part).to_string()).or_insert_with(|| Value::Object(Map::new()));
-        if node.is_null() {
+        // a value that is not a table (null, or a name such as `tail.start = "straight"`) becomes
+        // one when a field below it is set (`tail.start.angles`)
+        if !node.is_object() {
             *node = Value::Object(Map::new());
         }
     }
@@ -164,7 +166,9 @@ fn model_of(base: &Value, overrides: &str) -> Result<Model> {
         .map_err(|e| CoreError::invalid("overrides", e, "a JSON object of dotted paths and values"))?;
     let mut value = base.clone();
     // variants first, so that the fields given for a new variant land in its fresh table
-    let (kinds, fields): (Vec<_>, Vec<_>) = changes.into_iter().partition(|(p, _)| p.ends_with(".kind"));
+    let (mut kinds, fields): (Vec<_>, Vec<_>) = changes.into_iter().partition(|(p, _)| p.ends_with(".kind"));
+    // the shallowest first: a new `tail.stiffness` variant must not wipe a new section kind
+    kinds.sort_by_key(|(p, _)| p.matches('.').count());
     for (path, v) in kinds.into_iter().chain(fields) {
         set_path(&mut value, &path, v)?;
     }

@@ -237,3 +237,41 @@ fn the_fallback_message_is_generated_from_the_schedule() {
         assert!(text.contains(&format!("{f}")), "{text}");
     }
 }
+
+#[test]
+fn sweep_overrides_switch_variants_in_any_order_and_open_named_values() {
+    let base = preset("thesis-flex").unwrap().to_json();
+    let cancel = Arc::new(AtomicBool::new(false));
+    let run = |point: &str| -> Value {
+        let rows = run_point_overrides("steady", &base, &[point.into()], 1, &cancel, &AtomicUsize::new(0)).unwrap();
+        serde_json::from_str(&rows[0]).unwrap()
+    };
+    // the odd-power law of the preset becomes a linear one, given by a field that sorts before
+    // `kind`
+    let row = run(r#"{"tail.stiffness.k": [2e-10, 2e-10], "tail.stiffness.kind": "linear"}"#);
+    assert_eq!(row["status"], "ok", "{row}");
+    // a new law and a new section inside it: the deeper variant must survive the shallower one
+    let row = run(
+        r#"{"tail.stiffness.section.kind": "rectangular", "tail.stiffness.section.width": 1.25e-4,
+            "tail.stiffness.section.height": 6.25e-5, "tail.stiffness.kind": "section",
+            "tail.stiffness.youngs_modulus": 2e6}"#,
+    );
+    assert_eq!(row["status"], "ok", "{row}");
+    // a named start becomes a table of angles
+    let row = run(r#"{"tail.start.angles": [0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1]}"#);
+    assert_eq!(row["status"], "ok", "{row}");
+    // and a misspelt field of the new variant is still refused by name
+    let row = run(r#"{"tail.stiffness.kind": "linear", "tail.stiffness.kk": [1e-10]}"#);
+    assert_eq!(row["status"], "invalid", "{row}");
+    assert!(row["message"].as_str().unwrap().contains("tail.stiffness"), "{row}");
+}
+
+#[test]
+fn empty_tables_mean_none_and_type_errors_speak_plainly() {
+    let mut value: Value = serde_json::from_str(&preset("thesis-flex").unwrap().to_json()).unwrap();
+    value["container"] = serde_json::json!({});
+    assert_eq!(Model::from_value(&value).unwrap().container, None);
+    value["tail"]["n_links"] = serde_json::json!(-1);
+    let err = Model::from_value(&value).unwrap_err().to_string();
+    assert!(err.contains("tail.n_links") && err.contains("an integer >= 0") && !err.contains("usize"), "{err}");
+}
