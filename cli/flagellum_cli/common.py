@@ -90,6 +90,13 @@ def geometry_options(func: F) -> F:
     return func
 
 
+def units_for(*names: str) -> dict[str, str]:
+    """Display units of the named outputs, from the core's one table (``flagellum._tables``)."""
+    from flagellum._tables import display_unit, unit_of
+
+    return {n: display_unit(unit_of(n)) for n in names}
+
+
 json_option = click.option(
     "--json", "as_json", is_flag=True, help="Print exactly one JSON object on stdout (SI, radians)."
 )
@@ -306,7 +313,10 @@ def emit(
     width = max((len(k) for k in scalars), default=0)
     for key, value in scalars.items():
         unit = units.get(key, "")
-        shown = f"{value:.6g}" if isinstance(value, float) else str(value)
+        if value is None:  # undefined here (η of a held body, a run that never settled)
+            shown, unit = "undefined", ""
+        else:
+            shown = f"{value:.6g}" if isinstance(value, float) else str(value)
         click.echo(f"  {key:<{width}}  {shown} {unit}".rstrip())
     if lists:
         names = list(lists)

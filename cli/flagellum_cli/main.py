@@ -18,40 +18,41 @@ from flagellum_cli.common import (
     handle_errors,
     json_option,
     parse_omega,
+    units_for,
 )
 
-DESIGN_UNITS = {
-    "centreline_wavelength": "m",
-    "alpha": "",
-    "wavenumber": "1/m",
-    "kappa": "",
-    "torsion": "1/m",
-    "twist_turns": "turns",
-    "curvature_radius": "m",
-    "pitch_angle": "rad",
-    "link_length": "m",
-    "joint_twist": "rad",
-    "joint_deflection": "rad",
-    "first_joint_deflection": "rad",
-    "omega_max": "rad/s",
-    "max_body_diameter": "m",
-    "bejan_marden_speed": "m/s",
-    "bejan_marden_reynolds": "",
-    "body_mass": "kg",
-}
-OUTPUT_UNITS = {
-    "omega": "rad/s",
-    "propulsive_force": "N",
-    "motor_torque": "N·m",
-    "swimming_speed": "m/s",
-    "body_rotation_rate": "rad/s",
-    "efficiency": "",
-    "chi": "",
-    "a1": "",
-    "lateral_force": "N",
-    "zero_thrust_speed": "m/s",
-    "fixed_motor_torque": "N·m",
-}
+DESIGN_UNITS = units_for(
+    "centreline_wavelength",
+    "alpha",
+    "wavenumber",
+    "kappa",
+    "torsion",
+    "twist_turns",
+    "curvature_radius",
+    "pitch_angle",
+    "link_length",
+    "joint_twist",
+    "joint_deflection",
+    "first_joint_deflection",
+    "omega_max",
+    "max_body_diameter",
+    "bejan_marden_speed",
+    "bejan_marden_reynolds",
+    "body_mass",
+)
+OUTPUT_UNITS = units_for(
+    "omega",
+    "propulsive_force",
+    "motor_torque",
+    "swimming_speed",
+    "body_rotation_rate",
+    "efficiency",
+    "chi",
+    "a1",
+    "lateral_force",
+    "zero_thrust_speed",
+    "fixed_motor_torque",
+)
 
 
 @click.group(

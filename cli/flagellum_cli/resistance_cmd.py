@@ -6,16 +6,16 @@ import click
 
 import flagellum
 from flagellum.resistance import HYDRODYNAMICS
-from flagellum_cli.common import REFERENCE, emit, handle_errors, json_option
+from flagellum_cli.common import REFERENCE, emit, handle_errors, json_option, units_for
 
-UNITS = {
-    "A": "N·s/m",
-    "B": "N·s",
-    "D": "N·m·s",
-    "efficiency_bound": "",
-    "epsilon": "m",
-    "spacing": "m",
-}
+UNITS = units_for(
+    "A",
+    "B",
+    "D",
+    "efficiency_bound",
+    "epsilon",
+    "spacing",
+)
 
 
 @click.command("resistance")

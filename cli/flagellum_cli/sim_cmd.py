@@ -20,6 +20,7 @@ from flagellum_cli.common import (
     handle_errors,
     json_option,
     output_file,
+    units_for,
     write_table,
 )
 
@@ -33,18 +34,18 @@ PRESET_HELP = {
     "bench-flex-cyl": "20x cylindrical silicone filament, universal joints, gravity, walls",
 }
 
-SUMMARY_UNITS = {
-    "propulsive_force": "N",
-    "motor_torque": "N·m",
-    "lateral_force": "N",
-    "swimming_speed": "m/s",
-    "body_rotation_rate": "rad/s",
-    "efficiency": "",
-    "helix_error": "",
-    "revolutions_to_steady": "rev",
-    "wall_time": "s",
-    "residual": "rad/s",
-}
+SUMMARY_UNITS = units_for(
+    "propulsive_force",
+    "motor_torque",
+    "lateral_force",
+    "swimming_speed",
+    "body_rotation_rate",
+    "efficiency",
+    "helix_error",
+    "revolutions_to_steady",
+    "wall_time",
+    "residual",
+)
 
 
 def _parse_value(text: str) -> Any:

@@ -9,25 +9,18 @@ from typing import Any
 import numpy as np
 import pyarrow as pa
 
-UNITS: dict[str, str] = {
-    "omega": "rad/s",
-    "propulsive_force": "N",
-    "motor_torque": "N*m",
-    "lateral_force": "N",
-    "swimming_speed": "m/s",
-    "body_rotation_rate": "rad/s",
-    "efficiency": "1",
-    "chi": "1",
-    "a1": "1",
-    "zero_thrust_speed": "m/s",
-    "fixed_motor_torque": "N*m",
-    "time": "s",
-    "motor_angle": "rad",
-    "wall_time": "s",
-    "helix_error": "1",
-    "revolutions_to_steady": "1",
-}
-"""Units of the columns that results and datasets carry (SI; angles in rad)."""
+from flagellum import _core
+
+UNITS: dict[str, str] = dict(_core.units())
+"""Units of the columns that results and datasets carry (SI; angles in rad; "1" dimensionless):
+the core's table (``rust/core/src/units.rs``), the one source."""
+
+
+def display_unit(unit: str) -> str:
+    """A unit as a person reads it: ``N*m`` → ``N·m``, ``kg/m^3`` → ``kg/m³``, ``1`` → ``""``."""
+    if unit == "1":
+        return ""
+    return unit.replace("*", "·").replace("^3", "³").replace("^2", "²")
 
 
 def unit_of(name: str) -> str:

@@ -27,7 +27,9 @@ impl LocalDrag {
     }
 }
 
-/// A named law for the local drag coefficients.
+/// A law for the local drag coefficients together with its parameters (γ, user C_s and C_n):
+/// what computes C_s and C_n. A model's `drag.law` ([`crate::model::DragLaw`]) is the name only;
+/// the analytic models take this type directly.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum CoefficientSet {
     /// Lighthill (1976): C_s = 2πμ/ln(2q/a), C_n = 4πμ/(ln(2q/a) + ½), q = 0.09Λ.

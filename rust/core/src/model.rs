@@ -257,7 +257,9 @@ pub struct TailSpec {
     pub density: Option<f64>,
 }
 
-/// Drag law names.
+/// The drag law as a model names it (`drag.law`): a name only, its parameters (`drag.gamma`,
+/// `drag.tangential`, `drag.normal`) are fields of [`DragSpec`]. [`DragSpec::coefficient_set`]
+/// joins the two into the [`CoefficientSet`] that evaluates C_s and C_n.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
 pub enum DragLaw {
