@@ -769,18 +769,14 @@ def sweep(
         return _sweep_locked(grid, out, token, fingerprint, dof, threads, executor, address,
                              scheduler_file, n_workers, resume, overwrite, progress, evaluator,
                              float(connect_timeout))
-    except BaseException:
+    finally:
         _remove_temps(out, token)
         _release(out, token)
         if created:
             try:
                 out.rmdir()  # made for this sweep and still empty (e.g. the scheduler did not answer)
             except OSError:
-                pass
-        raise
-    finally:
-        _remove_temps(out, token)
-        _release(out, token)
+                pass  # not empty: the dataset
 
 
 def _sweep_locked(grid: Grid, out: Path, token: str, fingerprint: str, dof: int, threads: int,
