@@ -65,7 +65,10 @@ def rows(out: Path) -> list[dict[str, object]]:
 
 
 def listing(out: Path) -> dict[str, bytes | None]:
-    return {str(p.relative_to(out)): (p.read_bytes() if p.is_file() else None) for p in sorted(out.rglob("*"))}
+    return {
+        str(p.relative_to(out)): (p.read_bytes() if p.is_file() else None)
+        for p in sorted(out.rglob("*"))
+    }
 
 
 def dead_pid() -> int:
@@ -89,7 +92,9 @@ def test_overwrite_refuses_foreign_files_and_deletes_nothing(tmp_path: Path) -> 
 
 def test_overwrite_refuses_a_parquet_file_it_did_not_write(tmp_path: Path) -> None:
     out = dataset(tmp_path)
-    pq.write_table(pa.table({"x": [1, 2]}), out / "part-00042.parquet")  # a shard's name, not a shard
+    pq.write_table(
+        pa.table({"x": [1, 2]}), out / "part-00042.parquet"
+    )  # a shard's name, not a shard
     with pytest.raises(flagellum.InvalidParameterError, match="part-00042.parquet"):
         flagellum.sweep(flagellum.Grid.from_toml_text(OTHER_GRID), out, overwrite=True)
     assert (out / "part-00042.parquet").exists() and (out / "part-00000.parquet").exists()
@@ -101,7 +106,8 @@ def test_overwrite_replaces_an_interrupted_dataset_of_another_grid(tmp_path: Pat
     r = flagellum.sweep(flagellum.Grid.from_toml_text(OTHER_GRID), out, overwrite=True)
     assert r.rows == 24 and r.failed == 0
     assert sorted(p.name for p in out.iterdir()) == ["_grid.json", "_manifest.json"] + [
-        f"part-{c:05d}.parquet" for c in range(6)]
+        f"part-{c:05d}.parquet" for c in range(6)
+    ]
 
 
 def test_overwrite_without_any_record_of_the_grid_deletes_nothing(tmp_path: Path) -> None:
@@ -195,7 +201,11 @@ def test_resume_of_damaged_shards_from_the_cli_says_so(tmp_path: Path) -> None:
     res = cli("sweep", grid_file(tmp_path), "-o", out, "--resume", "--json")
     assert res.returncode == 0, res.stderr
     assert "Traceback" not in res.stderr
-    assert "warning:" in res.stderr and "part-00001.parquet" in res.stderr and "part-00003.parquet" in res.stderr
+    assert (
+        "warning:" in res.stderr
+        and "part-00001.parquet" in res.stderr
+        and "part-00003.parquet" in res.stderr
+    )
     data = json.loads(res.stdout)
     assert data["computed_chunks"] == 2 and len(data["rejected"]) == 2
     assert flagellum.read(out).num_rows == 20
@@ -250,8 +260,11 @@ def test_resume_of_another_grids_dataset_is_refused(tmp_path: Path) -> None:
 # --- one sweep per directory ---------------------------------------------------------------------
 def write_lock(out: Path, pid: int, host: str | None = None, token: str = "0123456789ab") -> None:
     out.mkdir(exist_ok=True)
-    (out / LOCK_FILE).write_text(json.dumps({"pid": pid, "host": host or socket.gethostname(),
-                                             "token": token, "created": "earlier"}))
+    (out / LOCK_FILE).write_text(
+        json.dumps(
+            {"pid": pid, "host": host or socket.gethostname(), "token": token, "created": "earlier"}
+        )
+    )
 
 
 @pytest.mark.parametrize("flag", [[], ["--resume"], ["--overwrite"]])
@@ -267,7 +280,9 @@ def test_a_directory_another_sweep_holds_is_refused(flag: list[str], tmp_path: P
 def test_a_lock_of_another_host_is_refused_with_advice(tmp_path: Path) -> None:
     out = tmp_path / "out"
     write_lock(out, 12345, host="elsewhere.invalid")
-    with pytest.raises(flagellum.InvalidParameterError, match="elsewhere.invalid.*delete the lock file"):
+    with pytest.raises(
+        flagellum.InvalidParameterError, match="elsewhere.invalid.*delete the lock file"
+    ):
         flagellum.sweep(flagellum.Grid.from_toml_text(GRID), out)
     assert (out / LOCK_FILE).exists()
 
@@ -309,8 +324,12 @@ flagellum.sweep(flagellum.Grid.from_toml_text(sys.argv[3]), sys.argv[1], threads
 
 def test_two_sweeps_into_one_directory_at_once(tmp_path: Path) -> None:
     out, release = tmp_path / "out", tmp_path / "release"
-    first = subprocess.Popen([sys.executable, "-c", RUN_HOLDING, str(out), str(release), GRID],
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    first = subprocess.Popen(
+        [sys.executable, "-c", RUN_HOLDING, str(out), str(release), GRID],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         deadline = time.time() + 30
         while time.time() < deadline and not (out / LOCK_FILE).exists():
@@ -341,7 +360,11 @@ def test_the_lock_and_temporary_files_go_after_an_interrupt(tmp_path: Path) -> N
     out = tmp_path / "out"
     with pytest.raises(KeyboardInterrupt):
         flagellum.sweep(flagellum.Grid.from_toml_text(GRID), out, evaluator=evaluator)
-    assert sorted(p.name for p in out.iterdir()) == ["_grid.json", "part-00000.parquet", "part-00001.parquet"]
+    assert sorted(p.name for p in out.iterdir()) == [
+        "_grid.json",
+        "part-00000.parquet",
+        "part-00001.parquet",
+    ]
     r = flagellum.sweep(flagellum.Grid.from_toml_text(GRID), out, resume=True)
     assert r.computed_chunks == 3
 
@@ -359,7 +382,7 @@ def test_read_of_an_incomplete_dataset_warns_and_says_how_many(tmp_path: Path) -
 
 
 def test_read_of_a_complete_dataset_is_silent_and_says_complete(tmp_path: Path) -> None:
-    out = dataset(tmp_path, text=GRID.replace('dof = 2', 'dof = 2\ndescription = "two helices"'))
+    out = dataset(tmp_path, text=GRID.replace("dof = 2", 'dof = 2\ndescription = "two helices"'))
     meta = metadata(flagellum.read(out))  # filterwarnings = error: no warning
     assert (meta["expected_points"], meta["present_points"], meta["complete"]) == (20, 20, True)
     assert meta["description"] == "two helices"
@@ -402,8 +425,18 @@ def test_dask_scheduler_that_does_not_answer_fails_fast(tmp_path: Path) -> None:
     pytest.importorskip("dask.distributed")
     out = tmp_path / "out"
     t0 = time.time()
-    res = cli("sweep", grid_file(tmp_path), "-o", out, "--executor", "dask",
-              "--address", "tcp://127.0.0.1:1", "--connect-timeout", "0.5")
+    res = cli(
+        "sweep",
+        grid_file(tmp_path),
+        "-o",
+        out,
+        "--executor",
+        "dask",
+        "--address",
+        "tcp://127.0.0.1:1",
+        "--connect-timeout",
+        "0.5",
+    )
     assert time.time() - t0 < 20
     assert_refused(res, 1, "tcp://127.0.0.1:1", "address")
     assert not out.exists()  # nothing written, so a plain rerun works
@@ -411,35 +444,72 @@ def test_dask_scheduler_that_does_not_answer_fails_fast(tmp_path: Path) -> None:
 
 def test_dask_address_that_is_not_an_address(tmp_path: Path) -> None:
     pytest.importorskip("dask.distributed")
-    res = cli("sweep", grid_file(tmp_path), "-o", tmp_path / "out", "--executor", "dask", "--address", "nonsense")
+    res = cli(
+        "sweep",
+        grid_file(tmp_path),
+        "-o",
+        tmp_path / "out",
+        "--executor",
+        "dask",
+        "--address",
+        "nonsense",
+    )
     assert_refused(res, 2, "address", "nonsense")
 
 
 @pytest.mark.parametrize("workers", ["0", "-1", "100000"])
 def test_dask_worker_count_out_of_range(workers: str, tmp_path: Path) -> None:
-    res = cli("sweep", grid_file(tmp_path), "-o", tmp_path / "out", "--executor", "dask", "--workers", workers)
+    res = cli(
+        "sweep",
+        grid_file(tmp_path),
+        "-o",
+        tmp_path / "out",
+        "--executor",
+        "dask",
+        "--workers",
+        workers,
+    )
     assert_refused(res, 2, "--workers", workers)
 
 
 @pytest.mark.parametrize("n", [0, -1, 10**6, 2.0])
 def test_dask_worker_count_out_of_range_in_the_api(n: object, tmp_path: Path) -> None:
     with pytest.raises(flagellum.InvalidParameterError, match="n_workers"):
-        flagellum.sweep(flagellum.Grid.from_toml_text(GRID), tmp_path / "out", executor="dask", n_workers=n)  # type: ignore[arg-type]
+        flagellum.sweep(
+            flagellum.Grid.from_toml_text(GRID), tmp_path / "out", executor="dask", n_workers=n
+        )  # type: ignore[arg-type]
     assert not (tmp_path / "out").exists()
 
 
 def test_dask_scheduler_file_must_exist(tmp_path: Path) -> None:
     missing = tmp_path / "scheduler.json"
-    res = cli("sweep", grid_file(tmp_path), "-o", tmp_path / "out", "--executor", "dask",
-              "--scheduler-file", missing, timeout=20)
+    res = cli(
+        "sweep",
+        grid_file(tmp_path),
+        "-o",
+        tmp_path / "out",
+        "--executor",
+        "dask",
+        "--scheduler-file",
+        missing,
+        timeout=20,
+    )
     assert_refused(res, 2, "--scheduler-file", str(missing))
     with pytest.raises(flagellum.InvalidParameterError, match="scheduler_file.*scheduler.json"):
-        flagellum.sweep(flagellum.Grid.from_toml_text(GRID), tmp_path / "out", executor="dask",
-                        scheduler_file=str(missing))
+        flagellum.sweep(
+            flagellum.Grid.from_toml_text(GRID),
+            tmp_path / "out",
+            executor="dask",
+            scheduler_file=str(missing),
+        )
     missing.write_text("not json")
     with pytest.raises(flagellum.InvalidParameterError, match="not a Dask scheduler file"):
-        flagellum.sweep(flagellum.Grid.from_toml_text(GRID), tmp_path / "out", executor="dask",
-                        scheduler_file=str(missing))
+        flagellum.sweep(
+            flagellum.Grid.from_toml_text(GRID),
+            tmp_path / "out",
+            executor="dask",
+            scheduler_file=str(missing),
+        )
 
 
 @pytest.mark.parametrize("value", ["0", "-1", "nan", "1e9"])
@@ -449,8 +519,12 @@ def test_connect_timeout_out_of_range(value: str, tmp_path: Path) -> None:
 
 
 # --- grid files --------------------------------------------------------------------------------
-@pytest.mark.parametrize("values, shown", [("[1.0, nan]", "nan"), ("[inf]", "inf"), ("[1.0, -inf]", "-inf")])
-def test_non_finite_axis_value_names_the_axis_and_the_value(values: str, shown: str, tmp_path: Path) -> None:
+@pytest.mark.parametrize(
+    "values, shown", [("[1.0, nan]", "nan"), ("[inf]", "inf"), ("[1.0, -inf]", "-inf")]
+)
+def test_non_finite_axis_value_names_the_axis_and_the_value(
+    values: str, shown: str, tmp_path: Path
+) -> None:
     text = f'base = "thesis-rigid"\nmode = "rft"\n[axes]\n"drive.omega" = {values}\n'
     with pytest.raises(flagellum.InvalidParameterError, match=f"axes.drive.omega` = {shown}"):
         flagellum.Grid.from_toml_text(text)
@@ -476,14 +550,19 @@ DOUBLED = [
     ('[axes]\n"drive.omega" = [1.0, 2.0]\n[axes.drive]\nomega = [3.0]\n', "axes.drive.omega"),
     ('[[zip]]\n"drive.omega" = [1.0, 2.0]\ndrive = { omega = [3.0, 4.0] }\n', "zip[0].drive.omega"),
     ('[overrides]\n"drive.omega" = 1.0\n[overrides.drive]\nomega = 2.0\n', "overrides.drive.omega"),
-    ('[overrides]\n"drive.omega" = 1.0\n[axes]\n"drive.omega" = [2.0, 3.0]\n', "overrides.drive.omega"),
+    (
+        '[overrides]\n"drive.omega" = 1.0\n[axes]\n"drive.omega" = [2.0, 3.0]\n',
+        "overrides.drive.omega",
+    ),
 ]
 
 
 @pytest.mark.parametrize("body, field", DOUBLED, ids=[d[1] + str(i) for i, d in enumerate(DOUBLED)])
 def test_a_field_named_twice_is_refused(body: str, field: str, tmp_path: Path) -> None:
     text = 'base = "thesis-rigid"\nmode = "rft"\n' + body
-    with pytest.raises(flagellum.InvalidParameterError, match=field.replace("[", r"\[").replace("]", r"\]")):
+    with pytest.raises(
+        flagellum.InvalidParameterError, match=field.replace("[", r"\[").replace("]", r"\]")
+    ):
         flagellum.Grid.from_toml_text(text)
     res = cli("sweep", grid_file(tmp_path, text), "--dry-run")
     assert_refused(res, 2, field)
@@ -497,7 +576,12 @@ def test_grid_threads_and_description_are_honoured(tmp_path: Path) -> None:
     assert flagellum.sweep(g, tmp_path / "a").threads == 1  # the grid's default
     assert flagellum.sweep(g, tmp_path / "b", threads=2).threads == 2  # the caller's count wins
     # neither changes the data nor the fingerprint: resume with the plain grid works
-    assert flagellum.sweep(flagellum.Grid.from_toml_text(GRID), tmp_path / "a", resume=True).computed_chunks == 0
+    assert (
+        flagellum.sweep(
+            flagellum.Grid.from_toml_text(GRID), tmp_path / "a", resume=True
+        ).computed_chunks
+        == 0
+    )
     res = cli("sweep", grid_file(tmp_path, text), "-o", tmp_path / "c")
     assert res.returncode == 0, res.stderr
     assert "thin and thick helices" in res.stdout
@@ -507,10 +591,16 @@ def test_grid_threads_and_description_are_honoured(tmp_path: Path) -> None:
     assert json.loads(res.stdout)["description"] == "thin and thick helices"
 
 
-@pytest.mark.parametrize("line, needle", [
-    ("threads = 0", "threads"), ("threads = 100000", "threads"), ('threads = "all"', "threads"),
-    ("threads = true", "threads"), ("description = 3", "description"),
-])
+@pytest.mark.parametrize(
+    "line, needle",
+    [
+        ("threads = 0", "threads"),
+        ("threads = 100000", "threads"),
+        ('threads = "all"', "threads"),
+        ("threads = true", "threads"),
+        ("description = 3", "description"),
+    ],
+)
 def test_bad_threads_or_description_in_a_grid(line: str, needle: str, tmp_path: Path) -> None:
     text = GRID.replace("dof = 2", f"dof = 2\n{line}")
     with pytest.raises(flagellum.InvalidParameterError, match=needle):
@@ -522,9 +612,11 @@ def test_sizes_are_bounded_before_anything_is_allocated(tmp_path: Path) -> None:
     huge = 'base = "thesis-rigid"\nmode = "rft"\n[axes]\n"drive.omega" = { start = 1.0, stop = 2.0, num = 1000000000000 }\n'
     res = cli("sweep", grid_file(tmp_path, huge), "--dry-run", timeout=20)
     assert_refused(res, 2, "axes.drive.omega.num", "1000000000000")
-    product = ('base = "thesis-rigid"\nmode = "rft"\nchunk_size = 100000\n[axes]\n'
-               '"drive.omega" = { start = 1.0, stop = 2.0, num = 100000 }\n'
-               '"tail.amplitude" = { start = 1e-4, stop = 4e-4, num = 100000 }\n')
+    product = (
+        'base = "thesis-rigid"\nmode = "rft"\nchunk_size = 100000\n[axes]\n'
+        '"drive.omega" = { start = 1.0, stop = 2.0, num = 100000 }\n'
+        '"tail.amplitude" = { start = 1e-4, stop = 4e-4, num = 100000 }\n'
+    )
     with pytest.raises(flagellum.InvalidParameterError, match="points"):
         flagellum.Grid.from_toml_text(product)
     base = flagellum.Model.preset("thesis-rigid")
@@ -532,8 +624,10 @@ def test_sizes_are_bounded_before_anything_is_allocated(tmp_path: Path) -> None:
         flagellum.Grid(base, mode="rft", axes={"drive.omega": range(1, MAX_AXIS_VALUES + 2)})
     with pytest.raises(flagellum.InvalidParameterError, match="chunk_size"):
         flagellum.Grid(base, mode="rft", chunk_size=MAX_CHUNK_SIZE + 1)
-    many_shards = ('base = "thesis-rigid"\nmode = "rft"\nchunk_size = 1\n[axes]\n'
-                   '"drive.omega" = { start = 1.0, stop = 2.0, num = 500001 }\n"tail.amplitude" = [1e-4, 2e-4]\n')
+    many_shards = (
+        'base = "thesis-rigid"\nmode = "rft"\nchunk_size = 1\n[axes]\n'
+        '"drive.omega" = { start = 1.0, stop = 2.0, num = 500001 }\n"tail.amplitude" = [1e-4, 2e-4]\n'
+    )
     with pytest.raises(flagellum.InvalidParameterError, match="chunk_size.*shards"):
         flagellum.Grid.from_toml_text(many_shards)
 
@@ -563,8 +657,15 @@ def test_not_steady_is_counted_as_failed_and_keeps_its_outputs(tmp_path: Path) -
     def evaluator(mode, models, threads):
         out = []
         for _ in models:
-            out.append({"status": cycle[len(seen) % len(cycle)], "message": "", "wall_time": 0.0,
-                        "propulsive_force": 1.0, "motor_torque": 2.0})
+            out.append(
+                {
+                    "status": cycle[len(seen) % len(cycle)],
+                    "message": "",
+                    "wall_time": 0.0,
+                    "propulsive_force": 1.0,
+                    "motor_torque": 2.0,
+                }
+            )
             seen.append(1)
         return out
 
@@ -600,10 +701,27 @@ main()
 """
 
 
-@pytest.mark.parametrize("status, code", [("not_steady", 3), ("unstable", 0), ("ok", 0), ("max_steps", 3)])
-def test_exit_code_counts_statuses_that_are_not_answers(status: str, code: int, tmp_path: Path) -> None:
-    res = subprocess.run([sys.executable, "-c", FAKE_CORE, status, "sweep", str(grid_file(tmp_path)),
-                          "-o", str(tmp_path / "out")], capture_output=True, text=True, timeout=60)
+@pytest.mark.parametrize(
+    "status, code", [("not_steady", 3), ("unstable", 0), ("ok", 0), ("max_steps", 3)]
+)
+def test_exit_code_counts_statuses_that_are_not_answers(
+    status: str, code: int, tmp_path: Path
+) -> None:
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            FAKE_CORE,
+            status,
+            "sweep",
+            str(grid_file(tmp_path)),
+            "-o",
+            str(tmp_path / "out"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert res.returncode == code, res.stderr
     assert "Traceback" not in res.stderr
     assert f"points by status: {status} 20" in res.stdout

@@ -43,10 +43,14 @@ chunk_size = 3
 
 # 24 transient runs, one per shard: slow enough to interrupt a sweep of it part-way (a loose
 # steady tolerance, so that every run settles within its revolutions: status ok, exit 0)
-SLOW_GRID = (STEADY_GRID.replace('"drive.omega" = [3.0, 6.0, 9.0, 12.0]',
-                                 '"drive.omega" = [3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0]')
-             .replace("chunk_size = 3", 'chunk_size = 1\n[overrides]\n"solver.steady_tolerance" = 5e-2')
-             .replace('mode = "steady"', 'mode = "simulate"'))
+SLOW_GRID = (
+    STEADY_GRID.replace(
+        '"drive.omega" = [3.0, 6.0, 9.0, 12.0]',
+        '"drive.omega" = [3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0]',
+    )
+    .replace("chunk_size = 3", 'chunk_size = 1\n[overrides]\n"solver.steady_tolerance" = 5e-2')
+    .replace('mode = "steady"', 'mode = "simulate"')
+)
 
 
 def _without_timing(table):
@@ -58,7 +62,12 @@ def test_grid_expansion_products_and_zips() -> None:
     assert len(g) == 5 * 2 * 2
     pts = list(g.points())
     assert len(pts) == 20
-    assert pts[0] == {"drive.omega": 1.0, "tail.amplitude": 0.4e-3, "fluid.viscosity": 1e-3, "fluid.density": 1000.0}
+    assert pts[0] == {
+        "drive.omega": 1.0,
+        "tail.amplitude": 0.4e-3,
+        "fluid.viscosity": 1e-3,
+        "fluid.density": 1000.0,
+    }
     # zipped axes vary together, last factor fastest
     assert pts[1]["fluid.viscosity"] == 4e-3 and pts[1]["drive.omega"] == 1.0
     assert all(g.point(i) == p for i, p in enumerate(pts))
@@ -88,14 +97,26 @@ BAD_GRIDS = [
     ('base = "thesis-flex"\n[axes]\n"drive.omega" = { start = 1, stop = 2 }\n', "num"),
     ('base = "thesis-flex"\n[axes]\n"drive.omega" = { start = 1, stop = 2, num = 0 }\n', "num"),
     ('base = "thesis-flex"\n[axes]\n"drive.omega" = { start = "a", stop = 2, num = 3 }\n', "start"),
-    ('base = "thesis-flex"\n[axes]\n"drive.omega" = { start = 1, stop = 2, num = 3, scale = "cubic" }\n', "scale"),
-    ('base = "thesis-flex"\n[axes]\n"drive.omega" = { start = -1, stop = 2, num = 3, scale = "log" }\n', "log"),
+    (
+        'base = "thesis-flex"\n[axes]\n"drive.omega" = { start = 1, stop = 2, num = 3, scale = "cubic" }\n',
+        "scale",
+    ),
+    (
+        'base = "thesis-flex"\n[axes]\n"drive.omega" = { start = -1, stop = 2, num = 3, scale = "log" }\n',
+        "log",
+    ),
     ('base = "thesis-flex"\n[axes]\n"drive.omegaa" = [1.0]\n', "drive.omegaa"),
     ('base = "thesis-flex"\n[axes]\n"drive.omega" = ["fast"]\n', "a number"),
     ('base = "thesis-flex"\n[axes]\n"drag.law" = [3]\n', "a string"),
     ('base = "thesis-flex"\n[axes]\n"drive.omega" = [[1.0]]\n', "scalar"),
-    ('base = "thesis-flex"\n[axes]\n"drive.omega" = [1.0]\n[[zip]]\n"drive.omega" = [1.0]\n', "twice"),
-    ('base = "thesis-flex"\n[[zip]]\n"fluid.viscosity" = [1e-3, 2e-3]\n"fluid.density" = [1000.0]\n', "lengths"),
+    (
+        'base = "thesis-flex"\n[axes]\n"drive.omega" = [1.0]\n[[zip]]\n"drive.omega" = [1.0]\n',
+        "twice",
+    ),
+    (
+        'base = "thesis-flex"\n[[zip]]\n"fluid.viscosity" = [1e-3, 2e-3]\n"fluid.density" = [1000.0]\n',
+        "lengths",
+    ),
     ('base = "thesis-flex"\nchunk_size = 0\n', "chunk_size"),
     ('base = "thesis-flex"\n[axes\n', "TOML"),
     ('base = "thesis-flex"\nmode = "lighthill"\ndof = 0\n', "fixed-body"),
@@ -115,7 +136,9 @@ def test_bad_grid_files_get_clear_errors(text: str, needle: str, tmp_path: Path)
 
 
 def test_missing_grid_file(tmp_path: Path) -> None:
-    res = CliRunner().invoke(main, ["sweep", str(tmp_path / "none.toml"), "-o", str(tmp_path / "o")])
+    res = CliRunner().invoke(
+        main, ["sweep", str(tmp_path / "none.toml"), "-o", str(tmp_path / "o")]
+    )
     assert res.exit_code == 2 and "grid" in res.stderr
 
 
@@ -137,8 +160,13 @@ def test_schema_units_and_metadata(tmp_path: Path) -> None:
     assert manifest["complete"] and manifest["rows"] == 20
     # the values are the analytic model's
     row = t.slice(0, 1).to_pylist()[0]
-    ref = flagellum.rft(row["drive_omega"], dof=2, helix=flagellum.Helix(5e-3, row["tail_amplitude"], 0.06e-3),
-                        fluid=flagellum.Fluid(row["fluid_viscosity"], 1000.0), coefficients="cox")
+    ref = flagellum.rft(
+        row["drive_omega"],
+        dof=2,
+        helix=flagellum.Helix(5e-3, row["tail_amplitude"], 0.06e-3),
+        fluid=flagellum.Fluid(row["fluid_viscosity"], 1000.0),
+        coefficients="cox",
+    )
     assert row["swimming_speed"] == pytest.approx(ref.swimming_speed[0], rel=1e-12)
     # readable without flagellum
     import pandas as pd
@@ -174,7 +202,12 @@ def test_a_failing_point_is_a_row(tmp_path: Path) -> None:
     t = flagellum.read(tmp_path / "out")
     assert t.num_rows == 20 and r.failed == 10
     bad = [row for row in t.to_pylist() if row["status"] != "ok"]
-    assert all(row["status"] == "invalid" and "viscosity" in row["message"] and row["swimming_speed"] is None for row in bad)
+    assert all(
+        row["status"] == "invalid"
+        and "viscosity" in row["message"]
+        and row["swimming_speed"] is None
+        for row in bad
+    )
     path = tmp_path / "g.toml"
     path.write_text(text)
     res = CliRunner().invoke(main, ["sweep", str(path), "-o", str(tmp_path / "cli"), "--json"])
@@ -187,8 +220,11 @@ def test_resume_after_sigkill_equals_an_uninterrupted_run(tmp_path: Path) -> Non
     grid.write_text(SLOW_GRID)
     out = tmp_path / "killed"
     exe = [sys.executable, "-c", "from flagellum_cli.main import main; main()"]
-    proc = subprocess.Popen(exe + ["sweep", str(grid), "-o", str(out), "--threads", "1"],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        exe + ["sweep", str(grid), "-o", str(out), "--threads", "1"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     deadline = time.time() + 60
     while time.time() < deadline and len(list(out.glob("part-*.parquet"))) < 3:
         time.sleep(0.02)
@@ -197,7 +233,11 @@ def test_resume_after_sigkill_equals_an_uninterrupted_run(tmp_path: Path) -> Non
     done = len(list(out.glob("part-*.parquet")))
     assert 3 <= done < 24, f"{done} shards before the kill"
     assert not (out / "_manifest.json").exists()
-    res = subprocess.run(exe + ["sweep", str(grid), "-o", str(out), "--resume", "--json"], capture_output=True, text=True)
+    res = subprocess.run(
+        exe + ["sweep", str(grid), "-o", str(out), "--resume", "--json"],
+        capture_output=True,
+        text=True,
+    )
     assert res.returncode == 0, res.stderr
     assert json.loads(res.stdout)["computed_chunks"] == 24 - done
     full = tmp_path / "full"
@@ -210,7 +250,9 @@ def test_dask_local_cluster_gives_the_same_dataset(tmp_path: Path) -> None:
     g = flagellum.Grid.from_toml_text(STEADY_GRID)
     flagellum.sweep(g, tmp_path / "local", threads=1)
     flagellum.sweep(g, tmp_path / "dask", executor="dask", n_workers=2, threads=1)
-    assert _without_timing(flagellum.read(tmp_path / "local")) == _without_timing(flagellum.read(tmp_path / "dask"))
+    assert _without_timing(flagellum.read(tmp_path / "local")) == _without_timing(
+        flagellum.read(tmp_path / "dask")
+    )
 
 
 def test_default_grid_dry_run_and_shipped_example() -> None:
@@ -227,8 +269,12 @@ def test_ctrl_c_stops_cleanly_with_exit_130_and_resume_finishes(tmp_path: Path) 
     grid.write_text(SLOW_GRID)
     out = tmp_path / "interrupted"
     exe = [sys.executable, "-c", "from flagellum_cli.main import main; main()"]
-    proc = subprocess.Popen(exe + ["sweep", str(grid), "-o", str(out), "--threads", "1"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        exe + ["sweep", str(grid), "-o", str(out), "--threads", "1"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     deadline = time.time() + 60
     while time.time() < deadline and len(list(out.glob("part-*.parquet"))) < 2:
         time.sleep(0.02)
@@ -238,7 +284,10 @@ def test_ctrl_c_stops_cleanly_with_exit_130_and_resume_finishes(tmp_path: Path) 
     assert "--resume" in err and "Traceback" not in err
     done = len(list(out.glob("part-*.parquet")))
     assert 2 <= done < 24
-    res = subprocess.run(exe + ["sweep", str(grid), "-o", str(out), "--resume", "--json"],
-                         capture_output=True, text=True)
+    res = subprocess.run(
+        exe + ["sweep", str(grid), "-o", str(out), "--resume", "--json"],
+        capture_output=True,
+        text=True,
+    )
     assert res.returncode == 0, res.stderr
     assert flagellum.read(out).num_rows == 24

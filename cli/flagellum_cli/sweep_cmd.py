@@ -19,56 +19,126 @@ def _check_threads(ctx: click.Context, param: click.Parameter, value: int | None
     if value is not None and not 1 <= value <= MAX_THREADS:
         raise click.BadParameter(
             f"{value} is out of range: expected 1 to {MAX_THREADS}; omit it for the grid's "
-            "`threads` or all cores", ctx=ctx, param=param)
+            "`threads` or all cores",
+            ctx=ctx,
+            param=param,
+        )
     return value
 
 
 def _check_workers(ctx: click.Context, param: click.Parameter, value: int) -> int:
     limit = max_local_workers()
     if not 1 <= value <= limit:
-        raise click.BadParameter(f"{value} is out of range: expected 1 to {limit} (4 × the cores)",
-                                 ctx=ctx, param=param)
+        raise click.BadParameter(
+            f"{value} is out of range: expected 1 to {limit} (4 × the cores)", ctx=ctx, param=param
+        )
     return value
 
 
 def _check_timeout(ctx: click.Context, param: click.Parameter, value: float) -> float:
     if not (math.isfinite(value) and 0 < value <= 3600):
-        raise click.BadParameter(f"{value} is out of range: expected seconds in (0, 3600]", ctx=ctx, param=param)
+        raise click.BadParameter(
+            f"{value} is out of range: expected seconds in (0, 3600]", ctx=ctx, param=param
+        )
     return value
 
 
 @click.command("sweep")
 @click.argument("grid_file", required=False, type=click.Path(dir_okay=False, path_type=Path))
-@click.option("-o", "--output", type=click.Path(file_okay=False, path_type=Path), default=Path("results"),
-              show_default=True, help="Dataset directory (one Parquet shard per chunk + _grid.json + _manifest.json).")
-@click.option("--threads", type=int, default=None, callback=_check_threads,
-              help=f"Rust threads per chunk / per Dask worker, 1 to {MAX_THREADS} [default: the grid's "
-                   "`threads`, else all cores].")
-@click.option("--resume", is_flag=True,
-              help="Keep the verified shards in OUTPUT and compute the rest (a shard that is unreadable, "
-                   "of another grid or short is moved to OUTPUT/_rejected/ and recomputed).")
-@click.option("--overwrite", is_flag=True,
-              help="Replace an existing dataset in OUTPUT (refused, naming them, if other files are there).")
-@click.option("--executor", type=click.Choice(["local", "dask"]), default="local", show_default=True,
-              help="local: this machine; dask: chunks as Dask tasks.")
+@click.option(
+    "-o",
+    "--output",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=Path("results"),
+    show_default=True,
+    help="Dataset directory (one Parquet shard per chunk + _grid.json + _manifest.json).",
+)
+@click.option(
+    "--threads",
+    type=int,
+    default=None,
+    callback=_check_threads,
+    help=f"Rust threads per chunk / per Dask worker, 1 to {MAX_THREADS} [default: the grid's "
+    "`threads`, else all cores].",
+)
+@click.option(
+    "--resume",
+    is_flag=True,
+    help="Keep the verified shards in OUTPUT and compute the rest (a shard that is unreadable, "
+    "of another grid or short is moved to OUTPUT/_rejected/ and recomputed).",
+)
+@click.option(
+    "--overwrite",
+    is_flag=True,
+    help="Replace an existing dataset in OUTPUT (refused, naming them, if other files are there).",
+)
+@click.option(
+    "--executor",
+    type=click.Choice(["local", "dask"]),
+    default="local",
+    show_default=True,
+    help="local: this machine; dask: chunks as Dask tasks.",
+)
 @click.option("--address", default=None, help="Dask scheduler address, e.g. tcp://10.0.0.5:8786.")
-@click.option("--scheduler-file", type=click.Path(exists=True, dir_okay=False), default=None,
-              help="Dask scheduler file (must exist).")
-@click.option("--workers", type=int, default=2, show_default=True, callback=_check_workers,
-              help="Workers of the embedded LocalCluster (dask without --address), 1 to 4 × the cores.")
-@click.option("--connect-timeout", type=float, default=DASK_CONNECT_TIMEOUT, show_default=True,
-              callback=_check_timeout, help="Seconds to wait for the Dask scheduler.")
-@click.option("--chunk-size", type=int, default=None, help="Points per shard (overrides the grid file; default by mode: simulate 32, steady 1024, rft and lighthill 4096).")
-@click.option("--hydrodynamics", type=click.Choice(["local", "stokeslet"]), default=None,
-              help="Override the base model's hydrodynamics (local drag or regularized Stokeslets).")
+@click.option(
+    "--scheduler-file",
+    type=click.Path(exists=True, dir_okay=False),
+    default=None,
+    help="Dask scheduler file (must exist).",
+)
+@click.option(
+    "--workers",
+    type=int,
+    default=2,
+    show_default=True,
+    callback=_check_workers,
+    help="Workers of the embedded LocalCluster (dask without --address), 1 to 4 × the cores.",
+)
+@click.option(
+    "--connect-timeout",
+    type=float,
+    default=DASK_CONNECT_TIMEOUT,
+    show_default=True,
+    callback=_check_timeout,
+    help="Seconds to wait for the Dask scheduler.",
+)
+@click.option(
+    "--chunk-size",
+    type=int,
+    default=None,
+    help="Points per shard (overrides the grid file; default by mode: simulate 32, steady 1024, rft and lighthill 4096).",
+)
+@click.option(
+    "--hydrodynamics",
+    type=click.Choice(["local", "stokeslet"]),
+    default=None,
+    help="Override the base model's hydrodynamics (local drag or regularized Stokeslets).",
+)
 @click.option("--dry-run", is_flag=True, help="Print the grid's size and axes, compute nothing.")
-@click.option("--progress/--no-progress", default=None, help="Progress bar on stderr [default: when a terminal].")
+@click.option(
+    "--progress/--no-progress",
+    default=None,
+    help="Progress bar on stderr [default: when a terminal].",
+)
 @click.option("--json", "as_json", is_flag=True, help="Print exactly one JSON object on stdout.")
 @handle_errors
-def sweep(grid_file: Path | None, output: Path, threads: int | None, resume: bool, overwrite: bool,
-          executor: str, address: str | None, scheduler_file: str | None, workers: int,
-          connect_timeout: float, chunk_size: int | None, hydrodynamics: str | None, dry_run: bool,
-          progress: bool | None, as_json: bool) -> None:
+def sweep(
+    grid_file: Path | None,
+    output: Path,
+    threads: int | None,
+    resume: bool,
+    overwrite: bool,
+    executor: str,
+    address: str | None,
+    scheduler_file: str | None,
+    workers: int,
+    connect_timeout: float,
+    chunk_size: int | None,
+    hydrodynamics: str | None,
+    dry_run: bool,
+    progress: bool | None,
+    as_json: bool,
+) -> None:
     """Run a design grid (TOML) to a Parquet dataset, in parallel and resumable.
 
     Without GRID_FILE, runs the built-in default: the thesis's taper question
@@ -115,11 +185,24 @@ def sweep(grid_file: Path | None, output: Path, threads: int | None, resume: boo
         emit(grid.describe(), as_json, title="Grid")
         return
     try:
-        result = flagellum.sweep(grid, output, threads=threads, executor=executor, address=address,
-                                 scheduler_file=scheduler_file, n_workers=workers, resume=resume,
-                                 overwrite=overwrite, progress=progress, connect_timeout=connect_timeout)
+        result = flagellum.sweep(
+            grid,
+            output,
+            threads=threads,
+            executor=executor,
+            address=address,
+            scheduler_file=scheduler_file,
+            n_workers=workers,
+            resume=resume,
+            overwrite=overwrite,
+            progress=progress,
+            connect_timeout=connect_timeout,
+        )
     except KeyboardInterrupt:
-        click.echo(f"interrupted: finished shards are in {output}; rerun with --resume to complete", err=True)
+        click.echo(
+            f"interrupted: finished shards are in {output}; rerun with --resume to complete",
+            err=True,
+        )
         sys.exit(130)
     except OSError as err:  # the scheduler does not answer, the directory cannot be written
         names = [str(n) for n in (err.filename, err.filename2) if n is not None]
@@ -130,16 +213,26 @@ def sweep(grid_file: Path | None, output: Path, threads: int | None, resume: boo
         click.echo(json.dumps(result.to_dict()))
     else:
         title = f" ({result.description})" if result.description else ""
-        done = (f"computed {result.computed_chunks} of them in {result.elapsed:.2f} s "
-                f"({result.points_per_second:.0f} points/s)" if result.points_per_second is not None
-                else "nothing left to compute")
-        click.echo(f"wrote {result.rows} rows in {result.chunks} shards to {result.output}/{title}: {done}")
+        done = (
+            f"computed {result.computed_chunks} of them in {result.elapsed:.2f} s "
+            f"({result.points_per_second:.0f} points/s)"
+            if result.points_per_second is not None
+            else "nothing left to compute"
+        )
+        click.echo(
+            f"wrote {result.rows} rows in {result.chunks} shards to {result.output}/{title}: {done}"
+        )
         click.echo("points by status: " + ", ".join(f"{k} {v}" for k, v in result.statuses.items()))
         if result.failed:
             unanswered = {k: v for k, v in result.statuses.items() if k not in ANSWER_STATUSES}
-            click.echo(f"{result.failed} of {result.rows} points have no answer: "
-                       + ", ".join(f"{k} {v}" for k, v in unanswered.items())
-                       + " (the status and message columns say why)", err=True)
-        click.echo(f"read it with: python -c \"import flagellum; print(flagellum.read('{result.output}').to_pandas())\"")
+            click.echo(
+                f"{result.failed} of {result.rows} points have no answer: "
+                + ", ".join(f"{k} {v}" for k, v in unanswered.items())
+                + " (the status and message columns say why)",
+                err=True,
+            )
+        click.echo(
+            f"read it with: python -c \"import flagellum; print(flagellum.read('{result.output}').to_pandas())\""
+        )
     if result.failed:
         sys.exit(3)

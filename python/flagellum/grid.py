@@ -49,8 +49,17 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = ["Grid", "MODES", "DERIVED_AXES", "MAX_AXIS_VALUES", "MAX_CHUNKS", "MAX_CHUNK_SIZE",
-           "MAX_POINTS", "MAX_THREADS", "default_grid_path"]
+__all__ = [
+    "Grid",
+    "MODES",
+    "DERIVED_AXES",
+    "MAX_AXIS_VALUES",
+    "MAX_CHUNKS",
+    "MAX_CHUNK_SIZE",
+    "MAX_POINTS",
+    "MAX_THREADS",
+    "default_grid_path",
+]
 
 MODES = ("steady", "simulate", "rft", "lighthill")
 """What each point computes."""
@@ -77,7 +86,17 @@ MAX_CHUNKS = 1_000_000
 MAX_THREADS = 1024
 """Threads per chunk (local) or per Dask worker. ``None`` means all cores; 0 is refused."""
 
-_TOP_KEYS = {"base", "mode", "dof", "chunk_size", "axes", "zip", "overrides", "description", "threads"}
+_TOP_KEYS = {
+    "base",
+    "mode",
+    "dof",
+    "chunk_size",
+    "axes",
+    "zip",
+    "overrides",
+    "description",
+    "threads",
+}
 
 
 def default_grid_path() -> Path:
@@ -94,11 +113,17 @@ def _axis_values(path: str, spec: Any, where: str | None = None) -> list[Any]:
     if isinstance(spec, Mapping):
         unknown = set(spec) - {"start", "stop", "num", "scale"}
         if unknown:
-            raise _bad(where, dict(spec), f"a table with start, stop, num and optional scale (unknown key {sorted(unknown)[0]!r})")
+            raise _bad(
+                where,
+                dict(spec),
+                f"a table with start, stop, num and optional scale (unknown key {sorted(unknown)[0]!r})",
+            )
         try:
             start, stop, num = spec["start"], spec["stop"], spec["num"]
         except KeyError as missing:
-            raise _bad(where, dict(spec), f"a table with start, stop and num (missing {missing})") from None
+            raise _bad(
+                where, dict(spec), f"a table with start, stop and num (missing {missing})"
+            ) from None
         for name, v in (("start", start), ("stop", stop)):
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise _bad(f"{where}.{name}", v, "a finite number")
@@ -145,7 +170,8 @@ def _unique(pairs: Iterator[tuple[str, Any]], where: str) -> dict[str, Any]:
         if path in out:
             raise InvalidParameterError(
                 f"invalid parameter `{where}.{path}`: the field is given twice (as a dotted key and "
-                "in a sub-table, e.g. `\"drive.omega\" = ...` and `[axes.drive] omega = ...`); keep one")
+                'in a sub-table, e.g. `"drive.omega" = ...` and `[axes.drive] omega = ...`); keep one'
+            )
         out[path] = value
     return out
 
@@ -181,13 +207,31 @@ class Grid:
         if self.mode in ("rft", "lighthill") and self.dof == 6:
             raise _bad("dof", self.dof, f"0 or 2 for mode {self.mode!r}")
         if self.mode == "lighthill" and self.dof == 0:
-            raise _bad("dof", self.dof, "2: Lighthill's model gives no fixed-body thrust (use mode rft for 0 DOF)")
-        if (isinstance(self.chunk_size, bool) or not isinstance(self.chunk_size, int)
-                or not 1 <= self.chunk_size <= MAX_CHUNK_SIZE):
-            raise _bad("chunk_size", self.chunk_size, f"an integer from 1 to {MAX_CHUNK_SIZE:,} (points per shard)")
-        if self.threads is not None and (isinstance(self.threads, bool) or not isinstance(self.threads, int)
-                                         or not 1 <= self.threads <= MAX_THREADS):
-            raise _bad("threads", self.threads, f"an integer from 1 to {MAX_THREADS}, or no `threads` key for all cores")
+            raise _bad(
+                "dof",
+                self.dof,
+                "2: Lighthill's model gives no fixed-body thrust (use mode rft for 0 DOF)",
+            )
+        if (
+            isinstance(self.chunk_size, bool)
+            or not isinstance(self.chunk_size, int)
+            or not 1 <= self.chunk_size <= MAX_CHUNK_SIZE
+        ):
+            raise _bad(
+                "chunk_size",
+                self.chunk_size,
+                f"an integer from 1 to {MAX_CHUNK_SIZE:,} (points per shard)",
+            )
+        if self.threads is not None and (
+            isinstance(self.threads, bool)
+            or not isinstance(self.threads, int)
+            or not 1 <= self.threads <= MAX_THREADS
+        ):
+            raise _bad(
+                "threads",
+                self.threads,
+                f"an integer from 1 to {MAX_THREADS}, or no `threads` key for all cores",
+            )
         if not isinstance(self.description, str):
             raise _bad("description", self.description, "a string")
         valid = set(self.base.paths()) | set(DERIVED_AXES)
@@ -196,14 +240,20 @@ class Grid:
         plain: list[dict[str, list[Any]]] = []
         for gi, group in enumerate([self.axes, *self.zips]):
             if not isinstance(group, Mapping):
-                raise _bad("axes" if gi == 0 else f"zip[{gi - 1}]", group, "a mapping of paths to value lists")
+                raise _bad(
+                    "axes" if gi == 0 else f"zip[{gi - 1}]",
+                    group,
+                    "a mapping of paths to value lists",
+                )
             plain.append({})
             for path, values in group.items():
                 where = f"axes.{path}" if gi == 0 else f"zip[{gi - 1}].{path}"
                 if isinstance(values, (str, bytes, Mapping)) or not hasattr(values, "__len__"):
                     raise _bad(where, values, "a list of values")
                 if len(values) > MAX_AXIS_VALUES:
-                    raise _bad(where, f"<{len(values):,} values>", f"at most {MAX_AXIS_VALUES:,} values")
+                    raise _bad(
+                        where, f"<{len(values):,} values>", f"at most {MAX_AXIS_VALUES:,} values"
+                    )
                 plain[-1][path] = [_plain(v) for v in values]
         object.__setattr__(self, "axes", plain[0])
         object.__setattr__(self, "zips", plain[1:])
@@ -213,10 +263,18 @@ class Grid:
                 where = f"axes.{path}" if gi == 0 else f"zip[{gi - 1}].{path}"
                 if path not in valid:
                     near = sorted(p for p in valid if p.split(".")[0] == path.split(".")[0])[:12]
-                    hint = f"; fields under `{path.split('.')[0]}`: {', '.join(near)}" if near else f"; top-level fields: {', '.join(sorted({p.split('.')[0] for p in valid}))}"
-                    raise InvalidParameterError(f"invalid parameter `{where}`: unknown model field{hint}")
+                    hint = (
+                        f"; fields under `{path.split('.')[0]}`: {', '.join(near)}"
+                        if near
+                        else f"; top-level fields: {', '.join(sorted({p.split('.')[0] for p in valid}))}"
+                    )
+                    raise InvalidParameterError(
+                        f"invalid parameter `{where}`: unknown model field{hint}"
+                    )
                 if path in seen:
-                    raise InvalidParameterError(f"invalid parameter `{where}`: the field is varied twice (in axes and a zip, or in two zips)")
+                    raise InvalidParameterError(
+                        f"invalid parameter `{where}`: the field is varied twice (in axes and a zip, or in two zips)"
+                    )
                 seen.add(path)
                 if not values:
                     raise _bad(where, values, "a non-empty list")
@@ -237,11 +295,18 @@ class Grid:
                         f"invalid parameter `zip[{gi - 1}]`: its lists have different lengths {sorted(lengths)}; zipped axes vary together and need equal lengths"
                     )
         if len(self) > MAX_POINTS:
-            raise _bad("axes", len(self), f"at most {MAX_POINTS:,} points (the product of the axis lengths)")
+            raise _bad(
+                "axes",
+                len(self),
+                f"at most {MAX_POINTS:,} points (the product of the axis lengths)",
+            )
         if self.n_chunks > MAX_CHUNKS:
-            raise _bad("chunk_size", self.chunk_size,
-                       f"at least {math.ceil(len(self) / MAX_CHUNKS):,} for {len(self):,} points "
-                       f"(at most {MAX_CHUNKS:,} shards)")
+            raise _bad(
+                "chunk_size",
+                self.chunk_size,
+                f"at least {math.ceil(len(self) / MAX_CHUNKS):,} for {len(self):,} points "
+                f"(at most {MAX_CHUNKS:,} shards)",
+            )
 
     # construction -------------------------------------------------------------------------
     @classmethod
@@ -266,17 +331,29 @@ class Grid:
         return cls.from_dict(data, source=text, relative_to=relative_to)
 
     @classmethod
-    def from_dict(cls, data: Mapping[str, Any], source: str = "", relative_to: Path | None = None) -> Grid:
+    def from_dict(
+        cls, data: Mapping[str, Any], source: str = "", relative_to: Path | None = None
+    ) -> Grid:
         """Build a grid from the TOML structure."""
         unknown = set(data) - _TOP_KEYS
         if unknown:
-            raise _bad(sorted(unknown)[0], data[sorted(unknown)[0]], f"one of the grid keys {', '.join(sorted(_TOP_KEYS))}")
+            raise _bad(
+                sorted(unknown)[0],
+                data[sorted(unknown)[0]],
+                f"one of the grid keys {', '.join(sorted(_TOP_KEYS))}",
+            )
         if "base" not in data:
-            raise _bad("base", None, f"a preset name ({', '.join(preset_names())}) or a model TOML file")
+            raise _bad(
+                "base", None, f"a preset name ({', '.join(preset_names())}) or a model TOML file"
+            )
         base_name = data["base"]
         if not isinstance(base_name, str):
             raise _bad("base", base_name, "a preset name or a model TOML path (a string)")
-        if base_name not in preset_names() and relative_to is not None and not Path(base_name).is_absolute():
+        if (
+            base_name not in preset_names()
+            and relative_to is not None
+            and not Path(base_name).is_absolute()
+        ):
             candidate = relative_to / base_name
             if candidate.exists():
                 base_name = str(candidate)
@@ -289,7 +366,9 @@ class Grid:
             valid = set(base.paths())
             for path in flat:
                 if path not in valid and path.split(".")[0] not in {p.split(".")[0] for p in valid}:
-                    raise InvalidParameterError(f"invalid parameter `overrides.{path}`: unknown model field")
+                    raise InvalidParameterError(
+                        f"invalid parameter `overrides.{path}`: unknown model field"
+                    )
             base = base.replace(flat)
         dof = data.get("dof")
         if dof is not None and (isinstance(dof, bool) or not isinstance(dof, int)):
@@ -297,8 +376,10 @@ class Grid:
         axes_raw = data.get("axes", {})
         if not isinstance(axes_raw, Mapping):
             raise _bad("axes", axes_raw, "a table of dotted paths")
-        axes = {path: _axis_values(path, spec)
-                for path, spec in _unique(_flatten_axes(axes_raw), "axes").items()}
+        axes = {
+            path: _axis_values(path, spec)
+            for path, spec in _unique(_flatten_axes(axes_raw), "axes").items()
+        }
         zips_raw = data.get("zip", [])
         if not isinstance(zips_raw, list):
             raise _bad("zip", zips_raw, "an array of tables ([[zip]])")
@@ -317,12 +398,22 @@ class Grid:
                 if path in flat:
                     raise InvalidParameterError(
                         f"invalid parameter `overrides.{path}`: the field is both fixed in [overrides] "
-                        "and varied in [axes] or a [[zip]]; keep one")
+                        "and varied in [axes] or a [[zip]]; keep one"
+                    )
         mode = data.get("mode", "steady")
         chunk_size = data.get("chunk_size", DEFAULT_CHUNK_SIZE.get(mode, 64))
-        return cls(base=base, mode=mode, dof=dof, axes=axes, zips=zips, chunk_size=chunk_size,
-                   source=source, base_name=str(data["base"]), threads=data.get("threads"),
-                   description=data.get("description", ""))
+        return cls(
+            base=base,
+            mode=mode,
+            dof=dof,
+            axes=axes,
+            zips=zips,
+            chunk_size=chunk_size,
+            source=source,
+            base_name=str(data["base"]),
+            threads=data.get("threads"),
+            description=data.get("description", ""),
+        )
 
     @classmethod
     def default(cls) -> Grid:
@@ -387,7 +478,9 @@ class Grid:
             def value(path: str) -> Any:
                 return changes[path] if path in changes else self.base[path]
 
-            lam_c = math.sqrt(value("tail.wavelength") ** 2 + 4 * math.pi**2 * value("tail.amplitude") ** 2)
+            lam_c = math.sqrt(
+                value("tail.wavelength") ** 2 + 4 * math.pi**2 * value("tail.amplitude") ** 2
+            )
             changes["tail.filament_radius"] = lam_c / value("tail.n_links") / s
         return changes
 
@@ -436,4 +529,3 @@ def _flatten_axes(data: Mapping[str, Any], prefix: str = "") -> Iterator[tuple[s
 def column_name(path: str) -> str:
     """Parquet column of an axis path: dots become underscores (``drive.omega`` → ``drive_omega``)."""
     return path.replace(".", "_")
-

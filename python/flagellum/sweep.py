@@ -56,8 +56,18 @@ from flagellum._tables import unit_of
 from flagellum.errors import InvalidParameterError
 from flagellum.grid import MAX_THREADS, Grid, column_name
 
-__all__ = ["ANSWER_STATUSES", "OUTPUT_STATUSES", "SweepResult", "count_statuses", "failed_points",
-           "metadata", "output_columns", "read", "run_chunk", "sweep"]
+__all__ = [
+    "ANSWER_STATUSES",
+    "OUTPUT_STATUSES",
+    "SweepResult",
+    "count_statuses",
+    "failed_points",
+    "metadata",
+    "output_columns",
+    "read",
+    "run_chunk",
+    "sweep",
+]
 
 MANIFEST = "_manifest.json"
 GRID_FILE = "_grid.json"
@@ -87,6 +97,7 @@ def failed_points(counts: Mapping[str, int]) -> int:
     """Points of ``counts`` (status → points) whose status is not an answer."""
     return sum(n for status, n in counts.items() if status not in ANSWER_STATUSES)
 
+
 # Scalar inputs resolved for every row (path → column).
 RESOLVED_INPUTS = {
     "drive.omega": "omega",
@@ -104,8 +115,13 @@ RESOLVED_INPUTS = {
 }
 
 SUMMARY_OUTPUTS = [
-    "propulsive_force", "motor_torque", "lateral_force", "swimming_speed", "body_rotation_rate",
-    "efficiency", "helix_error",
+    "propulsive_force",
+    "motor_torque",
+    "lateral_force",
+    "swimming_speed",
+    "body_rotation_rate",
+    "efficiency",
+    "helix_error",
 ]
 
 
@@ -117,7 +133,18 @@ def output_columns(mode: str, dof: int) -> dict[str, pa.DataType]:
         )
         return {n: pa.float64() for n in names}
     if mode == "lighthill":
-        return {n: pa.float64() for n in ["swimming_speed", "body_rotation_rate", "propulsive_force", "motor_torque", "efficiency", "chi", "a1"]}
+        return {
+            n: pa.float64()
+            for n in [
+                "swimming_speed",
+                "body_rotation_rate",
+                "propulsive_force",
+                "motor_torque",
+                "efficiency",
+                "chi",
+                "a1",
+            ]
+        }
     cols: dict[str, pa.DataType] = {n: pa.float64() for n in SUMMARY_OUTPUTS}
     cols["joint_angles"] = pa.list_(pa.float64())
     if mode == "simulate":
@@ -139,12 +166,20 @@ def _git_revision() -> str | None:
     None. Looked up once per process: every shard's schema carries it."""
     package = Path(__file__).resolve().parent
     try:
-        top = subprocess.run(["git", "-C", str(package), "rev-parse", "--show-toplevel"],
-                             capture_output=True, text=True, timeout=5)
+        top = subprocess.run(
+            ["git", "-C", str(package), "rev-parse", "--show-toplevel"],
+            capture_output=True,
+            text=True,
+            timeout=5,
+        )
         if top.returncode != 0 or not (Path(top.stdout.strip()) / "rust" / "core").is_dir():
             return None  # not flagellum's checkout (e.g. site-packages inside another repository)
-        out = subprocess.run(["git", "-C", str(package), "rev-parse", "HEAD"],
-                             capture_output=True, text=True, timeout=5)
+        out = subprocess.run(
+            ["git", "-C", str(package), "rev-parse", "HEAD"],
+            capture_output=True,
+            text=True,
+            timeout=5,
+        )
         return out.stdout.strip() or None if out.returncode == 0 else None
     except (OSError, subprocess.SubprocessError):
         return None
@@ -164,9 +199,16 @@ def versions() -> dict[str, str]:
 
 def _fingerprint(grid: Grid) -> str:
     text = json.dumps(
-        {"base": grid.base.to_json(), "mode": grid.mode, "dof": grid.dof, "axes": grid.axes,
-         "zips": grid.zips, "chunk_size": grid.chunk_size},
-        sort_keys=True, default=str,
+        {
+            "base": grid.base.to_json(),
+            "mode": grid.mode,
+            "dof": grid.dof,
+            "axes": grid.axes,
+            "zips": grid.zips,
+            "chunk_size": grid.chunk_size,
+        },
+        sort_keys=True,
+        default=str,
     )
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
@@ -175,40 +217,59 @@ def _schema(grid: Grid, dof: int) -> pa.Schema:
     fields = [pa.field("point", pa.int64(), metadata={"unit": ""})]
     base_values = {p: grid.base.get(p) for p in grid.varied}
     for path in grid.varied:
-        sample = next(v for v in ([base_values[path]] if base_values[path] is not None else []) + _first_values(grid, path))
+        sample = next(
+            v
+            for v in ([base_values[path]] if base_values[path] is not None else [])
+            + _first_values(grid, path)
+        )
         if isinstance(sample, bool):
             t = pa.bool_()
-        elif isinstance(sample, int) and all(isinstance(v, int) and not isinstance(v, bool) for v in _first_values(grid, path)):
+        elif isinstance(sample, int) and all(
+            isinstance(v, int) and not isinstance(v, bool) for v in _first_values(grid, path)
+        ):
             t = pa.int64()
         elif isinstance(sample, (int, float)):
             t = pa.float64()
         else:
             t = pa.string()
-        fields.append(pa.field(column_name(path), t, metadata={"unit": _unit_of_path(path), "path": path}))
+        fields.append(
+            pa.field(column_name(path), t, metadata={"unit": _unit_of_path(path), "path": path})
+        )
     for path, col in RESOLVED_INPUTS.items():
         if col in {column_name(p) for p in grid.varied}:
             continue
         v = grid.base.get(path)
-        t = pa.string() if isinstance(v, str) else pa.int64() if (isinstance(v, int) and not isinstance(v, bool)) else pa.float64()
+        t = (
+            pa.string()
+            if isinstance(v, str)
+            else pa.int64()
+            if (isinstance(v, int) and not isinstance(v, bool))
+            else pa.float64()
+        )
         fields.append(pa.field(col, t, metadata={"unit": _unit_of_path(path), "path": path}))
     for name, t in output_columns(grid.mode, dof).items():
-        fields.append(pa.field(name, t, metadata={"unit": "rad" if name == "joint_angles" else unit_of(name)}))
+        fields.append(
+            pa.field(name, t, metadata={"unit": "rad" if name == "joint_angles" else unit_of(name)})
+        )
     fields.append(pa.field("status", pa.string(), metadata={"unit": ""}))
     fields.append(pa.field("message", pa.string(), metadata={"unit": ""}))
     fields.append(pa.field("wall_time", pa.float64(), metadata={"unit": "s"}))
     meta = {
-        "flagellum": json.dumps({
-            "kind": "sweep",
-            "mode": grid.mode,
-            "dof": dof,
-            "base": grid.base_name,
-            "base_model": grid.base.to_dict(),
-            "grid": grid.source,
-            "axes": grid.varied,
-            "versions": versions(),
-            "git_revision": _git_revision(),
-            "fingerprint": _fingerprint(grid),
-        }, default=str),
+        "flagellum": json.dumps(
+            {
+                "kind": "sweep",
+                "mode": grid.mode,
+                "dof": dof,
+                "base": grid.base_name,
+                "base_model": grid.base.to_dict(),
+                "grid": grid.source,
+                "axes": grid.varied,
+                "versions": versions(),
+                "git_revision": _git_revision(),
+                "fingerprint": _fingerprint(grid),
+            },
+            default=str,
+        ),
     }
     return pa.schema(fields, metadata=meta)
 
@@ -223,9 +284,20 @@ def _first_values(grid: Grid, path: str) -> list[Any]:
 
 
 _PATH_UNITS = {
-    "omega": "rad/s", "viscosity": "Pa*s", "density": "kg/m^3", "wavelength": "m", "amplitude": "m",
-    "filament_radius": "m", "radius": "m", "length": "m", "tilt": "rad", "taper": "1",
-    "n_links": "1", "slenderness": "1", "ramp_time": "s", "youngs_modulus": "Pa",
+    "omega": "rad/s",
+    "viscosity": "Pa*s",
+    "density": "kg/m^3",
+    "wavelength": "m",
+    "amplitude": "m",
+    "filament_radius": "m",
+    "radius": "m",
+    "length": "m",
+    "tilt": "rad",
+    "taper": "1",
+    "n_links": "1",
+    "slenderness": "1",
+    "ramp_time": "s",
+    "youngs_modulus": "Pa",
 }
 
 
@@ -240,7 +312,9 @@ def _finite_or_none(value: Any) -> Any:
     return value
 
 
-def run_chunk(grid: Grid, chunk: int, threads: int = 1, evaluator: Evaluator | None = None) -> pa.Table:
+def run_chunk(
+    grid: Grid, chunk: int, threads: int = 1, evaluator: Evaluator | None = None
+) -> pa.Table:
     """Compute one chunk of the grid as an Arrow table (the unit of work, local or on Dask).
 
     By default the points go to the core as overrides of the base model and are evaluated in
@@ -264,7 +338,9 @@ def run_chunk(grid: Grid, chunk: int, threads: int = 1, evaluator: Evaluator | N
         from flagellum import _core
 
         texts = [json.dumps(c) for c in changes]
-        results = list(_core.run_point_overrides(grid.mode, grid.base.to_json(), texts, int(threads)))
+        results = list(
+            _core.run_point_overrides(grid.mode, grid.base.to_json(), texts, int(threads))
+        )
     else:
         results = list(evaluator(grid.mode, [grid.model_for(p) for p in points], threads))
     outputs = output_columns(grid.mode, dof)
@@ -332,8 +408,10 @@ def _write_shard(out: Path, chunk: int, table: pa.Table, token: str | None = Non
     try:
         pq.write_table(table, tmp, compression="zstd")
         if final.exists() or final.is_symlink():
-            raise FileExistsError(f"{final}: a file appeared in a shard's place during the sweep; "
-                                  "it is left alone and the sweep stops")
+            raise FileExistsError(
+                f"{final}: a file appeared in a shard's place during the sweep; "
+                "it is left alone and the sweep stops"
+            )
         os.replace(tmp, final)
     finally:
         tmp.unlink(missing_ok=True)
@@ -382,8 +460,13 @@ def _read_lock(lock: Path) -> dict[str, Any] | None:
         info = json.loads(lock.read_text())
     except (OSError, ValueError):
         return None
-    ok = (isinstance(info, dict) and isinstance(info.get("pid"), int) and info["pid"] > 0
-          and isinstance(info.get("host"), str) and isinstance(info.get("token"), str))
+    ok = (
+        isinstance(info, dict)
+        and isinstance(info.get("pid"), int)
+        and info["pid"] > 0
+        and isinstance(info.get("host"), str)
+        and isinstance(info.get("token"), str)
+    )
     return info if ok else None
 
 
@@ -428,9 +511,13 @@ def _acquire(out: Path) -> str:
     is writing."""
     lock = out / LOCK_FILE
     token = secrets.token_hex(6)
-    info = {"pid": os.getpid(), "host": socket.gethostname(), "token": token,
-            "process_start": _process_start(os.getpid()),
-            "created": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+    info = {
+        "pid": os.getpid(),
+        "host": socket.gethostname(),
+        "token": token,
+        "process_start": _process_start(os.getpid()),
+        "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+    }
     with _directory_guard(out):
         for _ in range(3):
             try:
@@ -441,7 +528,8 @@ def _acquire(out: Path) -> str:
                     raise InvalidParameterError(
                         f"invalid parameter `output` = {str(out)!r}: its lock file {str(lock)!r} is "
                         "not a sweep's lock (unreadable); if no sweep is writing this directory, "
-                        "delete the lock file and rerun") from None
+                        "delete the lock file and rerun"
+                    ) from None
                 if not _lock_is_stale(held):
                     here = held["host"] == socket.gethostname()
                     raise InvalidParameterError(
@@ -449,8 +537,13 @@ def _acquire(out: Path) -> str:
                         f"directory (pid {held['pid']} on host {held['host']!r}, since "
                         f"{held.get('created', '?')}; lock file {str(lock)!r}); wait for it to "
                         "finish or choose another directory"
-                        + ("" if here else "; that host cannot be checked from here: if no sweep "
-                           "runs there, delete the lock file")) from None
+                        + (
+                            ""
+                            if here
+                            else "; that host cannot be checked from here: if no sweep "
+                            "runs there, delete the lock file"
+                        )
+                    ) from None
                 # a sweep of this host that no longer runs: its temporary files go, its lock too
                 _remove_temps(out, str(held["token"]))
                 lock.unlink(missing_ok=True)
@@ -459,7 +552,8 @@ def _acquire(out: Path) -> str:
                 json.dump(info, f)
             return token
     raise InvalidParameterError(  # pragma: no cover (the lock changed hands three times)
-        f"invalid parameter `output` = {str(out)!r}: could not take the lock {str(lock)!r}")
+        f"invalid parameter `output` = {str(out)!r}: could not take the lock {str(lock)!r}"
+    )
 
 
 def _release(out: Path, token: str) -> None:
@@ -499,7 +593,10 @@ def _is_plain_file(path: Path) -> bool:
 
 
 def _names(paths: list[Path], out: Path) -> str:
-    shown = [str(p.relative_to(out)) + ("/" if p.is_dir() and not p.is_symlink() else "") for p in sorted(paths)]
+    shown = [
+        str(p.relative_to(out)) + ("/" if p.is_dir() and not p.is_symlink() else "")
+        for p in sorted(paths)
+    ]
     more = f" and {len(shown) - 10} more" if len(shown) > 10 else ""
     return ", ".join(shown[:10]) + more
 
@@ -522,7 +619,9 @@ def _plan_overwrite(out: Path, fingerprint: str) -> list[Path]:
             foreign.append(entry)
         elif (name == GRID_FILE and grid_rec) or (name == MANIFEST and manifest):
             ours.append(entry)
-        elif _SHARD_NAME.fullmatch(name) and (name in listed or _shard_fingerprint(entry) in fingerprints):
+        elif _SHARD_NAME.fullmatch(name) and (
+            name in listed or _shard_fingerprint(entry) in fingerprints
+        ):
             ours.append(entry)
         else:
             foreign.append(entry)
@@ -531,7 +630,8 @@ def _plan_overwrite(out: Path, fingerprint: str) -> list[Path]:
             f"invalid parameter `output` = {str(out)!r}: overwrite deletes only the files a sweep "
             f"wrote there, and the directory also holds {len(foreign)} other "
             f"{'entry' if len(foreign) == 1 else 'entries'}: {_names(foreign, out)}; move or delete "
-            "them, or choose another directory")
+            "them, or choose another directory"
+        )
     return ours
 
 
@@ -540,8 +640,9 @@ def _chunk_rows(grid: Grid, chunk: int) -> tuple[int, int]:
     return start, min(len(grid), start + grid.chunk_size)
 
 
-def _verify_shard(path: Path, grid: Grid, chunk: int, schema: pa.Schema,
-                  fingerprint: str) -> tuple[str | None, dict[str, int]]:
+def _verify_shard(
+    path: Path, grid: Grid, chunk: int, schema: pa.Schema, fingerprint: str
+) -> tuple[str | None, dict[str, int]]:
     """Why the shard of ``chunk`` cannot be kept (None if it can), and its status counts."""
     if not _is_plain_file(path):
         return "not a regular file", {}
@@ -556,8 +657,11 @@ def _verify_shard(path: Path, grid: Grid, chunk: int, schema: pa.Schema,
     except (ValueError, AttributeError):
         fp = None
     if fp != fingerprint:
-        return (f"written for another grid (fingerprint {fp}, this grid's {fingerprint})" if fp
-                else "not a shard of a flagellum sweep (no fingerprint in its metadata)"), {}
+        return (
+            f"written for another grid (fingerprint {fp}, this grid's {fingerprint})"
+            if fp
+            else "not a shard of a flagellum sweep (no fingerprint in its metadata)"
+        ), {}
     if not found.equals(schema, check_metadata=False):
         return "its columns differ from this grid's", {}
     start, stop = _chunk_rows(grid, chunk)
@@ -585,8 +689,9 @@ def _move_aside(out: Path, path: Path) -> Path:
     return target
 
 
-def _plan_resume(out: Path, grid: Grid, fingerprint: str,
-                 schema: pa.Schema) -> tuple[dict[int, dict[str, int]], list[tuple[Path, str]], list[Path]]:
+def _plan_resume(
+    out: Path, grid: Grid, fingerprint: str, schema: pa.Schema
+) -> tuple[dict[int, dict[str, int]], list[tuple[Path, str]], list[Path]]:
     """Inspect ``out`` for resuming ``grid`` (changing nothing): the kept chunks with their
     status counts, the entries to move aside with the reason, the records of this grid to drop."""
     rejected: list[tuple[Path, str]] = []
@@ -606,7 +711,8 @@ def _plan_resume(out: Path, grid: Grid, fingerprint: str,
             raise InvalidParameterError(
                 f"invalid parameter `output` = {str(out)!r}: it holds a dataset of another grid "
                 f"({name} has fingerprint {record['fingerprint']}, this grid {fingerprint}); "
-                "choose another directory or pass overwrite")
+                "choose another directory or pass overwrite"
+            )
         elif name == MANIFEST:
             drop.append(path)  # rewritten last; until then the dataset is not complete
     names = {_shard(out, c).name: c for c in range(grid.n_chunks)}
@@ -628,7 +734,8 @@ def _plan_resume(out: Path, grid: Grid, fingerprint: str,
             f"invalid parameter `output` = {str(out)!r}: resume completes a dataset, and the "
             f"directory holds {len(foreign)} {'entry' if len(foreign) == 1 else 'entries'} that "
             f"are not this grid's shards: {_names(foreign, out)}; move them out (dataset readers "
-            "would mix them in) or choose another directory")
+            "would mix them in) or choose another directory"
+        )
     return done, rejected, drop
 
 
@@ -636,10 +743,15 @@ def _plan_resume(out: Path, grid: Grid, fingerprint: str,
 def _check_threads(threads: Any) -> int | None:
     if threads is None:
         return None
-    if isinstance(threads, bool) or not isinstance(threads, numbers.Integral) or not 1 <= threads <= MAX_THREADS:
+    if (
+        isinstance(threads, bool)
+        or not isinstance(threads, numbers.Integral)
+        or not 1 <= int(threads) <= MAX_THREADS
+    ):
         raise InvalidParameterError(
             f"invalid parameter `threads` = {threads!r}: expected an integer from 1 to "
-            f"{MAX_THREADS} (omit it, None, for all cores)")
+            f"{MAX_THREADS} (omit it, None, for all cores)"
+        )
     return int(threads)
 
 
@@ -650,10 +762,15 @@ def max_local_workers() -> int:
 
 def _check_workers(n_workers: Any) -> int:
     limit = max_local_workers()
-    if isinstance(n_workers, bool) or not isinstance(n_workers, numbers.Integral) or not 1 <= n_workers <= limit:
+    if (
+        isinstance(n_workers, bool)
+        or not isinstance(n_workers, numbers.Integral)
+        or not 1 <= int(n_workers) <= limit
+    ):
         raise InvalidParameterError(
             f"invalid parameter `n_workers` = {n_workers!r}: expected an integer from 1 to {limit} "
-            "(4 × the cores) for the embedded Dask cluster")
+            "(4 × the cores) for the embedded Dask cluster"
+        )
     return int(n_workers)
 
 
@@ -662,17 +779,19 @@ def _check_scheduler_file(scheduler_file: str | os.PathLike[str]) -> str:
     if not path.is_file():
         raise InvalidParameterError(
             f"invalid parameter `scheduler_file` = {str(path)!r}: no such file (start the scheduler "
-            "with `dask scheduler --scheduler-file PATH` first, or pass its address)")
+            "with `dask scheduler --scheduler-file PATH` first, or pass its address)"
+        )
     try:
         data = json.loads(path.read_text())
     except (OSError, ValueError) as err:
         raise InvalidParameterError(
-            f"invalid parameter `scheduler_file` = {str(path)!r}: not a Dask scheduler file "
-            f"({err})") from None
+            f"invalid parameter `scheduler_file` = {str(path)!r}: not a Dask scheduler file ({err})"
+        ) from None
     if not isinstance(data, dict) or not isinstance(data.get("address"), str):
         raise InvalidParameterError(
             f"invalid parameter `scheduler_file` = {str(path)!r}: not a Dask scheduler file "
-            "(no `address`)")
+            "(no `address`)"
+        )
     return str(path)
 
 
@@ -743,32 +862,55 @@ def sweep(
     if threads is None:
         threads = grid.threads or min(os.cpu_count() or 1, MAX_THREADS)
     if executor not in ("local", "dask"):
-        raise InvalidParameterError(f"invalid parameter `executor` = {executor!r}: expected `local` or `dask`")
+        raise InvalidParameterError(
+            f"invalid parameter `executor` = {executor!r}: expected `local` or `dask`"
+        )
     if resume and overwrite:
         raise InvalidParameterError(
             "invalid parameters `resume` and `overwrite`: both given; resume keeps the shards "
-            "on disk, overwrite deletes them; pass one")
+            "on disk, overwrite deletes them; pass one"
+        )
     if executor == "dask":
         if address is None and scheduler_file is None:
             _check_workers(n_workers)
         if scheduler_file is not None:
             scheduler_file = _check_scheduler_file(scheduler_file)
-        if (isinstance(connect_timeout, bool) or not isinstance(connect_timeout, numbers.Real)
-                or not 0 < connect_timeout <= 3600):
+        if (
+            isinstance(connect_timeout, bool)
+            or not isinstance(connect_timeout, numbers.Real)
+            or not 0 < connect_timeout <= 3600
+        ):
             raise InvalidParameterError(
                 f"invalid parameter `connect_timeout` = {connect_timeout!r}: expected seconds in "
-                "(0, 3600]")
+                "(0, 3600]"
+            )
     if out.exists() and not out.is_dir():
-        raise InvalidParameterError(f"invalid parameter `output` = {str(out)!r}: a file, not a directory")
+        raise InvalidParameterError(
+            f"invalid parameter `output` = {str(out)!r}: a file, not a directory"
+        )
     fingerprint = _fingerprint(grid)
     dof = grid.dof if grid.dof is not None else int(grid.base["dof"])
     created = not out.exists()
     out.mkdir(parents=True, exist_ok=True)
     token = _acquire(out)
     try:
-        return _sweep_locked(grid, out, token, fingerprint, dof, threads, executor, address,
-                             scheduler_file, n_workers, resume, overwrite, progress, evaluator,
-                             float(connect_timeout))
+        return _sweep_locked(
+            grid,
+            out,
+            token,
+            fingerprint,
+            dof,
+            threads,
+            executor,
+            address,
+            scheduler_file,
+            n_workers,
+            resume,
+            overwrite,
+            progress,
+            evaluator,
+            float(connect_timeout),
+        )
     finally:
         _remove_temps(out, token)
         _release(out, token)
@@ -779,10 +921,23 @@ def sweep(
                 pass  # not empty: the dataset
 
 
-def _sweep_locked(grid: Grid, out: Path, token: str, fingerprint: str, dof: int, threads: int,
-                  executor: str, address: str | None, scheduler_file: str | None, n_workers: int,
-                  resume: bool, overwrite: bool, progress: bool | None, evaluator: Evaluator | None,
-                  connect_timeout: float) -> SweepResult:
+def _sweep_locked(
+    grid: Grid,
+    out: Path,
+    token: str,
+    fingerprint: str,
+    dof: int,
+    threads: int,
+    executor: str,
+    address: str | None,
+    scheduler_file: str | None,
+    n_workers: int,
+    resume: bool,
+    overwrite: bool,
+    progress: bool | None,
+    evaluator: Evaluator | None,
+    connect_timeout: float,
+) -> SweepResult:
     # 1. look (change nothing yet)
     occupied = any(e.name != LOCK_FILE for e in out.iterdir())
     done: dict[int, dict[str, int]] = {}
@@ -795,23 +950,34 @@ def _sweep_locked(grid: Grid, out: Path, token: str, fingerprint: str, dof: int,
     elif occupied:
         raise InvalidParameterError(
             f"invalid parameter `output` = {str(out)!r}: the directory is not empty; pass "
-            "resume=True (--resume) to finish it or overwrite=True (--overwrite) to replace it")
+            "resume=True (--resume) to finish it or overwrite=True (--overwrite) to replace it"
+        )
     todo = [c for c in range(grid.n_chunks) if c not in done]
     with _executor(executor, address, scheduler_file, n_workers, connect_timeout) as client:
         # 2. change: delete what a sweep wrote and is replaced, set aside what fails, record the grid
         moved = []
         for path, why in rejected:
             target = _move_aside(out, path)
-            moved.append({"file": path.name, "reason": why, "moved_to": str(target.relative_to(out))})
+            moved.append(
+                {"file": path.name, "reason": why, "moved_to": str(target.relative_to(out))}
+            )
         for path in drop:
             path.unlink(missing_ok=True)
         if moved:
             warnings.warn(
-                f"resume of {out}: " + "; ".join(f"{m['file']} {m['reason']}: moved to {m['moved_to']}"
-                                                  for m in moved)
-                + (f"; {sum(1 for m in moved if _SHARD_NAME.fullmatch(m['file']))} shard(s) recomputed"),
-                UserWarning, stacklevel=3)
-        _write_json(out / GRID_FILE, {"fingerprint": fingerprint, **grid.describe(), "grid": grid.source}, token)
+                f"resume of {out}: "
+                + "; ".join(f"{m['file']} {m['reason']}: moved to {m['moved_to']}" for m in moved)
+                + (
+                    f"; {sum(1 for m in moved if _SHARD_NAME.fullmatch(m['file']))} shard(s) recomputed"
+                ),
+                UserWarning,
+                stacklevel=3,
+            )
+        _write_json(
+            out / GRID_FILE,
+            {"fingerprint": fingerprint, **grid.describe(), "grid": grid.source},
+            token,
+        )
 
         # 3. compute
         t0 = time.perf_counter()
@@ -835,22 +1001,38 @@ def _sweep_locked(grid: Grid, out: Path, token: str, fingerprint: str, dof: int,
     elapsed = time.perf_counter() - t0
     statuses = dict(counts.most_common())
     result = SweepResult(
-        output=str(out), rows=len(grid), failed=failed_points(statuses), chunks=grid.n_chunks,
-        computed_chunks=len(todo), elapsed=elapsed,
+        output=str(out),
+        rows=len(grid),
+        failed=failed_points(statuses),
+        chunks=grid.n_chunks,
+        computed_chunks=len(todo),
+        elapsed=elapsed,
         points_per_second=computed_points / elapsed if computed_points and elapsed > 0 else None,
-        versions=versions(), statuses=statuses, rejected=moved, threads=threads,
+        versions=versions(),
+        statuses=statuses,
+        rejected=moved,
+        threads=threads,
         description=grid.description,
     )
-    manifest = {**result.to_dict(), "fingerprint": fingerprint, "complete": True,
-                "answer_statuses": list(ANSWER_STATUSES),
-                "shards": [_shard(out, c).name for c in range(grid.n_chunks)]}
+    manifest = {
+        **result.to_dict(),
+        "fingerprint": fingerprint,
+        "complete": True,
+        "answer_statuses": list(ANSWER_STATUSES),
+        "shards": [_shard(out, c).name for c in range(grid.n_chunks)],
+    }
     _write_json(out / MANIFEST, manifest, token)
     return result
 
 
 @contextmanager
-def _executor(executor: str, address: str | None, scheduler_file: str | None, n_workers: int,
-              connect_timeout: float) -> Iterator[Any]:
+def _executor(
+    executor: str,
+    address: str | None,
+    scheduler_file: str | None,
+    n_workers: int,
+    connect_timeout: float,
+) -> Iterator[Any]:
     """None for the local executor, else a connected Dask client (closed on exit)."""
     if executor == "local":
         yield None
@@ -863,12 +1045,20 @@ def _executor(executor: str, address: str | None, scheduler_file: str | None, n_
             "install it with pip install './[dask]'"
         ) from None
     cluster = None
-    where = (f"`address` = {address!r}" if address is not None
-             else f"`scheduler_file` = {scheduler_file!r}")
+    where = (
+        f"`address` = {address!r}"
+        if address is not None
+        else f"`scheduler_file` = {scheduler_file!r}"
+    )
     try:
         if address is None and scheduler_file is None:
-            cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                                   dashboard_address=None, host="127.0.0.1")
+            cluster = LocalCluster(
+                n_workers=n_workers,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=None,
+                host="127.0.0.1",
+            )
             client = Client(cluster)
         elif scheduler_file is not None:
             client = Client(scheduler_file=scheduler_file, timeout=connect_timeout)
@@ -893,8 +1083,9 @@ def _executor(executor: str, address: str | None, scheduler_file: str | None, n_
             cluster.close()
 
 
-def _run(client: Any, grid: Grid, chunks: list[int], threads: int,
-         evaluator: Evaluator | None) -> Iterable[tuple[int, pa.Table]]:
+def _run(
+    client: Any, grid: Grid, chunks: list[int], threads: int, evaluator: Evaluator | None
+) -> Iterable[tuple[int, pa.Table]]:
     if client is None:
         for c in chunks:
             yield c, run_chunk(grid, c, threads, evaluator)
@@ -902,8 +1093,19 @@ def _run(client: Any, grid: Grid, chunks: list[int], threads: int,
     from dask.distributed import as_completed
 
     key = _fingerprint(grid)
-    futures = {client.submit(run_chunk, grid, c, threads, evaluator, retries=2, pure=False,
-                             key=f"flagellum-chunk-{key}-{c}"): c for c in chunks}
+    futures = {
+        client.submit(
+            run_chunk,
+            grid,
+            c,
+            threads,
+            evaluator,
+            retries=2,
+            pure=False,
+            key=f"flagellum-chunk-{key}-{c}",
+        ): c
+        for c in chunks
+    }
     for future in as_completed(futures):
         yield futures[future], future.result()
 
@@ -943,7 +1145,9 @@ def read(path: str | Path) -> pa.Table:
     if p.exists():
         table = pq.read_table(p)
     else:
-        raise InvalidParameterError(f"invalid parameter `path` = {str(p)!r}: no such file or directory")
+        raise InvalidParameterError(
+            f"invalid parameter `path` = {str(p)!r}: no such file or directory"
+        )
     if "point" in table.column_names:
         table = table.sort_by("point")
     return table
@@ -952,18 +1156,21 @@ def read(path: str | Path) -> pa.Table:
 def _read_dataset(p: Path) -> pa.Table:
     shards = sorted(e for e in p.iterdir() if _SHARD_NAME.fullmatch(e.name) and e.is_file())
     if not shards:
-        raise InvalidParameterError(f"invalid parameter `path` = {str(p)!r}: no part-*.parquet shards in the directory")
+        raise InvalidParameterError(
+            f"invalid parameter `path` = {str(p)!r}: no part-*.parquet shards in the directory"
+        )
     grid_rec, _ = _json_record(p / GRID_FILE)
     manifest, _ = _json_record(p / MANIFEST)
     expected_fp = (grid_rec or manifest or {}).get("fingerprint")
-    tables = []
+    tables: list[pa.Table] = []
     for shard in shards:
         try:
             table = pq.read_table(shard)
         except (pa.ArrowInvalid, OSError) as err:
             raise InvalidParameterError(
                 f"invalid parameter `path` = {str(shard)!r}: not a readable Parquet shard "
-                f"({str(err).splitlines()[0]}); rerun the sweep with --resume to recompute it") from None
+                f"({str(err).splitlines()[0]}); rerun the sweep with --resume to recompute it"
+            ) from None
         raw = (table.schema.metadata or {}).get(b"flagellum")
         try:
             fp = json.loads(raw).get("fingerprint") if raw else None
@@ -974,14 +1181,16 @@ def _read_dataset(p: Path) -> pa.Table:
         if fp != expected_fp:
             raise InvalidParameterError(
                 f"invalid parameter `path` = {str(shard)!r}: a shard of another grid (fingerprint "
-                f"{fp}, the dataset's {expected_fp}); rerun the sweep with --resume to recompute it")
+                f"{fp}, the dataset's {expected_fp}); rerun the sweep with --resume to recompute it"
+            )
         tables.append(table)
     try:
         table = pa.concat_tables(tables)
     except pa.ArrowInvalid as err:
         raise InvalidParameterError(
             f"invalid parameter `path` = {str(p)!r}: its shards have different columns "
-            f"({str(err).splitlines()[0]})") from None
+            f"({str(err).splitlines()[0]})"
+        ) from None
     if "point" in table.column_names:
         table = table.sort_by("point")
     record = grid_rec or manifest or {}
@@ -995,19 +1204,30 @@ def _read_dataset(p: Path) -> pa.Table:
     except ValueError:
         meta = {}
     if isinstance(meta, dict):
-        meta.update(expected_points=expected, present_points=present, complete=complete,
-                    description=record.get("description", ""))
-        table = table.replace_schema_metadata({**(table.schema.metadata or {}),
-                                               b"flagellum": json.dumps(meta, default=str)})
+        meta.update(
+            expected_points=expected,
+            present_points=present,
+            complete=complete,
+            description=record.get("description", ""),
+        )
+        table = table.replace_schema_metadata(
+            {**(table.schema.metadata or {}), b"flagellum": json.dumps(meta, default=str)}
+        )
     if complete is None:
         warnings.warn(
             f"the dataset {p} has no _grid.json: {present} points are present, and without the "
-            "grid's size it cannot tell whether the sweep finished", UserWarning, stacklevel=2)
+            "grid's size it cannot tell whether the sweep finished",
+            UserWarning,
+            stacklevel=2,
+        )
     elif not complete:
         warnings.warn(
             f"the dataset {p} is incomplete: {present} of the grid's {expected} points are present "
             "(the sweep was interrupted or still runs); finish it with `flagellum sweep GRID -o "
-            f"{p} --resume`", UserWarning, stacklevel=2)
+            f"{p} --resume`",
+            UserWarning,
+            stacklevel=2,
+        )
     return table
 
 
