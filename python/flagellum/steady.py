@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import math
 import numbers
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from os import PathLike
@@ -21,7 +22,7 @@ import numpy as np
 
 from flagellum import _core
 from flagellum._tables import arrow_table
-from flagellum.errors import InvalidParameterError
+from flagellum.errors import InvalidParameterError, ValidityWarning
 from flagellum.model import Model
 from flagellum.simulation import fields_from_core, resolve_model, write_parquet
 
@@ -183,7 +184,10 @@ def steady(
     changes.update({k.replace("__", "."): v for k, v in overrides.items()})
     m = resolve_model(model, changes)
     text = _core.steady(m.to_json(), _guess(guess))
-    return SteadyState._from_json(text)
+    state = SteadyState._from_json(text)
+    for w in state.warnings:
+        warnings.warn(w, ValidityWarning, stacklevel=2)
+    return state
 
 
 @dataclass(frozen=True)
@@ -300,6 +304,9 @@ def continuation(
     )
     d = json.loads(text)
     states = [SteadyState._from_core(p["state"]) for p in d["points"]]
+    # each validity warning once for the branch (the points share most of them)
+    for w in dict.fromkeys(w for st in states for w in st.warnings):
+        warnings.warn(w, ValidityWarning, stacklevel=2)
     known_top = {"parameter", "points", "folds", "end", "wall_time"}
     known_point = {"parameter", "state", "fold"}
     extra: dict[str, Any] = {k: v for k, v in d.items() if k not in known_top}

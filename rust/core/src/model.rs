@@ -952,9 +952,9 @@ impl Model {
         let omega_max = helix.omega_max(&fluid);
         if self.drive.omega.abs() > omega_max {
             warnings.push(format!(
-                "|drive.omega| = {:.4} rad/s is above the low-Reynolds-number limit μ/(2ρbαa) = {omega_max:.4} rad/s \
+                "|drive.omega| = {} rad/s is above the low-Reynolds-number limit μ/(2ρbαa) = {omega_max:.4} rad/s \
                  (eq 4.47): inertia of the fluid, which the model neglects, is no longer small",
-                self.drive.omega.abs()
+                crate::error::number(self.drive.omega.abs())
             ));
         }
         non_negative("drive.ramp_time", self.drive.ramp_time)?;
