@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import math
 import numbers
+import re
 import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
@@ -304,9 +305,14 @@ def continuation(
     )
     d = json.loads(text)
     states = [SteadyState._from_core(p["state"]) for p in d["points"]]
-    # each validity warning once for the branch (the points share most of them)
-    for w in dict.fromkeys(w for st in states for w in st.warnings):
-        warnings.warn(w, ValidityWarning, stacklevel=2)
+    # each kind of validity warning once for the branch, with how many points it concerns
+    kinds: dict[str, list[str]] = {}
+    for st in states:
+        for w in st.warnings:
+            kinds.setdefault(re.sub(r"[-+]?\d[\d.e+-]*", "#", w), []).append(w)
+    for found in kinds.values():
+        more = f" (and at {len(found) - 1} more points of the branch)" if len(found) > 1 else ""
+        warnings.warn(found[0] + more, ValidityWarning, stacklevel=2)
     known_top = {"parameter", "points", "folds", "end", "wall_time"}
     known_point = {"parameter", "state", "fold"}
     extra: dict[str, Any] = {k: v for k, v in d.items() if k not in known_top}
