@@ -291,8 +291,11 @@ def test_an_unreadable_lock_is_refused(tmp_path: Path) -> None:
     out = tmp_path / "out"
     out.mkdir()
     (out / LOCK_FILE).write_text("")
-    with pytest.raises(flagellum.InvalidParameterError, match="lock"):
-        flagellum.sweep(flagellum.Grid.from_toml_text(GRID), out)
+    with pytest.raises(
+        flagellum.InvalidParameterError, match="not a sweep's lock.*delete the lock file"
+    ):
+        flagellum.sweep(flagellum.Grid.from_toml_text(GRID), out, resume=True)
+    assert (out / LOCK_FILE).read_text() == ""
 
 
 def test_a_stale_lock_is_taken_over_and_only_its_temporary_files_go(tmp_path: Path) -> None:

@@ -1218,7 +1218,7 @@ def _read_dataset(p: Path) -> pa.Table:
             f"the dataset {p} has no _grid.json: {present} points are present, and without the "
             "grid's size it cannot tell whether the sweep finished",
             UserWarning,
-            stacklevel=2,
+            stacklevel=3,
         )
     elif not complete:
         warnings.warn(
@@ -1226,7 +1226,7 @@ def _read_dataset(p: Path) -> pa.Table:
             "(the sweep was interrupted or still runs); finish it with `flagellum sweep GRID -o "
             f"{p} --resume`",
             UserWarning,
-            stacklevel=2,
+            stacklevel=3,
         )
     return table
 
