@@ -38,6 +38,10 @@ use crate::error::{CoreError, Result};
 use crate::geometry::{quaternion_matrix, rot_z, Chain, JointAxis};
 use crate::integrate::{OdeSystem, Status, Stop};
 use crate::model::{Application, BodySpec, Dof, DriveSpec, Hydrodynamics, IntegratorMethod, JointKind, Model};
+use crate::multibody::{
+    force_wrench, piece_resistance_about, twist, Articulated, Chain as MultibodyChain, Loads, MotionSubspace,
+    Resistance, Twist, Wrench,
+};
 use crate::stokeslet::{piece_resistance, CoaxialCylinder, RigidPiece, StokesletOptions, Wall as StokesWall};
 use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, Vector3};
 use std::f64::consts::PI;
@@ -182,6 +186,75 @@ impl State {
             body_orientation: [y[3], y[4], y[5], y[6]],
             motor_angle: y[MOTOR_INDEX],
             joint_angles: y[JOINT_OFFSET..].to_vec(),
+        }
+    }
+}
+
+/// How the free block of the balance is solved.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Solver {
+    /// The articulated-resistance recursion, O(N) (local drag; Stokeslets fall back to dense).
+    Recursive,
+    /// The composite resistance and its Cholesky factor.
+    Dense,
+}
+
+/// The geometry of one evaluation: pose, coordinate twists and levels, drag pieces.
+struct Kinematics {
+    wp: WorldPose,
+    cols: Vec<Column>,
+    xi: Vec<Twist>,
+    states: Vec<PieceState>,
+}
+
+/// Per level: local resistance and net weight wrench about the body centre.
+struct LevelTerms {
+    resistance: Vec<Resistance>,
+    weight: Vec<Wrench>,
+}
+
+/// The factor of the free block, for further right-hand sides (the Jacobian's columns).
+enum FreeFactor {
+    /// No free coordinate.
+    Empty,
+    /// Row-major Cholesky factor of order n.
+    Cholesky(Vec<f64>, usize),
+    /// LU (the Cholesky factorization failed).
+    Lu(nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>),
+    /// The articulated chain.
+    Recursive(Articulated),
+}
+
+/// The generalized velocities u (body free, θ, joints) of one balance and what the read-out needs.
+struct Solution {
+    u: DVector<f64>,
+    motor_torque: f64,
+    /// The stacked piece Jacobian and world resistance of the Stokeslet path.
+    coupled: Option<(DMatrix<f64>, DMatrix<f64>)>,
+    factor: FreeFactor,
+}
+
+impl Solution {
+    /// x with M_ff x = `rhs` (free coordinates: `nb` body rates, then the joints).
+    fn solve_free(&self, rhs: &DVector<f64>, nb: usize) -> Option<DVector<f64>> {
+        match &self.factor {
+            FreeFactor::Empty => Some(DVector::zeros(0)),
+            FreeFactor::Cholesky(l, n) => {
+                let mut x = rhs.clone();
+                cholesky_solve_in_place(l, *n, x.as_mut_slice());
+                Some(x)
+            }
+            FreeFactor::Lu(lu) => lu.solve(rhs),
+            FreeFactor::Recursive(chain) => {
+                let motion = chain.solve(&Loads {
+                    motor_rate: 0.0,
+                    joint: &rhs.as_slice()[nb..],
+                    body: &rhs.as_slice()[..nb],
+                    bias: None,
+                });
+                let x = DVector::from_iterator(rhs.len(), motion.body_rates.into_iter().chain(motion.joint_rates));
+                x.iter().all(|v| v.is_finite()).then_some(x)
+            }
         }
     }
 }
@@ -477,10 +550,19 @@ impl Assembly {
         }
     }
 
+    /// The full balance at (t, y) by the dense solve of the composite resistance (O(N²) assembly,
+    /// O(N³) Cholesky), the path the Stokeslet resistance always takes: the reference that the
+    /// O(N) recursion of [`Assembly::evaluate_vector`] is tested against.
+    pub fn evaluate_dense(&self, time: f64, y: &[f64]) -> std::result::Result<Evaluation, Stop> {
+        let mut rates = vec![0.0; y.len()];
+        let e = self.balance(time, y, None, false, &mut rates, true, Solver::Dense)?;
+        Ok(e.expect("read-out requested"))
+    }
+
     /// q̇ at (t, y) and the full balance.
     pub fn evaluate_vector(&self, time: f64, y: &[f64]) -> std::result::Result<Evaluation, Stop> {
         let mut rates = vec![0.0; y.len()];
-        let e = self.balance(time, y, None, false, &mut rates, true)?;
+        let e = self.balance(time, y, None, false, &mut rates, true, Solver::Recursive)?;
         Ok(e.expect("read-out requested"))
     }
 
@@ -504,19 +586,20 @@ impl Assembly {
             return None;
         }
         let mut rates = vec![0.0; y.len()];
-        Some(self.balance(time, y, Some(jacobian), true, &mut rates, false).map(|_| ()))
+        Some(self.balance(time, y, Some(jacobian), true, &mut rates, false, Solver::Recursive).map(|_| ()))
     }
 
-    /// The balance at (t, y): q̇ into `dydt`, and with `readout` the forces and torques too.
+    /// The balance at (t, y): q̇ into `dydt`, with `readout` the forces and torques too, and with
+    /// `jacobian` the exact joint Jacobian where it is available.
     ///
     /// Every generalized coordinate a has a twist ξ_a = (v_X, ω) at the body centre X (a body
     /// translation e: (e, 0); a body rotation or the motor: (0, e); a joint axis e through p:
     /// (e × (X − p), e)), and a level ℓ_a: 0 for the body and the motor, j + 1 for the
     /// coordinates of joint j. Piece k (crank: level 0, link i: level i + 1) moves with the
     /// coordinates of level ≤ its own, and its resistance about X is R_k^X = Sᵀ R_k S with
-    /// S(v_X, ω) = (v_X + ω × r_k, ω), r_k = c_k − X. With the composite resistances
-    /// C_L = Σ_{level_k ≥ L} R_k^X (one backward sweep), M_ab = ξ_aᵀ C_max(ℓa,ℓb) ξ_b: O(N²)
-    /// instead of summing J_kᵀ R_k J_k over pieces, O(N³).
+    /// S(v_X, ω) = (v_X + ω × r_k, ω), r_k = c_k − X. With local drag the balance is solved by
+    /// the articulated-resistance recursion of [`crate::multibody`] in O(N); the Stokeslet
+    /// resistance couples all pieces and is solved densely ([`Assembly::evaluate_dense`]).
     fn balance(
         &self,
         time: f64,
@@ -525,21 +608,36 @@ impl Assembly {
         frozen: bool,
         dydt: &mut [f64],
         readout: bool,
+        solver: Solver,
     ) -> std::result::Result<Option<Evaluation>, Stop> {
         if !y.iter().all(|v| v.is_finite()) {
             return Err(Stop { status: Status::NonFinite, message: format!("non-finite state at t = {time}") });
         }
+        let kin = self.kinematics(y)?;
+        let terms = self.level_terms(&kin);
+        let omega = self.drive.omega_at(time);
+        let solver = if self.hydrodynamics == Hydrodynamics::Stokeslet { Solver::Dense } else { solver };
+        let solution = match solver {
+            Solver::Recursive => self.solve_recursive(time, y, &kin, &terms, omega)?,
+            Solver::Dense => self.solve_dense(time, y, &kin, &terms, omega, frozen)?,
+        };
+        if let (Some(jac), true) = (jacobian, self.analytic_jacobian_available()) {
+            self.fill_joint_jacobian(time, y, &kin, &terms, &solution, jac)?;
+        }
+        self.state_rates(time, y, &solution.u, omega, dydt)?;
+        if !readout {
+            return Ok(None);
+        }
+        self.read_out(time, &kin, &solution, omega, dydt).map(Some)
+    }
+
+    /// Kinematics of one evaluation: the world pose, the generalized coordinates' twists and
+    /// levels, and every drag piece with its local resistance (walls included).
+    fn kinematics(&self, y: &[f64]) -> std::result::Result<Kinematics, Stop> {
         let wp = self.world_pose(y);
         self.check_body_contact(&wp)?;
         let x = wp.body_centre;
-        let nb = self.body_free.len();
-        let nq = self.n_joint;
-        let n_act = nb + 1 + nq;
-        let theta_col = nb;
-        let stokeslet = self.hydrodynamics == Hydrodynamics::Stokeslet;
-        let n_links = self.chain.n_links();
-        // Column twists (v at X, ω) and levels.
-        let mut cols: Vec<Column> = Vec::with_capacity(n_act);
+        let mut cols: Vec<Column> = Vec::with_capacity(self.body_free.len() + 1 + self.n_joint);
         for &c in &self.body_free {
             cols.push(if c < 3 {
                 Column { v: Vector3::ith(c, 1.0), w: Vector3::zeros(), level: 0 }
@@ -551,9 +649,8 @@ impl Assembly {
         for JointAxis { axis, joint } in &wp.axes {
             cols.push(Column { v: axis.cross(&(x - wp.points[*joint])), w: *axis, level: joint + 1 });
         }
-        debug_assert_eq!(cols.len(), n_act);
-        let xi: Vec<SMatrix<f64, 6, 1>> = cols.iter().map(Column::spatial).collect();
-        // Pieces: centre, tangent, level and local resistance.
+        let xi: Vec<Twist> = cols.iter().map(Column::spatial).collect();
+        let stokeslet = self.hydrodynamics == Hydrodynamics::Stokeslet;
         let mut states: Vec<PieceState> = Vec::with_capacity(self.pieces.len());
         for piece in &self.pieces {
             let (centre, tangent, lv) = match piece.link {
@@ -575,111 +672,123 @@ impl Assembly {
             };
             states.push(PieceState { centre, tangent, resistance: r, level: lv });
         }
-        let mut mat = DMatrix::<f64>::zeros(n_act, n_act);
-        let mut q_gen = DVector::<f64>::zeros(n_act);
-        // Composite resistances about X (local drag) and composite weights, by level.
-        let levels = n_links + 1;
-        let analytic = jacobian.is_some() && self.analytic_jacobian_available();
-        let mut per_level: Vec<SMatrix<f64, 6, 6>> = Vec::new();
-        let mut composite: Vec<SMatrix<f64, 6, 6>> = Vec::new();
-        if !stokeslet || self.link_weights.is_some() {
-            composite = vec![SMatrix::<f64, 6, 6>::zeros(); levels + 1];
-            let mut weight = vec![SMatrix::<f64, 6, 1>::zeros(); levels + 1];
-            for k in 0..self.pieces.len() {
-                let lv = states[k].level;
-                let rel = states[k].centre - x;
-                if !stokeslet {
-                    add_piece_about(&mut composite[lv], &states[k].resistance, &states[k].tangent, &rel);
-                }
-                if let (Some(weights), Some(i)) = (&self.link_weights, self.pieces[k].link) {
-                    let w = weights[i];
-                    let m = rel.cross(&w);
-                    weight[lv] += SMatrix::<f64, 6, 1>::from_column_slice(&[w.x, w.y, w.z, m.x, m.y, m.z]);
-                }
+        Ok(Kinematics { wp, cols, xi, states })
+    }
+
+    /// Per level (crank, then link by link) the local resistance about X (zero with Stokeslets)
+    /// and the net weight wrench about X.
+    fn level_terms(&self, kin: &Kinematics) -> LevelTerms {
+        let levels = self.chain.n_links() + 1;
+        let mut resistance = vec![Resistance::zeros(); levels];
+        let mut weight = vec![Wrench::zeros(); levels];
+        let local = self.hydrodynamics == Hydrodynamics::Local;
+        for (k, s) in kin.states.iter().enumerate() {
+            let rel = s.centre - kin.wp.body_centre;
+            if local {
+                resistance[s.level] += piece_resistance_about(&s.resistance, &s.tangent, &rel);
             }
-            if analytic {
-                per_level = composite.clone();
-                per_level.iter_mut().for_each(mirror_upper);
-            }
-            for lv in (0..levels).rev() {
-                let (lo, hi) = composite.split_at_mut(lv + 1);
-                lo[lv] += hi[0];
-                let (lo, hi) = weight.split_at_mut(lv + 1);
-                lo[lv] += hi[0];
-            }
-            composite.iter_mut().for_each(mirror_upper);
-            for b in 0..n_act {
-                let xb = xi[b];
-                if !stokeslet {
-                    let wb = composite[cols[b].level] * xb;
-                    for a in 0..=b {
-                        let value = xi[a].dot(&wb);
-                        mat[(a, b)] = value;
-                        mat[(b, a)] = value;
-                    }
-                }
-                if self.link_weights.is_some() {
-                    q_gen[b] += xb.dot(&weight[cols[b].level]);
-                }
+            if let (Some(weights), Some(i)) = (&self.link_weights, self.pieces[k].link) {
+                weight[s.level] += force_wrench(&weights[i], &rel);
             }
         }
-        // Nonlocal tail resistance: M += Jᵀ R J with J the stacked 6n-row Jacobian.
-        let coupled = if stokeslet {
-            let np = self.pieces.len();
-            let r_world = if self.model.walls.is_empty() && self.model.container.is_none() {
-                let r_tail = self.tail_resistance(&y[JOINT_OFFSET..], frozen)?;
-                let g = wp.body_rotation * rot_z(-self.chain.hand * y[MOTOR_INDEX]);
-                let mut r_world = r_tail;
-                let blocks = r_world.nrows() / 3;
-                for k in 0..blocks {
-                    for l in 0..blocks {
-                        let block = r_world.fixed_view::<3, 3>(3 * k, 3 * l).into_owned();
-                        r_world.fixed_view_mut::<3, 3>(3 * k, 3 * l).copy_from(&(g * block * g.transpose()));
-                    }
-                }
-                r_world
-            } else {
-                self.world_resistance(&wp)?
-            };
-            let mut jac = DMatrix::<f64>::zeros(r_world.nrows(), n_act);
-            for k in 0..np {
-                let rel = states[k].centre - x;
-                for a in 0..n_act {
-                    if cols[a].level > states[k].level {
-                        continue;
-                    }
-                    let v = cols[a].v + cols[a].w.cross(&rel);
-                    let w = cols[a].w;
-                    for i in 0..3 {
-                        jac[(6 * k + i, a)] = v[i];
-                        jac[(6 * k + 3 + i, a)] = w[i];
-                    }
-                }
-            }
-            if self.model.couple_body {
-                // the body piece moves with the body coordinates only (about its own centre)
-                for (a, &c) in self.body_free.iter().enumerate() {
-                    jac[(6 * np + c, a)] = 1.0;
-                }
-            }
-            let rj = &r_world * &jac;
-            mat += jac.transpose() * &rj;
-            // Exactly symmetric (round-off of the product).
-            let sym = (&mat + mat.transpose()) * 0.5;
-            mat = sym;
-            Some((jac, r_world))
-        } else {
-            None
-        };
-        // Body (inside the coupled resistance when `couple_body`).
-        let body_world = (nb > 0).then(|| {
+        LevelTerms { resistance, weight }
+    }
+
+    /// The body's resistance in world axes about its centre, when it has free directions.
+    fn body_world(&self, wp: &WorldPose) -> Option<Resistance> {
+        (!self.body_free.is_empty()).then(|| {
             let b = wp.body_rotation;
-            let mut rot6 = SMatrix::<f64, 6, 6>::zeros();
+            let mut rot6 = Resistance::zeros();
             rot6.fixed_view_mut::<3, 3>(0, 0).copy_from(&b);
             rot6.fixed_view_mut::<3, 3>(3, 3).copy_from(&b);
             rot6 * self.body_resistance * rot6.transpose()
-        });
-        if let Some(r_world) = &body_world {
+        })
+    }
+
+    /// The O(N) solve by the articulated-resistance recursion (local drag).
+    fn solve_recursive(
+        &self,
+        time: f64,
+        y: &[f64],
+        kin: &Kinematics,
+        terms: &LevelTerms,
+        omega: f64,
+    ) -> std::result::Result<Solution, Stop> {
+        let nb = self.body_free.len();
+        let mut joints = Vec::with_capacity(self.chain.n_links());
+        let mut a = nb + 1;
+        for j in 0..self.chain.n_links() {
+            let start = a;
+            while a < kin.cols.len() && kin.cols[a].level == j + 1 {
+                a += 1;
+            }
+            joints.push(MotionSubspace::from_twists(&kin.xi[start..a]));
+        }
+        let chain = MultibodyChain {
+            levels: &terms.resistance,
+            joints: &joints,
+            body: self.body_world(&kin.wp).unwrap_or_else(Resistance::zeros),
+            body_free: &self.body_free,
+            motor: kin.xi[nb],
+        };
+        let singular =
+            || Stop { status: Status::NonFinite, message: format!("singular resistance matrix at t = {time}") };
+        let factor = Articulated::new(&chain).ok_or_else(singular)?;
+        let q = &y[JOINT_OFFSET..];
+        let springs: Vec<f64> = self.springs.iter().enumerate().map(|(j, law)| law.torque(q[j])).collect();
+        let bias: Vec<Wrench> = terms.weight.iter().map(|w| -w).collect();
+        let body = vec![0.0; nb];
+        let loads = Loads {
+            motor_rate: omega,
+            joint: &springs,
+            body: &body,
+            bias: self.link_weights.as_ref().map(|_| bias.as_slice()),
+        };
+        let motion = factor.solve(&loads);
+        let mut u = DVector::<f64>::zeros(nb + 1 + self.n_joint);
+        u.rows_mut(0, nb).copy_from_slice(&motion.body_rates);
+        u[nb] = omega;
+        u.rows_mut(nb + 1, self.n_joint).copy_from_slice(&motion.joint_rates);
+        Ok(Solution { u, motor_torque: motion.motor_torque, coupled: None, factor: FreeFactor::Recursive(factor) })
+    }
+
+    /// The dense solve: the composite resistance M (O(N²)) and its Cholesky factor (O(N³)); the
+    /// path of the Stokeslet resistance, and the reference of the recursion.
+    fn solve_dense(
+        &self,
+        time: f64,
+        y: &[f64],
+        kin: &Kinematics,
+        terms: &LevelTerms,
+        omega: f64,
+        frozen: bool,
+    ) -> std::result::Result<Solution, Stop> {
+        let (cols, xi) = (&kin.cols, &kin.xi);
+        let nb = self.body_free.len();
+        let n_act = cols.len();
+        let theta_col = nb;
+        let stokeslet = self.hydrodynamics == Hydrodynamics::Stokeslet;
+        let mut mat = DMatrix::<f64>::zeros(n_act, n_act);
+        let mut q_gen = DVector::<f64>::zeros(n_act);
+        // Composite resistances C_L = Σ_{level ≥ L} R_ℓ and composite weights, one backward sweep.
+        let composite = suffix_sums(&terms.resistance);
+        let weight = suffix_sums(&terms.weight);
+        for b in 0..n_act {
+            let xb = xi[b];
+            if !stokeslet {
+                let wb = composite[cols[b].level] * xb;
+                for a in 0..=b {
+                    let value = xi[a].dot(&wb);
+                    mat[(a, b)] = value;
+                    mat[(b, a)] = value;
+                }
+            }
+            if self.link_weights.is_some() {
+                q_gen[b] += xb.dot(&weight[cols[b].level]);
+            }
+        }
+        let coupled = if stokeslet { Some(self.add_stokeslet(y, kin, frozen, &mut mat)?) } else { None };
+        if let Some(r_world) = &self.body_world(&kin.wp) {
             if !(stokeslet && self.model.couple_body) {
                 for (a, &ca) in self.body_free.iter().enumerate() {
                     for (bb, &cb) in self.body_free.iter().enumerate() {
@@ -688,119 +797,190 @@ impl Assembly {
                 }
             }
         }
-        // Elastic forces.
         let joints = &y[JOINT_OFFSET..];
         for (j, law) in self.springs.iter().enumerate() {
             q_gen[nb + 1 + j] += law.torque(joints[j]);
         }
-        // Solve the free block.
-        let omega = self.drive.omega_at(time);
+        // Solve the free block: M_ff is symmetric positive definite (a dissipation), Cholesky in
+        // place; LU if round-off made it indefinite.
         let nf = n_act - 1;
         let free = |i: usize| if i < theta_col { i } else { i + 1 };
         let mut u = DVector::<f64>::zeros(n_act);
         u[theta_col] = omega;
-        if nf > 0 {
+        let factor = if nf > 0 {
             let mut mff: Vec<f64> = (0..nf * nf).map(|k| mat[(free(k / nf), free(k % nf))]).collect();
-            let rhs = DVector::<f64>::from_fn(nf, |i, _| q_gen[free(i)] - mat[(free(i), theta_col)] * omega);
-            // M_ff is symmetric positive definite (a dissipation): in-place Cholesky; LU if round-off
-            // made it indefinite
-            let factor = if cholesky_in_place(&mut mff, nf) {
-                Ok(mff)
+            if cholesky_in_place(&mut mff, nf) {
+                FreeFactor::Cholesky(mff, nf)
             } else {
-                Err(DMatrix::<f64>::from_fn(nf, nf, |i, j| mat[(free(i), free(j))]).lu())
-            };
-            let inverse_columns = |rhs: &DVector<f64>| -> Option<DVector<f64>> {
-                match &factor {
-                    Ok(l) => {
-                        let mut x = rhs.clone();
-                        cholesky_solve_in_place(l, nf, x.as_mut_slice());
-                        Some(x)
-                    }
-                    Err(lu) => lu.solve(rhs),
+                FreeFactor::Lu(DMatrix::<f64>::from_fn(nf, nf, |i, j| mat[(free(i), free(j))]).lu())
+            }
+        } else {
+            FreeFactor::Empty
+        };
+        let mut solution = Solution { u: u.clone(), motor_torque: 0.0, coupled, factor };
+        if nf > 0 {
+            let rhs = DVector::<f64>::from_fn(nf, |i, _| q_gen[free(i)] - mat[(free(i), theta_col)] * omega);
+            let uf = solution.solve_free(&rhs, nb).ok_or_else(|| Stop {
+                status: Status::NonFinite,
+                message: format!("singular resistance matrix at t = {time}"),
+            })?;
+            for i in 0..nf {
+                u[free(i)] = uf[i];
+            }
+        }
+        solution.motor_torque = (0..n_act).map(|b| mat[(theta_col, b)] * u[b]).sum::<f64>() - q_gen[theta_col];
+        solution.u = u;
+        Ok(solution)
+    }
+
+    /// The nonlocal tail resistance: M += Jᵀ R J with J the stacked 6n-row Jacobian of the pieces
+    /// (and of the body when it is coupled); returns J and the world-frame R.
+    fn add_stokeslet(
+        &self,
+        y: &[f64],
+        kin: &Kinematics,
+        frozen: bool,
+        mat: &mut DMatrix<f64>,
+    ) -> std::result::Result<(DMatrix<f64>, DMatrix<f64>), Stop> {
+        let (wp, cols, states) = (&kin.wp, &kin.cols, &kin.states);
+        let np = self.pieces.len();
+        let n_act = cols.len();
+        let r_world = if self.model.walls.is_empty() && self.model.container.is_none() {
+            let r_tail = self.tail_resistance(&y[JOINT_OFFSET..], frozen)?;
+            let g = wp.body_rotation * rot_z(-self.chain.hand * y[MOTOR_INDEX]);
+            let mut r_world = r_tail;
+            let blocks = r_world.nrows() / 3;
+            for k in 0..blocks {
+                for l in 0..blocks {
+                    let block = r_world.fixed_view::<3, 3>(3 * k, 3 * l).into_owned();
+                    r_world.fixed_view_mut::<3, 3>(3 * k, 3 * l).copy_from(&(g * block * g.transpose()));
                 }
-            };
-            let solution = inverse_columns(&rhs);
-            let Some(uf) = solution else {
+            }
+            r_world
+        } else {
+            self.world_resistance(wp)?
+        };
+        let mut jac = DMatrix::<f64>::zeros(r_world.nrows(), n_act);
+        for k in 0..np {
+            let rel = states[k].centre - wp.body_centre;
+            for a in 0..n_act {
+                if cols[a].level > states[k].level {
+                    continue;
+                }
+                let v = cols[a].v + cols[a].w.cross(&rel);
+                let w = cols[a].w;
+                for i in 0..3 {
+                    jac[(6 * k + i, a)] = v[i];
+                    jac[(6 * k + 3 + i, a)] = w[i];
+                }
+            }
+        }
+        if self.model.couple_body {
+            // the body piece moves with the body coordinates only (about its own centre)
+            for (a, &c) in self.body_free.iter().enumerate() {
+                jac[(6 * np + c, a)] = 1.0;
+            }
+        }
+        let rj = &r_world * &jac;
+        *mat += jac.transpose() * &rj;
+        // Exactly symmetric (round-off of the product).
+        let sym = (&*mat + mat.transpose()) * 0.5;
+        *mat = sym;
+        Ok((jac, r_world))
+    }
+
+    /// ∂q̇/∂q in the joint columns, analytic (see [`Assembly::joint_jacobian`]): with G = M(q) u at
+    /// fixed u, M_ff ∂u_f/∂q_c = ∂Q_f/∂q_c − ∂G_f/∂q_c, and turning the chain outboard of
+    /// coordinate c by its twist ξ_c moves the outboard twists by ξ_c × ξ_a and the outboard
+    /// resistances by −(crmᵀ R + R crm), which leaves
+    ///   ∂G_a = −(ξ_c × ξ_a)·W_ℓc − ξ_a·C_ℓc m   (a ≤ c),   −ξ_a·C_ℓa m   (a > c),
+    /// with m = ξ_c × P_c, P_c = Σ_{b ≤ c} ξ_b u_b, W_L = Σ_{level k ≥ L} R_k T_k. Every column
+    /// is one solve with the factor of the balance.
+    fn fill_joint_jacobian(
+        &self,
+        time: f64,
+        y: &[f64],
+        kin: &Kinematics,
+        terms: &LevelTerms,
+        solution: &Solution,
+        jac: &mut DMatrix<f64>,
+    ) -> std::result::Result<(), Stop> {
+        let (cols, xi, u) = (&kin.cols, &kin.xi, &solution.u);
+        let nb = self.body_free.len();
+        let nq = self.n_joint;
+        let n_act = cols.len();
+        let theta_col = nb;
+        let levels = self.chain.n_links() + 1;
+        let joints = &y[JOINT_OFFSET..];
+        let composite = suffix_sums(&terms.resistance);
+        let t_level = level_twists(cols, xi, u, levels);
+        let mut w_level = vec![Wrench::zeros(); levels + 1];
+        for l in (0..levels).rev() {
+            w_level[l] = w_level[l + 1] + terms.resistance[l] * t_level[l];
+        }
+        let (qw, qv) = (y[3], Vector3::new(y[4], y[5], y[6]));
+        let mut prefix = Twist::zeros();
+        let mut rhs = DVector::<f64>::zeros(n_act - 1);
+        let mut cm: Vec<Option<Wrench>> = vec![None; levels + 1];
+        for c in 0..n_act {
+            prefix += xi[c] * u[c];
+            if c <= theta_col {
+                continue;
+            }
+            let jj = c - nb - 1;
+            let lc = cols[c].level;
+            let m = motion_cross(&xi[c], &prefix);
+            cm.iter_mut().for_each(|v| *v = None);
+            let mut c_times_m = |l: usize| *cm[l].get_or_insert_with(|| composite[l] * m);
+            for a in 0..n_act {
+                if a == theta_col {
+                    continue;
+                }
+                let dg = if a <= c {
+                    -motion_cross(&xi[c], &xi[a]).dot(&w_level[lc]) - xi[a].dot(&c_times_m(lc))
+                } else {
+                    -xi[a].dot(&c_times_m(cols[a].level))
+                };
+                let dq = if a == c { self.springs[jj].torque_derivative(joints[jj]) } else { 0.0 };
+                rhs[if a < theta_col { a } else { a - 1 }] = dq - dg;
+            }
+            let Some(col) = solution.solve_free(&rhs, nb) else {
                 return Err(Stop {
                     status: Status::NonFinite,
                     message: format!("singular resistance matrix at t = {time}"),
                 });
             };
-            for i in 0..nf {
-                u[free(i)] = uf[i];
+            let sc = JOINT_OFFSET + jj;
+            for i in 0..nq {
+                jac[(JOINT_OFFSET + i, sc)] = col[nb + i];
             }
-            if let (Some(jac), true) = (jacobian, analytic) {
-                // ∂q̇/∂q in the joint columns, analytic (see `joint_jacobian`): with G = M(q) u at
-                // fixed u, M_ff ∂u_f/∂q_c = ∂Q_f/∂q_c − ∂G_f/∂q_c, and turning the chain outboard
-                // of coordinate c by its twist ξ_c moves the outboard twists by ξ_c × ξ_a and
-                // the outboard resistances by −(crmᵀ R + R crm), which leaves
-                //   ∂G_a = −(ξ_c × ξ_a)·W_ℓc − ξ_a·C_ℓc m   (a ≤ c),   −ξ_a·C_ℓa m   (a > c),
-                // with m = ξ_c × P_c, P_c = Σ_{b ≤ c} ξ_b u_b, W_L = Σ_{level k ≥ L} R_k T_k.
-                let t_level = level_twists(&cols, &xi, &u, levels);
-                let mut w_level = vec![SMatrix::<f64, 6, 1>::zeros(); levels + 1];
-                for l in (0..levels).rev() {
-                    w_level[l] = w_level[l + 1] + per_level[l] * t_level[l];
-                }
-                let (qw, qv) = (y[3], Vector3::new(y[4], y[5], y[6]));
-                let mut prefix = SMatrix::<f64, 6, 1>::zeros();
-                let mut rhs = DVector::<f64>::zeros(nf);
-                for c in 0..n_act {
-                    prefix += xi[c] * u[c];
-                    if c <= theta_col {
-                        continue;
-                    }
-                    let jj = c - nb - 1;
-                    let lc = cols[c].level;
-                    let m = motion_cross(&xi[c], &prefix);
-                    let mut cm: Vec<Option<SMatrix<f64, 6, 1>>> = vec![None; levels + 1];
-                    let mut c_times_m = |l: usize| *cm[l].get_or_insert_with(|| composite[l] * m);
-                    for a in 0..n_act {
-                        if a == theta_col {
-                            continue;
-                        }
-                        let dg = if a <= c {
-                            -motion_cross(&xi[c], &xi[a]).dot(&w_level[lc]) - xi[a].dot(&c_times_m(lc))
-                        } else {
-                            -xi[a].dot(&c_times_m(cols[a].level))
-                        };
-                        let dq = if a == c { self.springs[jj].torque_derivative(joints[jj]) } else { 0.0 };
-                        rhs[if a < theta_col { a } else { a - 1 }] = dq - dg;
-                    }
-                    let Some(col) = inverse_columns(&rhs) else {
-                        return Err(Stop {
-                            status: Status::NonFinite,
-                            message: format!("singular resistance matrix at t = {time}"),
-                        });
-                    };
-                    let sc = JOINT_OFFSET + jj;
-                    for i in 0..nq {
-                        jac[(JOINT_OFFSET + i, sc)] = col[nb + i];
-                    }
-                    for (a, &bc) in self.body_free.iter().enumerate() {
-                        if bc < 3 {
-                            jac[(bc, sc)] = col[a];
-                        } else {
-                            let ek = Vector3::ith(bc - 3, 1.0);
-                            jac[(3, sc)] += -0.5 * ek.dot(&qv) * col[a];
-                            let dv = 0.5 * (qw * ek + ek.cross(&qv)) * col[a];
-                            jac[(4, sc)] += dv.x;
-                            jac[(5, sc)] += dv.y;
-                            jac[(6, sc)] += dv.z;
-                        }
-                    }
+            for (a, &bc) in self.body_free.iter().enumerate() {
+                if bc < 3 {
+                    jac[(bc, sc)] = col[a];
+                } else {
+                    let ek = Vector3::ith(bc - 3, 1.0);
+                    jac[(3, sc)] += -0.5 * ek.dot(&qv) * col[a];
+                    let dv = 0.5 * (qw * ek + ek.cross(&qv)) * col[a];
+                    jac[(4, sc)] += dv.x;
+                    jac[(5, sc)] += dv.y;
+                    jac[(6, sc)] += dv.z;
                 }
             }
         }
-        let mut body_u = Vector3::zeros();
-        let mut body_w = Vector3::zeros();
-        for (a, &c) in self.body_free.iter().enumerate() {
-            if c < 3 {
-                body_u[c] = u[a];
-            } else {
-                body_w[c - 3] = u[a];
-            }
-        }
-        // State rates.
+        Ok(())
+    }
+
+    /// The state rates q̇ from the generalized velocities `u` (body, motor, joints).
+    fn state_rates(
+        &self,
+        time: f64,
+        y: &[f64],
+        u: &DVector<f64>,
+        omega: f64,
+        dydt: &mut [f64],
+    ) -> std::result::Result<(), Stop> {
+        let nb = self.body_free.len();
+        let (body_u, body_w) = self.body_twist(u);
         dydt[0] = body_u.x;
         dydt[1] = body_u.y;
         dydt[2] = body_u.z;
@@ -811,26 +991,51 @@ impl Assembly {
         dydt[5] = dv.y;
         dydt[6] = dv.z;
         dydt[MOTOR_INDEX] = omega;
-        for j in 0..nq {
+        for j in 0..self.n_joint {
             dydt[JOINT_OFFSET + j] = u[nb + 1 + j];
         }
         if !dydt.iter().all(|v| v.is_finite()) {
             return Err(Stop { status: Status::NonFinite, message: format!("non-finite rates at t = {time}") });
         }
-        if !readout {
-            return Ok(None);
+        Ok(())
+    }
+
+    /// Body velocity and angular velocity from the free body rates in `u`.
+    fn body_twist(&self, u: &DVector<f64>) -> (Vector3<f64>, Vector3<f64>) {
+        let mut body_u = Vector3::zeros();
+        let mut body_w = Vector3::zeros();
+        for (a, &c) in self.body_free.iter().enumerate() {
+            if c < 3 {
+                body_u[c] = u[a];
+            } else {
+                body_w[c - 3] = u[a];
+            }
         }
-        let motor_torque = (0..n_act).map(|b| mat[(theta_col, b)] * u[b]).sum::<f64>() - q_gen[theta_col];
+        (body_u, body_w)
+    }
+
+    /// Forces and torques of the balance: the fluid wrench on every piece from its level's twist
+    /// (or from the coupled resistance), the body's, and the wrench that holds the body.
+    fn read_out(
+        &self,
+        time: f64,
+        kin: &Kinematics,
+        solution: &Solution,
+        omega: f64,
+        dydt: &[f64],
+    ) -> std::result::Result<Evaluation, Stop> {
+        let motor_torque = solution.motor_torque;
         if !motor_torque.is_finite() {
             return Err(Stop { status: Status::NonFinite, message: format!("non-finite motor torque at t = {time}") });
         }
-        // Forces on the pieces: the twist of level L is the sum of the columns of level ≤ L.
-        let level_twist = level_twists(&cols, &xi, &u, levels);
+        let (wp, states, u) = (&kin.wp, &kin.states, &solution.u);
+        let x = wp.body_centre;
+        let level_twist = level_twists(&kin.cols, &kin.xi, u, self.chain.n_links() + 1);
         let mut tail_force = Vector3::zeros();
         let mut tail_torque = Vector3::zeros();
         let mut gravity_force = Vector3::zeros();
         let mut gravity_torque = Vector3::zeros();
-        let coupled_wrench = coupled.as_ref().map(|(jac, r_world)| -(r_world * (jac * &u)));
+        let coupled_wrench = solution.coupled.as_ref().map(|(jac, r_world)| -(r_world * (jac * u)));
         for k in 0..self.pieces.len() {
             let (tangent, r) = (&states[k].tangent, &states[k].resistance);
             let arm = states[k].centre - x;
@@ -856,23 +1061,15 @@ impl Assembly {
                 gravity_torque += arm.cross(&weights[i]);
             }
         }
-        let body_twist =
-            SMatrix::<f64, 6, 1>::from_column_slice(&[body_u.x, body_u.y, body_u.z, body_w.x, body_w.y, body_w.z]);
+        let (body_u, body_w) = self.body_twist(u);
         let body_wrench = match &coupled_wrench {
             Some(wr) if self.model.couple_body => {
                 let np = self.pieces.len();
-                SMatrix::<f64, 6, 1>::from_column_slice(&[
-                    wr[6 * np],
-                    wr[6 * np + 1],
-                    wr[6 * np + 2],
-                    wr[6 * np + 3],
-                    wr[6 * np + 4],
-                    wr[6 * np + 5],
-                ])
+                Wrench::from_column_slice(&wr.as_slice()[6 * np..6 * np + 6])
             }
-            _ => match &body_world {
-                Some(r_world) => -(r_world * body_twist),
-                None => SMatrix::<f64, 6, 1>::zeros(),
+            _ => match &self.body_world(wp) {
+                Some(r_world) => -(r_world * twist(&body_u, &body_w)),
+                None => Wrench::zeros(),
             },
         };
         let body_force = Vector3::new(body_wrench[0], body_wrench[1], body_wrench[2]);
@@ -882,7 +1079,7 @@ impl Assembly {
         let e = wp.body_axis;
         let axial = tail_force.dot(&e);
         let lateral = (tail_force - axial * e).norm();
-        Ok(Some(Evaluation {
+        Ok(Evaluation {
             joint_rates: dydt[JOINT_OFFSET..].to_vec(),
             rates: dydt.to_vec(),
             motor_rate: omega,
@@ -898,7 +1095,7 @@ impl Assembly {
             body_force: body_force.into(),
             body_torque: body_torque.into(),
             holding_wrench: [hold_f.x, hold_f.y, hold_f.z, hold_m.x, hold_m.y, hold_m.z],
-        }))
+        })
     }
 
     /// q̇ at (t, y) into `dydt`, with a cached Stokeslet resistance refreshed first when the joints
@@ -906,7 +1103,7 @@ impl Assembly {
     /// integrator step, [`OdeSystem::rates`] instead keeps the cached resistance frozen and
     /// refreshes it only between steps.
     pub fn rates_refreshed(&self, time: f64, state: &[f64], dydt: &mut [f64]) -> std::result::Result<(), Stop> {
-        self.balance(time, state, None, false, dydt, false).map(|_| ())
+        self.balance(time, state, None, false, dydt, false, Solver::Recursive).map(|_| ())
     }
 
     /// A spherical body must not contain any point of a link or the crank's end (the crank
@@ -955,7 +1152,7 @@ impl OdeSystem for Assembly {
         JOINT_OFFSET + self.n_joint
     }
     fn rates(&self, time: f64, state: &[f64], dydt: &mut [f64]) -> std::result::Result<(), Stop> {
-        self.balance(time, state, None, true, dydt, false).map(|_| ())
+        self.balance(time, state, None, true, dydt, false, Solver::Recursive).map(|_| ())
     }
     fn step_accepted(&self, _time: f64, state: &[f64]) -> bool {
         if self.hydrodynamics != Hydrodynamics::Stokeslet || self.resistance_tolerance <= 0.0 {
@@ -1019,42 +1216,13 @@ impl OdeSystem for Assembly {
     }
 }
 
-/// Add to `out` the 6×6 resistance about a point X of a piece with local resistance `r`
-/// (A = α I + β ttᵀ on forces, B = γ I + δ ttᵀ on moments, about its centre c = X + `rel`), for
-/// twists (v_X, ω) and wrenches (F, τ_X): Sᵀ diag(A, B) S with S(v, ω) = (v + ω × rel, ω), i.e.
-///
-/// ```text
-/// [ A        −A[r]×           ]      −A[r]× = −α[r]× − β t (t × r)ᵀ
-/// [ [r]×A    B − [r]×A[r]×    ]      B − [r]×A[r]× = (γ + α r²) I + δ ttᵀ − α rrᵀ + β wwᵀ, w = r × t
-/// ```
-fn add_piece_about(out: &mut SMatrix<f64, 6, 6>, r: &LinkResistance, t: &Vector3<f64>, rel: &Vector3<f64>) {
-    let (alpha, beta, gamma, delta) = (r.force_isotropic, r.force_axial, r.moment_isotropic, r.moment_axial);
-    let tr = t.cross(rel);
-    let w = rel.cross(t);
-    let r2 = rel.norm_squared();
-    // the upper triangle only (the caller mirrors the sum): the diagonal blocks from j ≥ i, the
-    // off-diagonal block whole
-    let cross = [[0.0, -rel.z, rel.y], [rel.z, 0.0, -rel.x], [-rel.y, rel.x, 0.0]];
-    for i in 0..3 {
-        for j in 0..3 {
-            out[(i, j + 3)] += -alpha * cross[i][j] - beta * t[i] * tr[j];
-            if j >= i {
-                let id = f64::from(u8::from(i == j));
-                out[(i, j)] += alpha * id + beta * t[i] * t[j];
-                out[(i + 3, j + 3)] +=
-                    (gamma + alpha * r2) * id + delta * t[i] * t[j] - alpha * rel[i] * rel[j] + beta * w[i] * w[j];
-            }
-        }
+/// C_L = Σ_{ℓ ≥ L} v_ℓ for every level, one backward sweep (one more entry, zero, at the end).
+fn suffix_sums<T: Copy + Default + std::ops::Add<Output = T>>(v: &[T]) -> Vec<T> {
+    let mut out = vec![T::default(); v.len() + 1];
+    for l in (0..v.len()).rev() {
+        out[l] = v[l] + out[l + 1];
     }
-}
-
-/// Copy the upper triangle of `m` onto its lower triangle.
-fn mirror_upper(m: &mut SMatrix<f64, 6, 6>) {
-    for i in 0..6 {
-        for j in 0..i {
-            m[(i, j)] = m[(j, i)];
-        }
-    }
+    out
 }
 
 /// Cholesky factorization A = L Lᵀ of the n × n row-major symmetric `a`, L written into its lower

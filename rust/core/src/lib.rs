@@ -18,6 +18,7 @@
 //! - [`presets`]: named models (the thesis's ADAMS models, its test bench).
 //! - [`geometry`], [`elastic`], [`drag`]: the link chain, joint springs, local resistance.
 //! - [`dynamics`]: the inertialess balance; [`integrate`]: the stiff Rosenbrock integrator.
+//! - [`multibody`]: spatial algebra and the O(N) articulated-resistance solve of the balance.
 //! - [`simulate`]: one transient run; [`outputs`]: derived outputs shared by transient and steady
 //!   summaries.
 //! - [`nonlinear`]: generic Newton, stability and pseudo-arclength continuation; [`steady`]: the
@@ -41,6 +42,7 @@ pub mod error;
 pub mod geometry;
 pub mod integrate;
 pub mod model;
+pub mod multibody;
 pub mod nonlinear;
 pub mod outputs;
 pub mod points;

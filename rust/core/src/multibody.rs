@@ -1,0 +1,410 @@
+//! The inertialess balance of a chain of rigid pieces as a recursive multibody solve, O(N).
+//!
+//! With local drag every piece has a 6×6 resistance R exactly where a rigid body has a 6×6
+//! inertia, and the balance (SPEC §5) `Jᵀ R J u = Q` is solved the way the articulated-body
+//! algorithm solves a forward-dynamics problem (Featherstone, "Rigid Body Dynamics Algorithms",
+//! 2008, ch. 7): one backward pass accumulates the *articulated resistance* of every subtree and
+//! one forward pass gives the rates, instead of assembling and factoring the dense composite
+//! matrix.
+//!
+//! # Conventions
+//! All spatial quantities are in world axes about one common reference point X (the body
+//! centre): a [`Twist`] is (v_X, ω), a [`Wrench`] is (F, τ_X), and a resistance maps twists to
+//! the wrench the piece needs to move so (the fluid exerts its negative). With one reference
+//! point no transforms between link frames are needed: the twist of a child is its parent's
+//! plus the joint's [`MotionSubspace`] times the joint rates.
+//!
+//! # The recursion
+//! Levels ℓ = 0 … n: level 0 is the rotor (the crank, turning with the motor), level j + 1 is
+//! link j, joined to level j by joint j with subspace S_j (0 to 3 columns). Each level has a
+//! resistance R_ℓ and a bias wrench b_ℓ (minus the weight of its pieces); joint j has
+//! generalized forces τ_j (the springs). The wrench level ℓ and everything outboard need is
+//! F_ℓ = R^A_ℓ T_ℓ + p_ℓ, with, backward from the tip (R^A_n = R_n, p_n = b_n),
+//!
+//! ```text
+//! U = R^A_{j+1} S_j,  D = S_jᵀ U,  z_j = D⁻¹ (τ_j − S_jᵀ p_{j+1})
+//! R^A_j = R_j + R^A_{j+1} − U D⁻¹ Uᵀ,  p_j = b_j + p_{j+1} + U z_j
+//! ```
+//!
+//! and forward from the rotor, whose twist is the body's plus the prescribed motor twist
+//! ξ_θ ω (a prescribed joint rate), q̇_j = z_j − D⁻¹ Uᵀ T_j and T_{j+1} = T_j + S_j q̇_j.
+//! The floating base is the body, with resistance R_b and free directions E (none, U_z and
+//! Ω_z, or all six): Eᵀ (R_b + R^A_0) E u_b = f_b − Eᵀ (R^A_0 ξ_θ ω + p_0). The motor torque is
+//! ξ_θᵀ F_0. With inertialess Stokes drag there is no velocity-product bias: the bias is the
+//! prescribed motor rate and the external generalized forces only.
+
+use crate::drag::LinkResistance;
+use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, SVector, Vector3};
+
+/// A rigid motion (v at the reference point, ω), world axes.
+pub type Twist = SVector<f64, 6>;
+/// A force and its moment about the reference point (F, τ), world axes.
+pub type Wrench = SVector<f64, 6>;
+/// A 6×6 resistance: twist → wrench, symmetric positive semi-definite.
+pub type Resistance = SMatrix<f64, 6, 6>;
+
+/// Twist from a velocity and an angular velocity.
+pub fn twist(v: &Vector3<f64>, w: &Vector3<f64>) -> Twist {
+    Twist::new(v.x, v.y, v.z, w.x, w.y, w.z)
+}
+
+/// Unit-rate twist of a rotation about `axis` through `point`, seen at `reference`:
+/// (axis × (reference − point), axis).
+pub fn rotation_twist(axis: &Vector3<f64>, point: &Vector3<f64>, reference: &Vector3<f64>) -> Twist {
+    twist(&axis.cross(&(reference - point)), axis)
+}
+
+/// The resistance about the reference point of a straight piece with local resistance `r`
+/// (A = α I + β ttᵀ on forces, B = γ I + δ ttᵀ on moments about its centre c), `rel` = c − X:
+/// Sᵀ diag(A, B) S with S(v, ω) = (v + ω × rel, ω), i.e.
+///
+/// ```text
+/// [ A        −A[r]×           ]      −A[r]× = −α[r]× − β t (t × r)ᵀ
+/// [ [r]×A    B − [r]×A[r]×    ]      B − [r]×A[r]× = (γ + α r²) I + δ ttᵀ − α rrᵀ + β wwᵀ, w = r × t
+/// ```
+pub fn piece_resistance_about(r: &LinkResistance, t: &Vector3<f64>, rel: &Vector3<f64>) -> Resistance {
+    let (alpha, beta, gamma, delta) = (r.force_isotropic, r.force_axial, r.moment_isotropic, r.moment_axial);
+    let tr = t.cross(rel);
+    let w = rel.cross(t);
+    let r2 = rel.norm_squared();
+    let cross = [[0.0, -rel.z, rel.y], [rel.z, 0.0, -rel.x], [-rel.y, rel.x, 0.0]];
+    let mut out = Resistance::zeros();
+    for i in 0..3 {
+        for j in 0..3 {
+            let off = -alpha * cross[i][j] - beta * t[i] * tr[j];
+            out[(i, j + 3)] = off;
+            out[(j + 3, i)] = off;
+            if j >= i {
+                let id = f64::from(u8::from(i == j));
+                let ff = alpha * id + beta * t[i] * t[j];
+                let mm = (gamma + alpha * r2) * id + delta * t[i] * t[j] - alpha * rel[i] * rel[j] + beta * w[i] * w[j];
+                out[(i, j)] = ff;
+                out[(j, i)] = ff;
+                out[(i + 3, j + 3)] = mm;
+                out[(j + 3, i + 3)] = mm;
+            }
+        }
+    }
+    out
+}
+
+/// The wrench (F, r × F) about the reference point of a force `force` acting at `rel` from it.
+pub fn force_wrench(force: &Vector3<f64>, rel: &Vector3<f64>) -> Wrench {
+    twist(force, &rel.cross(force))
+}
+
+/// The motion subspace of a joint: the unit-rate twists of its 0 (locked), 1 (revolute),
+/// 2 (universal) or 3 (spherical) coordinates, as the columns of a 6×3 matrix (unused columns
+/// zero).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MotionSubspace {
+    columns: SMatrix<f64, 6, 3>,
+    dim: usize,
+}
+
+impl MotionSubspace {
+    /// A locked joint: no coordinates.
+    pub fn locked() -> Self {
+        MotionSubspace { columns: SMatrix::zeros(), dim: 0 }
+    }
+    /// A revolute joint with the unit-rate twist `s`.
+    pub fn revolute(s: &Twist) -> Self {
+        Self::from_twists(std::slice::from_ref(s))
+    }
+    /// A universal joint with the twists of its two axes.
+    pub fn universal(s1: &Twist, s2: &Twist) -> Self {
+        Self::from_twists(&[*s1, *s2])
+    }
+    /// A spherical joint with the twists of its three axes.
+    pub fn spherical(s1: &Twist, s2: &Twist, s3: &Twist) -> Self {
+        Self::from_twists(&[*s1, *s2, *s3])
+    }
+    /// The subspace spanned by up to three twists (in coordinate order).
+    ///
+    /// # Panics
+    /// With more than three twists.
+    pub fn from_twists(twists: &[Twist]) -> Self {
+        assert!(twists.len() <= 3, "a joint has at most three coordinates");
+        let mut columns = SMatrix::<f64, 6, 3>::zeros();
+        for (i, s) in twists.iter().enumerate() {
+            columns.set_column(i, s);
+        }
+        MotionSubspace { columns, dim: twists.len() }
+    }
+    /// Number of coordinates.
+    pub fn dim(&self) -> usize {
+        self.dim
+    }
+    /// The twist S q̇ of joint rates `rates` (`dim` values).
+    pub fn motion(&self, rates: &[f64]) -> Twist {
+        (0..self.dim).fold(Twist::zeros(), |t, i| t + self.columns.column(i) * rates[i])
+    }
+}
+
+/// One joint of the backward pass: S, U = R^A S and D⁻¹ (padded to 3×3 with the identity).
+#[derive(Debug, Clone)]
+struct JointFactor {
+    subspace: MotionSubspace,
+    u: SMatrix<f64, 6, 3>,
+    d_inv: Matrix3<f64>,
+    /// Offset of the joint's first coordinate.
+    offset: usize,
+}
+
+/// The chain to solve: per level its resistance, per joint its motion subspace, and the body.
+#[derive(Debug, Clone)]
+pub struct Chain<'a> {
+    /// Resistance of every level (rotor first), about the reference point.
+    pub levels: &'a [Resistance],
+    /// Joint j joins level j to level j + 1 (`levels.len() − 1` joints).
+    pub joints: &'a [MotionSubspace],
+    /// The body's resistance about the reference point (used in its free directions).
+    pub body: Resistance,
+    /// Free body directions (0..6: U_x, U_y, U_z, Ω_x, Ω_y, Ω_z).
+    pub body_free: &'a [usize],
+    /// Unit-rate twist of the motor (the rotor relative to the body).
+    pub motor: Twist,
+}
+
+/// The generalized forces and bias wrenches of one solve.
+#[derive(Debug, Clone, Copy)]
+pub struct Loads<'a> {
+    /// Prescribed motor rate [rad/s].
+    pub motor_rate: f64,
+    /// Generalized force on every joint coordinate (springs).
+    pub joint: &'a [f64],
+    /// Generalized force on every free body direction.
+    pub body: &'a [f64],
+    /// Bias wrench of every level (minus its weight), or none.
+    pub bias: Option<&'a [Wrench]>,
+}
+
+/// The rates of one solve.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Motion {
+    /// Rates of the free body directions.
+    pub body_rates: Vec<f64>,
+    /// Joint coordinate rates.
+    pub joint_rates: Vec<f64>,
+    /// Twist of every level.
+    pub level_twists: Vec<Twist>,
+    /// Generalized force the motor applies, ξ_θᵀ F_0.
+    pub motor_torque: f64,
+}
+
+/// The factored chain (the backward pass of the resistances): solves for any loads in O(N).
+#[derive(Debug, Clone)]
+pub struct Articulated {
+    joints: Vec<JointFactor>,
+    /// R^A_0 (the rotor and everything outboard).
+    root: Resistance,
+    body_factor: Option<DMatrix<f64>>,
+    body_free: Vec<usize>,
+    motor: Twist,
+    n_levels: usize,
+    n_coords: usize,
+}
+
+/// Inverse of a symmetric positive definite matrix: Cholesky, LU as fall-back.
+fn spd_inverse<const N: usize>(d: &SMatrix<f64, N, N>) -> Option<SMatrix<f64, N, N>> {
+    let inv = match d.cholesky() {
+        Some(c) => c.inverse(),
+        None => d.try_inverse()?,
+    };
+    inv.iter().all(|v| v.is_finite()).then_some(inv)
+}
+
+/// One joint of the backward pass: its factor and the part of `child` (R^A outboard of it)
+/// that the parent sees, R^A − U D⁻¹ Uᵀ.
+fn factor_joint(subspace: &MotionSubspace, child: &Resistance, offset: usize) -> Option<(JointFactor, Resistance)> {
+    let k = subspace.dim();
+    if k == 0 {
+        let u = SMatrix::zeros();
+        return Some((JointFactor { subspace: *subspace, u, d_inv: Matrix3::identity(), offset }, *child));
+    }
+    let u = child * subspace.columns;
+    let mut d = subspace.columns.transpose() * u;
+    for i in k..3 {
+        d[(i, i)] = 1.0;
+    }
+    let d_inv = spd_inverse(&d)?;
+    let passed = child - u * d_inv * u.transpose();
+    Some((JointFactor { subspace: *subspace, u, d_inv, offset }, passed))
+}
+
+impl Articulated {
+    /// The backward pass over `chain`; `None` when a joint or the body block is singular.
+    pub fn new(chain: &Chain) -> Option<Articulated> {
+        let n_levels = chain.levels.len();
+        assert_eq!(chain.joints.len() + 1, n_levels, "one joint between consecutive levels");
+        let mut offsets = Vec::with_capacity(chain.joints.len());
+        let mut n_coords = 0;
+        for s in chain.joints {
+            offsets.push(n_coords);
+            n_coords += s.dim();
+        }
+        let mut joints = Vec::with_capacity(chain.joints.len());
+        let mut articulated = chain.levels[n_levels - 1];
+        for j in (0..chain.joints.len()).rev() {
+            let (factor, passed) = factor_joint(&chain.joints[j], &articulated, offsets[j])?;
+            joints.push(factor);
+            articulated = chain.levels[j] + passed;
+        }
+        joints.reverse();
+        let nb = chain.body_free.len();
+        let body_factor = if nb > 0 {
+            let total = chain.body + articulated;
+            let block = DMatrix::<f64>::from_fn(nb, nb, |a, b| total[(chain.body_free[a], chain.body_free[b])]);
+            Some(match block.clone().cholesky() {
+                Some(c) => c.inverse(),
+                None => block.try_inverse()?,
+            })
+        } else {
+            None
+        };
+        Some(Articulated {
+            joints,
+            root: articulated,
+            body_factor,
+            body_free: chain.body_free.to_vec(),
+            motor: chain.motor,
+            n_levels,
+            n_coords,
+        })
+    }
+
+    /// Number of joint coordinates.
+    pub fn coordinates(&self) -> usize {
+        self.n_coords
+    }
+
+    /// The bias pass, backward: z_j for every joint and p_0.
+    fn bias_pass(&self, loads: &Loads) -> (Vec<SVector<f64, 3>>, Wrench) {
+        let bias = |l: usize| loads.bias.map_or(Wrench::zeros(), |b| b[l]);
+        let mut z = vec![SVector::<f64, 3>::zeros(); self.joints.len()];
+        let mut p = bias(self.n_levels - 1);
+        for (j, jf) in self.joints.iter().enumerate().rev() {
+            let k = jf.subspace.dim();
+            if k > 0 {
+                let stp = jf.subspace.columns.transpose() * p;
+                let mut r = SVector::<f64, 3>::zeros();
+                for i in 0..k {
+                    r[i] = loads.joint[jf.offset + i] - stp[i];
+                }
+                z[j] = jf.d_inv * r;
+                p += jf.u * z[j];
+            }
+            p += bias(j);
+        }
+        (z, p)
+    }
+
+    /// The rates for `loads` (the bias pass backward, then the forward pass).
+    pub fn solve(&self, loads: &Loads) -> Motion {
+        let (z, p0) = self.bias_pass(loads);
+        let prescribed = self.motor * loads.motor_rate;
+        let mut body = Twist::zeros();
+        let mut body_rates = vec![0.0; self.body_free.len()];
+        if let Some(inv) = &self.body_factor {
+            let rhs0 = self.root * prescribed + p0;
+            let rhs = DVector::<f64>::from_fn(self.body_free.len(), |a, _| loads.body[a] - rhs0[self.body_free[a]]);
+            let ub = inv * rhs;
+            for (a, &c) in self.body_free.iter().enumerate() {
+                body_rates[a] = ub[a];
+                body[c] = ub[a];
+            }
+        }
+        let mut t = body + prescribed;
+        let motor_torque = self.motor.dot(&(self.root * t + p0));
+        let mut level_twists = Vec::with_capacity(self.n_levels);
+        level_twists.push(t);
+        let mut joint_rates = vec![0.0; self.n_coords];
+        for (j, jf) in self.joints.iter().enumerate() {
+            let k = jf.subspace.dim();
+            if k > 0 {
+                let rates = z[j] - jf.d_inv * (jf.u.transpose() * t);
+                joint_rates[jf.offset..jf.offset + k].copy_from_slice(&rates.as_slice()[..k]);
+                t += jf.subspace.motion(rates.as_slice());
+            }
+            level_twists.push(t);
+        }
+        Motion { body_rates, joint_rates, level_twists, motor_torque }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A random-looking symmetric positive definite resistance.
+    fn resistance(seed: usize) -> Resistance {
+        let b = Resistance::from_fn(|i, j| (((i * 7 + j * 3 + seed * 5) % 11) as f64 - 5.0) / 5.0);
+        b.transpose() * b + Resistance::identity() * 0.1
+    }
+
+    #[test]
+    fn the_recursion_solves_the_dense_balance() {
+        // a revolute, a universal, a locked and a spherical joint under a free body
+        let twists: Vec<Twist> = (0..6).map(|i| Twist::from_fn(|r, _| ((r * 3 + i * 5) % 7) as f64 - 3.0)).collect();
+        let joints = [
+            MotionSubspace::revolute(&twists[0]),
+            MotionSubspace::universal(&twists[1], &twists[2]),
+            MotionSubspace::locked(),
+            MotionSubspace::spherical(&twists[3], &twists[4], &twists[5]),
+        ];
+        let levels: Vec<Resistance> = (0..5).map(resistance).collect();
+        let motor = Twist::new(0.0, 0.0, 0.0, 0.0, 0.0, 1.0);
+        let body_free = [0usize, 2, 3, 5];
+        let chain = Chain { levels: &levels, joints: &joints, body: resistance(9), body_free: &body_free, motor };
+        let bias: Vec<Wrench> = (0..5).map(|l| Wrench::from_fn(|r, _| (r + l) as f64 * 0.1 - 0.2)).collect();
+        let tau = [0.3, -0.2, 0.5, 0.1, -0.4, 0.7];
+        let fb = [0.05, 0.0, -0.1, 0.2];
+        let loads = Loads { motor_rate: 1.7, joint: &tau, body: &fb, bias: Some(&bias) };
+        let motion = Articulated::new(&chain).unwrap().solve(&loads);
+        // dense: columns (body, motor, joints) with their levels, M = Σ_levels Jᵀ R J
+        let mut cols: Vec<(Twist, usize)> = body_free.iter().map(|&c| (Twist::ith(c, 1.0), 0)).collect();
+        cols.push((motor, 0));
+        for (j, s) in joints.iter().enumerate() {
+            for i in 0..s.dim() {
+                cols.push((s.columns.column(i).into_owned(), j + 1));
+            }
+        }
+        let n = cols.len();
+        let mut m = DMatrix::<f64>::zeros(n, n);
+        let mut q = DVector::<f64>::zeros(n);
+        for a in 0..n {
+            for b in 0..n {
+                let top = cols[a].1.max(cols[b].1);
+                let c: Resistance = levels[top..].iter().sum();
+                m[(a, b)] = cols[a].0.dot(&(c * cols[b].0));
+            }
+            let w: Wrench = bias[cols[a].1..].iter().sum();
+            q[a] = -cols[a].0.dot(&w);
+        }
+        for a in 0..body_free.len() {
+            for b in 0..body_free.len() {
+                m[(a, b)] += chain.body[(body_free[a], body_free[b])];
+            }
+            q[a] += fb[a];
+        }
+        for (i, t) in tau.iter().enumerate() {
+            q[body_free.len() + 1 + i] += t;
+        }
+        let th = body_free.len();
+        let free: Vec<usize> = (0..n).filter(|&i| i != th).collect();
+        let mff = DMatrix::<f64>::from_fn(n - 1, n - 1, |i, j| m[(free[i], free[j])]);
+        let rhs = DVector::<f64>::from_fn(n - 1, |i, _| q[free[i]] - m[(free[i], th)] * 1.7);
+        let uf = mff.lu().solve(&rhs).unwrap();
+        let got: Vec<f64> = motion.body_rates.iter().chain(&motion.joint_rates).copied().collect();
+        for (g, r) in got.iter().zip(uf.iter()) {
+            assert!((g - r).abs() < 1e-12 * uf.amax(), "{g} vs {r}");
+        }
+        let mut u = DVector::<f64>::zeros(n);
+        for (i, &f) in free.iter().enumerate() {
+            u[f] = uf[i];
+        }
+        u[th] = 1.7;
+        let torque = (0..n).map(|b| m[(th, b)] * u[b]).sum::<f64>() - q[th];
+        assert!((motion.motor_torque - torque).abs() < 1e-12 * torque.abs().max(1.0));
+    }
+}
