@@ -32,8 +32,10 @@ def test_rigid_stokeslet_thrust_is_positive_linear_and_odd_in_omega() -> None:
     s1, s2, sr = run(PI), run(2 * PI), run(-PI)
     local = flagellum.simulate("thesis-rigid", omega=PI, revolutions=0.05)
     f1 = s1.propulsive_force[0]
-    print(f"thesis-rigid ω = π: stokeslet F_R0 = {f1:.4e} N, local Cox {local.propulsive_force[0]:.4e} N "
-          f"(RFT 6.43e-9, ADAMS 3.72e-9, experiment 5.21e-9)")
+    print(
+        f"thesis-rigid ω = π: stokeslet F_R0 = {f1:.4e} N, local Cox {local.propulsive_force[0]:.4e} N "
+        f"(RFT 6.43e-9, ADAMS 3.72e-9, experiment 5.21e-9)"
+    )
     assert f1 > 0 and s1.motor_torque[0] > 0
     assert f1 != pytest.approx(local.propulsive_force[0], rel=1e-3), "the option is used"
     assert s2.propulsive_force[0] == pytest.approx(2 * f1, rel=1e-9)
@@ -46,7 +48,9 @@ def test_steady_stokeslet_converges_quickly_and_rigid_equals_transient() -> None
     start = time.perf_counter()
     st = flagellum.steady("thesis-flex", hydrodynamics="stokeslet")
     elapsed = time.perf_counter() - start
-    print(f"steady thesis-flex stokeslet: {elapsed:.3f} s, {st.iterations} iterations, F = {st.propulsive_force:.4e} N")
+    print(
+        f"steady thesis-flex stokeslet: {elapsed:.3f} s, {st.iterations} iterations, F = {st.propulsive_force:.4e} N"
+    )
     assert st.converged and st.propulsive_force > 0
     assert elapsed < 5.0, "target < 1 s; generous for a loaded machine"
     rigid = flagellum.steady("thesis-rigid", omega=PI, hydrodynamics="stokeslet")
@@ -59,17 +63,32 @@ def test_unsupported_options_are_refused_by_name() -> None:
     with pytest.raises(flagellum.InvalidParameterError, match="hydrodynamics"):
         flagellum.simulate("thesis-flex", hydrodynamics="bem")
     with pytest.raises(flagellum.InvalidParameterError, match="solver.resistance_tolerance"):
-        flagellum.simulate("thesis-flex", hydrodynamics="stokeslet", solver__resistance_tolerance=-1.0)
+        flagellum.simulate(
+            "thesis-flex", hydrodynamics="stokeslet", solver__resistance_tolerance=-1.0
+        )
 
 
 def test_cli_hydrodynamics_flag() -> None:
-    res = CliRunner().invoke(main, ["simulate", "thesis-rigid", "--hydrodynamics", "stokeslet",
-                                    "--revolutions", "0.05", "--json"])
+    res = CliRunner().invoke(
+        main,
+        [
+            "simulate",
+            "thesis-rigid",
+            "--hydrodynamics",
+            "stokeslet",
+            "--revolutions",
+            "0.05",
+            "--json",
+        ],
+    )
     assert res.exit_code == 0, res.output
     data = json.loads(res.output)
     assert data["stats"]["resistance_evals"] == 1
-    local = json.loads(CliRunner().invoke(main, ["simulate", "thesis-rigid", "--revolutions", "0.05",
-                                                 "--json"]).output)
+    local = json.loads(
+        CliRunner()
+        .invoke(main, ["simulate", "thesis-rigid", "--revolutions", "0.05", "--json"])
+        .output
+    )
     assert data["propulsive_force"] > 0
     assert data["propulsive_force"] != pytest.approx(local["propulsive_force"], rel=1e-3)
     res = CliRunner().invoke(main, ["simulate", "thesis-rigid", "--hydrodynamics", "bem"])
@@ -78,7 +97,9 @@ def test_cli_hydrodynamics_flag() -> None:
 
 def test_a_near_wall_adds_drag_and_a_far_one_changes_nothing() -> None:
     def thrust(**kw: object) -> float:
-        s = flagellum.simulate("thesis-rigid", omega=PI, hydrodynamics="stokeslet", revolutions=0.05, **kw)
+        s = flagellum.simulate(
+            "thesis-rigid", omega=PI, hydrodynamics="stokeslet", revolutions=0.05, **kw
+        )
         # a rigid tail is steady at once in free space and in a coaxial tube; beside a wall its
         # summary over a twentieth of a revolution is not a revolution's mean, and says so
         assert s.status == ("not_steady" if kw.get("walls") else "ok"), s.message
@@ -90,22 +111,36 @@ def test_a_near_wall_adds_drag_and_a_far_one_changes_nothing() -> None:
     assert far == pytest.approx(free, rel=1e-3)
     assert near > free * 1.001
     with pytest.raises(flagellum.ModelValidityError):
-        flagellum.steady("thesis-rigid", hydrodynamics="stokeslet",
-                         walls=[{"point": [-2e-3, 0.0, 0.0], "normal": [1.0, 0.0, 0.0], "kind": "side"}])
+        flagellum.steady(
+            "thesis-rigid",
+            hydrodynamics="stokeslet",
+            walls=[{"point": [-2e-3, 0.0, 0.0], "normal": [1.0, 0.0, 0.0], "kind": "side"}],
+        )
 
 
 def test_coupling_the_body_raises_the_thrust_of_the_rigid_tail() -> None:
     """The body's no-slip surface next to the crank (surface points in the same resistance):
     +5…15 % on the held rigid tail's thrust, faster swimming at 2 DOF."""
-    alone = flagellum.simulate("thesis-rigid", omega=PI, hydrodynamics="stokeslet", revolutions=0.05)
-    coupled = flagellum.simulate("thesis-rigid", omega=PI, hydrodynamics="stokeslet", couple_body=True,
-                                 revolutions=0.05)
+    alone = flagellum.simulate(
+        "thesis-rigid", omega=PI, hydrodynamics="stokeslet", revolutions=0.05
+    )
+    coupled = flagellum.simulate(
+        "thesis-rigid", omega=PI, hydrodynamics="stokeslet", couple_body=True, revolutions=0.05
+    )
     assert alone.ok and coupled.ok
     gain = coupled.summary.propulsive_force / alone.summary.propulsive_force - 1
     assert 0.05 < gain < 0.15, gain
-    free_alone = flagellum.simulate("thesis-rigid", omega=PI, dof=2, hydrodynamics="stokeslet", revolutions=0.5)
-    free_coupled = flagellum.simulate("thesis-rigid", omega=PI, dof=2, hydrodynamics="stokeslet", couple_body=True,
-                                      revolutions=0.5)
+    free_alone = flagellum.simulate(
+        "thesis-rigid", omega=PI, dof=2, hydrodynamics="stokeslet", revolutions=0.5
+    )
+    free_coupled = flagellum.simulate(
+        "thesis-rigid",
+        omega=PI,
+        dof=2,
+        hydrodynamics="stokeslet",
+        couple_body=True,
+        revolutions=0.5,
+    )
     assert free_coupled.summary.swimming_speed > free_alone.summary.swimming_speed > 0
     with pytest.raises(flagellum.InvalidParameterError, match="couple_body"):
         flagellum.simulate("thesis-rigid", couple_body=True)  # local drag has no body–tail coupling
@@ -113,9 +148,13 @@ def test_coupling_the_body_raises_the_thrust_of_the_rigid_tail() -> None:
 
 def test_sweep_hydrodynamics_flag(tmp_path) -> None:
     grid = tmp_path / "g.toml"
-    grid.write_text('base = "thesis-rigid"\nmode = "steady"\ndof = 0\n[axes]\n"drive.omega" = [1.0, 2.0]\n')
-    res = CliRunner().invoke(main, ["sweep", str(grid), "-o", str(tmp_path / "s"), "--hydrodynamics", "stokeslet",
-                                    "--json"])
+    grid.write_text(
+        'base = "thesis-rigid"\nmode = "steady"\ndof = 0\n[axes]\n"drive.omega" = [1.0, 2.0]\n'
+    )
+    res = CliRunner().invoke(
+        main,
+        ["sweep", str(grid), "-o", str(tmp_path / "s"), "--hydrodynamics", "stokeslet", "--json"],
+    )
     assert res.exit_code == 0, res.output
     local = CliRunner().invoke(main, ["sweep", str(grid), "-o", str(tmp_path / "l"), "--json"])
     assert local.exit_code == 0

@@ -22,12 +22,16 @@ def test_links_inscribe_the_osculating_circle() -> None:
     # chord L subtends the angle φ on a circle of radius R_c: L = 2 R_c sin(φ/2)
     for n in (4, 8, 16, 64):
         q = flagellum.design_quantities(n_links=n)
-        assert q.link_length == pytest.approx(2 * q.curvature_radius * math.sin(q.joint_deflection / 2), rel=1e-12)
+        assert q.link_length == pytest.approx(
+            2 * q.curvature_radius * math.sin(q.joint_deflection / 2), rel=1e-12
+        )
         # total turning over one wave does not depend on N for fine discretisation
     coarse = flagellum.design_quantities(n_links=64)
     fine = flagellum.design_quantities(n_links=128)
     assert 64 * coarse.joint_deflection == pytest.approx(128 * fine.joint_deflection, rel=1e-4)
-    assert 128 * fine.joint_deflection == pytest.approx(coarse.centreline_wavelength / coarse.curvature_radius, rel=1e-4)
+    assert 128 * fine.joint_deflection == pytest.approx(
+        coarse.centreline_wavelength / coarse.curvature_radius, rel=1e-4
+    )
 
 
 def test_torsion_and_curvature_of_the_helix() -> None:

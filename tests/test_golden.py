@@ -44,7 +44,11 @@ def _similitude(i: dict[str, Any]) -> dict[str, float]:
         flagellum.Fluid(i["viscosity_b"], i["density_b"]),
         flagellum.Fluid(i["viscosity_a"], i["density_a"]),
     )
-    return {"omega_ratio": s.omega_ratio, "force_ratio": s.force_ratio, "torque_ratio": s.torque_ratio}
+    return {
+        "omega_ratio": s.omega_ratio,
+        "force_ratio": s.force_ratio,
+        "torque_ratio": s.torque_ratio,
+    }
 
 
 def _evaluators() -> dict[str, Callable[[dict[str, Any]], dict[str, float]]]:

@@ -25,7 +25,9 @@ def test_transient_matches_scipy_radau() -> None:
     def rates(_t: float, q: np.ndarray) -> list[float]:
         return _core.rotating_frame_rates(text, q.tolist())
 
-    radau = scipy_integrate.solve_ivp(rates, (0.0, t_end), q0, method="Radau", rtol=1e-8, atol=1e-10)
+    radau = scipy_integrate.solve_ivp(
+        rates, (0.0, t_end), q0, method="Radau", rtol=1e-8, atol=1e-10
+    )
     assert radau.success, radau.message
     sim = flagellum.simulate(model, revolutions=3, solver__rtol=1e-8, solver__atol=1e-10)
     assert sim.finished, sim.message

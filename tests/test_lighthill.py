@@ -31,7 +31,9 @@ def test_thesis_numbers_that_follow_from_chi() -> None:
 def test_torque_balance_on_the_body() -> None:
     r = flagellum.lighthill(2.0)
     radius, mu = 0.5e-3, 1e-3
-    assert r.motor_torque[0] == pytest.approx(8 * PI * mu * radius**3 * r.body_rotation_rate[0], rel=1e-12)
+    assert r.motor_torque[0] == pytest.approx(
+        8 * PI * mu * radius**3 * r.body_rotation_rate[0], rel=1e-12
+    )
 
 
 def test_zero_thrust_speed_close_to_rft() -> None:
@@ -41,8 +43,9 @@ def test_zero_thrust_speed_close_to_rft() -> None:
     omega_e = PI - r.body_rotation_rate[0]
     u0_rft = p["B"] / p["A"] * omega_e
     assert r.zero_thrust_speed[0] == pytest.approx(u0_rft, rel=0.05)
-    assert flagellum.zero_thrust_speed_ratio(flagellum.design_quantities().pitch_angle,
-                                             p["normal_drag"] / p["tangential_drag"]) == pytest.approx(p["B"] / (p["A"] * b))
+    assert flagellum.zero_thrust_speed_ratio(
+        flagellum.design_quantities().pitch_angle, p["normal_drag"] / p["tangential_drag"]
+    ) == pytest.approx(p["B"] / (p["A"] * b))
 
 
 def test_linear_odd_and_handedness() -> None:
@@ -73,5 +76,13 @@ def test_cli_lighthill_keys() -> None:
     res = CliRunner().invoke(main, ["analytic", "lighthill", "--omega", str(PI), "--json"])
     assert res.exit_code == 0, res.stderr
     d = json.loads(res.stdout)
-    assert set(d) >= {"swimming_speed", "body_rotation_rate", "propulsive_force", "motor_torque", "efficiency", "chi", "a1"}
+    assert set(d) >= {
+        "swimming_speed",
+        "body_rotation_rate",
+        "propulsive_force",
+        "motor_torque",
+        "efficiency",
+        "chi",
+        "a1",
+    }
     assert d["chi"] == 0.24

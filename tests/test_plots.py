@@ -50,7 +50,10 @@ def assert_units(plot: plots.Plot) -> None:
             continue
         xlabel = ax.get_xlabel()
         if not xlabel:  # panels sharing x: the bottom one carries the label
-            xlabel = next((a.get_xlabel() for a in ax.get_shared_x_axes().get_siblings(ax) if a.get_xlabel()), "")
+            xlabel = next(
+                (a.get_xlabel() for a in ax.get_shared_x_axes().get_siblings(ax) if a.get_xlabel()),
+                "",
+            )
         labels = [xlabel, ax.get_ylabel()]
         if hasattr(ax, "get_zlabel"):
             labels.append(ax.get_zlabel())
@@ -62,25 +65,36 @@ def assert_units(plot: plots.Plot) -> None:
 def files(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     d = tmp_path_factory.mktemp("results")
     out: dict[str, Path] = {}
-    flagellum.simulate("thesis-flex", dof=0, omega=2 * math.pi, revolutions=3).to_parquet(str(d / "held.parquet"))
+    flagellum.simulate("thesis-flex", dof=0, omega=2 * math.pi, revolutions=3).to_parquet(
+        str(d / "held.parquet")
+    )
     out["held"] = d / "held.parquet"
-    flagellum.simulate("thesis-flex", dof=6, omega=2 * math.pi, revolutions=3).to_parquet(str(d / "free.parquet"))
+    flagellum.simulate("thesis-flex", dof=6, omega=2 * math.pi, revolutions=3).to_parquet(
+        str(d / "free.parquet")
+    )
     out["free"] = d / "free.parquet"
     model = flagellum.Model.preset("thesis-flex").replace(SOFT)
-    branch = flagellum.continuation(model, param="drive.omega", start=1.0, stop=16.0, max_points=600)
+    branch = flagellum.continuation(
+        model, param="drive.omega", start=1.0, stop=16.0, max_points=600
+    )
     pq.write_table(branch.to_arrow(), d / "branch.parquet")
     out["branch"] = d / "branch.parquet"
     grid = flagellum.Grid.from_toml_text(
         'base = "thesis-flex"\nmode = "steady"\ndof = 0\n[axes]\n'
-        '"tail.taper" = [-0.5, 0.0, 0.5]\n"tail.n_links" = [8, 16]\n"drive.omega" = [6.283, 15.71]\n')
+        '"tail.taper" = [-0.5, 0.0, 0.5]\n"tail.n_links" = [8, 16]\n"drive.omega" = [6.283, 15.71]\n'
+    )
     flagellum.sweep(grid, d / "sweep", progress=False)
     out["sweep"] = d / "sweep"
     pq.write_table(flagellum.rft(np.linspace(1, 19, 7), dof=2).to_arrow(), d / "rft.parquet")
     out["rft"] = d / "rft.parquet"
     from flagellum import bench
 
-    cfg = dataclasses.replace(bench.SynthConfig(), tails={"rigid": bench.THESIS_TAILS["rigid"]},
-                              repeats=1, omegas=(6.0, 12.0, 18.0))
+    cfg = dataclasses.replace(
+        bench.SynthConfig(),
+        tails={"rigid": bench.THESIS_TAILS["rigid"]},
+        repeats=1,
+        omegas=(6.0, 12.0, 18.0),
+    )
     bench.synthesize(d / "runs", cfg, kinds=("beam", "thrust"))
     results = bench.thrust_runs(d / "runs", bench.characterize_beam(d / "runs"))
     results.write(d / "thrust.parquet")
@@ -89,8 +103,10 @@ def files(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
 
 
 def test_import_flagellum_and_plots_do_not_import_matplotlib() -> None:
-    code = ("import sys, flagellum, flagellum.plots, flagellum.plots.thesis; "
-            "print('matplotlib' in sys.modules)")
+    code = (
+        "import sys, flagellum, flagellum.plots, flagellum.plots.thesis; "
+        "print('matplotlib' in sys.modules)"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
 
@@ -105,14 +121,19 @@ def test_thesis_lines_are_the_tables() -> None:
     assert thesis.JOINT_ANGLES_DEG[0][0] == 14.44 and len(thesis.JOINT_ANGLES_DEG[6]) == 8
     # the thesis's RFT numbers are the package's RFT at ω = π
     r0, r2 = flagellum.rft(math.pi, dof=0), flagellum.rft(math.pi, dof=2)
-    for ln in thesis.lines_for("propulsive_force", 0, ("RFT",)) + thesis.lines_for("swimming_speed", 2, ("RFT",)):
+    for ln in thesis.lines_for("propulsive_force", 0, ("RFT",)) + thesis.lines_for(
+        "swimming_speed", 2, ("RFT",)
+    ):
         value = (r0 if ln.dof == 0 else r2).columns[ln.quantity][0]
         assert value == pytest.approx(ln.slope, rel=0.01)
 
 
-@pytest.mark.parametrize("quantity,dof", [("propulsive_force", 0), ("body_rotation_rate", 2),
-                                          ("motor_torque", 6)])
-def test_curves_against_omega_with_analytic_and_thesis_lines(tmp_path: Path, quantity: str, dof: int) -> None:
+@pytest.mark.parametrize(
+    "quantity,dof", [("propulsive_force", 0), ("body_rotation_rate", 2), ("motor_torque", 6)]
+)
+def test_curves_against_omega_with_analytic_and_thesis_lines(
+    tmp_path: Path, quantity: str, dof: int
+) -> None:
     omega = np.linspace(1.0, 21.0, 4)
     p = plots.curves(quantity, dof, omega, presets=("thesis-rigid", ("thesis-flex", dof)))
     kinds = {s.kind for s in p.series}
@@ -121,7 +142,9 @@ def test_curves_against_omega_with_analytic_and_thesis_lines(tmp_path: Path, qua
     assert_units(p)
     assert "[" in p.figure.axes[0].get_ylabel() and "DOF" in p.figure.axes[0].get_title()
     legend = [t.get_text() for t in p.figure.axes[0].get_legend().get_texts()]
-    assert any("thesis-rigid" in t for t in legend) and any("thesis" in t and "Table" in t for t in legend)
+    assert any("thesis-rigid" in t for t in legend) and any(
+        "thesis" in t and "Table" in t for t in legend
+    )
     path = p.save(tmp_path)[0]
     assert_image(path)
 
@@ -134,12 +157,20 @@ def test_bench_presets_are_scaled_to_the_small_system() -> None:
     assert 0.5 < data["propulsive_force"][0] / exp < 2.0
 
 
-@pytest.mark.parametrize("name,kinds", [("held", ("joints", "shape", "forces")),
-                                        ("free", ("joints", "shape", "trajectory", "forces")),
-                                        ("branch", ("bifurcation",)), ("sweep", ("map",)),
-                                        ("rft", ("curves",)), ("thrust", ("omega",))])
-def test_every_kind_from_a_real_file(files: dict[str, Path], tmp_path: Path, name: str,
-                                     kinds: tuple[str, ...]) -> None:
+@pytest.mark.parametrize(
+    "name,kinds",
+    [
+        ("held", ("joints", "shape", "forces")),
+        ("free", ("joints", "shape", "trajectory", "forces")),
+        ("branch", ("bifurcation",)),
+        ("sweep", ("map",)),
+        ("rft", ("curves",)),
+        ("thrust", ("omega",)),
+    ],
+)
+def test_every_kind_from_a_real_file(
+    files: dict[str, Path], tmp_path: Path, name: str, kinds: tuple[str, ...]
+) -> None:
     table = plots.files.load(files[name])
     made = plots.plots_for(table, kinds)
     assert len(made) == len(kinds)
@@ -152,9 +183,15 @@ def test_every_kind_from_a_real_file(files: dict[str, Path], tmp_path: Path, nam
                 assert path.read_text().lstrip().startswith(("<?xml", "<svg"))
 
 
-def test_default_kinds_skip_the_trajectory_of_a_held_body(files: dict[str, Path], tmp_path: Path) -> None:
+def test_default_kinds_skip_the_trajectory_of_a_held_body(
+    files: dict[str, Path], tmp_path: Path
+) -> None:
     paths = plots.plot_file(files["held"], tmp_path)
-    assert [p.name for p in paths] == ["held-joint_angles.png", "held-tail_shape.png", "held-forces.png"]
+    assert [p.name for p in paths] == [
+        "held-joint_angles.png",
+        "held-tail_shape.png",
+        "held-forces.png",
+    ]
 
 
 def test_joint_angles_carry_design_and_table(files: dict[str, Path]) -> None:
@@ -185,17 +222,25 @@ def test_sweep_map_marks_failed_points(files: dict[str, Path]) -> None:
     after = sum(s != "ok" for s in status)
     idx = table.schema.get_field_index("status")
     broken = table.set_column(idx, table.schema.field("status"), pa.array(status))
-    p = plots.sweep_map(broken, "propulsive_force", x="tail_taper", y="tail_n_links", facet="drive_omega")
+    p = plots.sweep_map(
+        broken, "propulsive_force", x="tail_taper", y="tail_n_links", facet="drive_omega"
+    )
     assert len([a for a in p.figure.axes if a.get_label() != "<colorbar>"]) == 2
     assert after != before and p.notes == ([f"{after} failed points marked ×"] if after else [])
     p.close()
 
 
 def test_cli_plot_writes_png_and_svg(files: dict[str, Path], tmp_path: Path) -> None:
-    code, out, err = run("plot", str(files["free"]), "--output", str(tmp_path), "--kind", "trajectory", "--svg")
+    code, out, err = run(
+        "plot", str(files["free"]), "--output", str(tmp_path), "--kind", "trajectory", "--svg"
+    )
     assert code == 0, err
-    assert (tmp_path / "free-trajectory.png").exists() and (tmp_path / "free-trajectory.svg").exists()
-    code, out, err = run("plot", str(files["sweep"]), "-o", str(tmp_path), "--value", "motor_torque", "--json")
+    assert (tmp_path / "free-trajectory.png").exists() and (
+        tmp_path / "free-trajectory.svg"
+    ).exists()
+    code, out, err = run(
+        "plot", str(files["sweep"]), "-o", str(tmp_path), "--value", "motor_torque", "--json"
+    )
     assert code == 0, err and '"kind": "sweep"' in out
     assert_image(tmp_path / "sweep-map_motor_torque.png")
 
@@ -223,8 +268,18 @@ def test_cli_animate_writes_an_animated_gif(tmp_path: Path) -> None:
     from PIL import Image
 
     gif = tmp_path / "tail.gif"
-    code, out, err = run("animate", "thesis-flex", "--omega", "6.283", "--revolutions", "2",
-                         "--frames", "8", "--output", str(gif))
+    code, out, err = run(
+        "animate",
+        "thesis-flex",
+        "--omega",
+        "6.283",
+        "--revolutions",
+        "2",
+        "--frames",
+        "8",
+        "--output",
+        str(gif),
+    )
     assert code == 0, err
     with Image.open(gif) as im:
         assert im.format == "GIF" and im.n_frames == 8 and im.size[0] >= 300

@@ -68,16 +68,38 @@ def test_bad_input_names_the_parameter(kwargs: dict, name: str) -> None:
 
 def test_to_dict() -> None:
     d = flagellum.resistance(hydrodynamics="cox").to_dict()
-    assert set(d) == {"A", "B", "D", "efficiency_bound", "hydrodynamics", "points", "epsilon",
-                      "spacing"}
+    assert set(d) == {
+        "A",
+        "B",
+        "D",
+        "efficiency_bound",
+        "hydrodynamics",
+        "points",
+        "epsilon",
+        "spacing",
+    }
 
 
 def test_cli_json() -> None:
-    result = CliRunner().invoke(main, [
-        "resistance", "--wavelength", "5e-3", "--amplitude", "0.5e-3", "--filament-radius",
-        "0.06e-3", "--axial-length", "5e-3", "--hydrodynamics", "stokeslet", "--viscosity",
-        "1e-3", "--json",
-    ])
+    result = CliRunner().invoke(
+        main,
+        [
+            "resistance",
+            "--wavelength",
+            "5e-3",
+            "--amplitude",
+            "0.5e-3",
+            "--filament-radius",
+            "0.06e-3",
+            "--axial-length",
+            "5e-3",
+            "--hydrodynamics",
+            "stokeslet",
+            "--viscosity",
+            "1e-3",
+            "--json",
+        ],
+    )
     assert result.exit_code == 0, result.output
     data = json.loads(result.output)
     assert data["points"] == 120

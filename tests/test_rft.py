@@ -14,7 +14,9 @@ from flagellum import Fluid, Helix
 PI = math.pi
 
 
-def direct_rft_integral(helix: Helix, fluid: Fluid, omega: float, n: int = 20000) -> tuple[float, float]:
+def direct_rft_integral(
+    helix: Helix, fluid: Fluid, omega: float, n: int = 20000
+) -> tuple[float, float]:
     """Thrust and torque of a helix rotating at ω about the body-held axis, from a direct
     quadrature of the local drag law along the centreline (an independent implementation).
 
@@ -120,14 +122,18 @@ def test_zero_thrust_speed_ratio_cross_check() -> None:
     beta = flagellum.design_quantities().pitch_angle
     ratio = p["normal_drag"] / p["tangential_drag"]
     b = Helix().amplitude
-    assert p["B"] / (p["A"] * b) == pytest.approx(flagellum.zero_thrust_speed_ratio(beta, ratio), rel=1e-12)
+    assert p["B"] / (p["A"] * b) == pytest.approx(
+        flagellum.zero_thrust_speed_ratio(beta, ratio), rel=1e-12
+    )
 
 
 def test_gray_hancock_gives_more_thrust_than_lighthill_here() -> None:
     # a different law is really used (and the ordering follows from C_n − C_s)
     lh = flagellum.rft_matrix(coefficients="lighthill")
     gh = flagellum.rft_matrix(coefficients="gray-hancock")
-    assert (lh["B"] > gh["B"]) == (lh["normal_drag"] - lh["tangential_drag"] > gh["normal_drag"] - gh["tangential_drag"])
+    assert (lh["B"] > gh["B"]) == (
+        lh["normal_drag"] - lh["tangential_drag"] > gh["normal_drag"] - gh["tangential_drag"]
+    )
     assert lh["B"] != gh["B"]
 
 

@@ -21,7 +21,11 @@ def test_pi_groups_are_equal_in_both_systems() -> None:
     length, omega, force, torque = 5e-3, 2.0, 3e-9, 1e-11
     pa = flagellum.pi_groups(flagellum.WATER, omega, length, force, torque)
     pb = flagellum.pi_groups(
-        s.fluid_b, omega * s.omega_ratio, length * s.scale, force * s.force_ratio, torque * s.torque_ratio
+        s.fluid_b,
+        omega * s.omega_ratio,
+        length * s.scale,
+        force * s.force_ratio,
+        torque * s.torque_ratio,
     )
     for key in pa:
         assert pb[key] == pytest.approx(pa[key], rel=1e-12), key
@@ -41,7 +45,13 @@ def test_motor_speed_conversion_eq_5_16() -> None:
 def test_adams_scaling_table_a1() -> None:
     from flagellum.similitude import ADAMS_SCALING
 
-    assert ADAMS_SCALING == {"length": 1e3, "force": 1e3, "torque": 1e6, "density": 1e-9, "viscosity": 1e-3}
+    assert ADAMS_SCALING == {
+        "length": 1e3,
+        "force": 1e3,
+        "torque": 1e6,
+        "density": 1e-9,
+        "viscosity": 1e-3,
+    }
 
 
 @pytest.mark.parametrize("scale", [0.0, -2.0, float("nan")])

@@ -33,9 +33,37 @@ def test_below_the_limit_nothing_is_said() -> None:
 def test_the_command_line_says_it_once() -> None:
     out = subprocess.run(
         [sys.executable, "-m", "flagellum_cli.main", "steady", "thesis-flex", "--omega", "1e12"],
-        capture_output=True, text=True, timeout=120,
+        capture_output=True,
+        text=True,
+        timeout=120,
     )
     assert "Traceback" not in out.stderr
     lines = [ln for ln in out.stderr.splitlines() if "low-Reynolds-number limit" in ln]
     assert len(lines) == 1, out.stderr
     assert lines[0].startswith("warning:") and "1e12 rad/s" in lines[0], lines[0]
+
+
+def test_sweep_rows_carry_the_warning_and_a_validity_column(tmp_path: object) -> None:
+    grid = flagellum.Grid.from_toml_text(
+        'base = "thesis-flex"\nmode = "steady"\n[axes]\n"drive.omega" = [6.0, 25.0]\n'
+    )
+    flagellum.sweep(grid, f"{tmp_path}/out", threads=1, progress=False)
+    table = flagellum.read(f"{tmp_path}/out")
+    assert table.schema.field("within_validity").type == "bool"
+    rows = table.sort_by("omega").to_pylist()
+    assert [r["within_validity"] for r in rows] == [True, False]
+    assert rows[0]["message"] == ""
+    assert "low-Reynolds-number limit" in rows[1]["message"]
+    assert rows[1]["status"] == "ok"  # an answer, labelled
+
+
+def test_a_refused_point_has_no_validity() -> None:
+    grid = flagellum.Grid.from_toml_text(
+        'base = "thesis-flex"\nmode = "rft"\n[axes]\n"fluid.viscosity" = [1e-3, -1.0]\n'
+    )
+    from flagellum.sweep import run_chunk
+
+    table = run_chunk(grid, 0)
+    rows = table.sort_by("point").to_pylist()
+    assert rows[0]["within_validity"] is True and rows[1]["within_validity"] is None
+    assert rows[1]["status"] == "invalid"

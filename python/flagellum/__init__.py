@@ -28,6 +28,7 @@ from flagellum.design import (
     design_quantities,
 )
 from flagellum.errors import (
+    DatasetWarning,
     InternalError,
     InvalidParameterError,
     ModelValidityError,
@@ -63,6 +64,7 @@ __all__ = [
     "Fluid",
     "Helix",
     "InternalError",
+    "DatasetWarning",
     "InvalidParameterError",
     "ModelValidityError",
     "RftResult",

@@ -55,43 +55,110 @@ _F = npt.NDArray[np.float64]
 
 def _panic_for_tests() -> None: ...
 def adams_scaling() -> list[tuple[str, float]]: ...
-def bejan_marden(body_radius: float, body_density: float, viscosity: float, density: float) -> tuple[float, float, float]: ...
-def continue_branch_json(text: str, param: str, start: float, stop: float, max_points: int = 2000,
-                         max_step: float = 0.02, guess: list[float] | None = None) -> str: ...
-def design_quantities(wavelength: float, amplitude: float, filament_radius: float, body_radius: float,
-                      viscosity: float, density: float, n_links: int) -> dict[str, float]: ...
-def helix_resistance(*, wavelength: float, amplitude: float, filament_radius: float, axial_length: float,
-                     viscosity: float = 1.0e-3, hydrodynamics: str = "stokeslet", handedness: str = "right",
-                     points_per_epsilon: float = 2.0, epsilon_factor: float | None = None,
-                     walls: Any = ...) -> dict[str, Any]: ...
-def lighthill(omega: _F, *, wavelength: float, amplitude: float, filament_radius: float, body_radius: float,
-              viscosity: float, density: float, waves: float = 1.0, handedness: str = "right",
-              chi: float = ...) -> dict[str, _F]: ...
+def bejan_marden(
+    body_radius: float, body_density: float, viscosity: float, density: float
+) -> tuple[float, float, float]: ...
+def continue_branch_json(
+    text: str,
+    param: str,
+    start: float,
+    stop: float,
+    max_points: int = 2000,
+    max_step: float = 0.02,
+    guess: list[float] | None = None,
+) -> str: ...
+def design_quantities(
+    wavelength: float,
+    amplitude: float,
+    filament_radius: float,
+    body_radius: float,
+    viscosity: float,
+    density: float,
+    n_links: int,
+) -> dict[str, float]: ...
+def helix_resistance(
+    *,
+    wavelength: float,
+    amplitude: float,
+    filament_radius: float,
+    axial_length: float,
+    viscosity: float = 1.0e-3,
+    hydrodynamics: str = "stokeslet",
+    handedness: str = "right",
+    points_per_epsilon: float = 2.0,
+    epsilon_factor: float | None = None,
+    walls: Any = ...,
+) -> dict[str, Any]: ...
+def lighthill(
+    omega: _F,
+    *,
+    wavelength: float,
+    amplitude: float,
+    filament_radius: float,
+    body_radius: float,
+    viscosity: float,
+    density: float,
+    waves: float = 1.0,
+    handedness: str = "right",
+    chi: float = ...,
+) -> dict[str, _F]: ...
 def lighthill_a1(alpha: float) -> float: ...
-def max_body_diameter(viscosity: float, density: float, body_lengths_per_second: float) -> float: ...
+def max_body_diameter(
+    viscosity: float, density: float, body_lengths_per_second: float
+) -> float: ...
 def motor_speed_to_omega(motor_rpm: float, gear_ratio: float, omega_ratio: float) -> float: ...
 def normalise_model(text: str) -> str: ...
-def omega_max(wavelength: float, amplitude: float, filament_radius: float, viscosity: float, density: float) -> float: ...
-def pi_groups(viscosity: float, density: float, omega: float, length: float, force: float,
-              torque: float) -> tuple[float, float, float]: ...
+def omega_max(
+    wavelength: float, amplitude: float, filament_radius: float, viscosity: float, density: float
+) -> float: ...
+def pi_groups(
+    viscosity: float, density: float, omega: float, length: float, force: float, torque: float
+) -> tuple[float, float, float]: ...
 def preset(name: str) -> str: ...
 def preset_names() -> list[str]: ...
-def rft(omega: _F, *, dof: int, wavelength: float, amplitude: float, filament_radius: float, body_radius: float,
-        viscosity: float, density: float, waves: float = 1.0, coefficients: str = "lighthill",
-        gamma: float | None = None, tangential_drag: float | None = None, normal_drag: float | None = None,
-        handedness: str = "right", eukaryotic: bool = False) -> dict[str, _F]: ...
-def rft_matrix(*, wavelength: float, amplitude: float, filament_radius: float, viscosity: float,
-               density: float = 1000.0, waves: float = 1.0, coefficients: str = "lighthill",
-               gamma: float | None = None, tangential_drag: float | None = None,
-               normal_drag: float | None = None, handedness: str = "right") -> dict[str, float]: ...
+def rft(
+    omega: _F,
+    *,
+    dof: int,
+    wavelength: float,
+    amplitude: float,
+    filament_radius: float,
+    body_radius: float,
+    viscosity: float,
+    density: float,
+    waves: float = 1.0,
+    coefficients: str = "lighthill",
+    gamma: float | None = None,
+    tangential_drag: float | None = None,
+    normal_drag: float | None = None,
+    handedness: str = "right",
+    eukaryotic: bool = False,
+) -> dict[str, _F]: ...
+def rft_matrix(
+    *,
+    wavelength: float,
+    amplitude: float,
+    filament_radius: float,
+    viscosity: float,
+    density: float = 1000.0,
+    waves: float = 1.0,
+    coefficients: str = "lighthill",
+    gamma: float | None = None,
+    tangential_drag: float | None = None,
+    normal_drag: float | None = None,
+    handedness: str = "right",
+) -> dict[str, float]: ...
 def rotating_frame_rates(text: str, joint_angles: list[float]) -> list[float]: ...
-def run_point_overrides(mode: str, base: str, overrides: list[str], threads: int) -> list[dict[str, Any]]: ...
+def run_point_overrides(
+    mode: str, base: str, overrides: list[str], threads: int
+) -> list[dict[str, Any]]: ...
 def output_columns(mode: str, dof: int) -> list[tuple[str, str, str]]: ...
 def point_modes() -> list[tuple[str, list[int]]]: ...
 def units() -> list[tuple[str, str]]: ...
 def continuation_parameters() -> list[str]: ...
-def similitude(scale: float, viscosity_a: float, density_a: float, viscosity_b: float,
-               density_b: float) -> tuple[float, float, float]: ...
+def similitude(
+    scale: float, viscosity_a: float, density_a: float, viscosity_b: float, density_b: float
+) -> tuple[float, float, float]: ...
 def simulate(text: str) -> dict[str, Any]: ...
 def steady(text: str, guess: list[float] | None = None) -> str: ...
 def zero_thrust_speed_ratio(pitch_angle: float, drag_ratio: float) -> float: ...

@@ -8,6 +8,9 @@ All of them come from one mapping of the Rust core's error enum:
   apply (links too short for Cox drag, a wall too close for the far-field correction, ...).
 * :class:`SolverError` (a :class:`RuntimeError`): a numerical method failed.
 * :class:`InternalError`: a bug in the core (a caught panic); the process survives.
+
+and two warnings: :class:`ValidityWarning` (inputs beyond the edge of a model's validity) and
+:class:`DatasetWarning` (a sweep dataset missing points, or a damaged shard set aside).
 """
 
 from __future__ import annotations
@@ -25,8 +28,14 @@ __all__ = [
     "ModelValidityError",
     "SolverError",
     "ValidityWarning",
+    "DatasetWarning",
 ]
 
 
 class ValidityWarning(UserWarning):
     """An input is near or beyond the edge of a model's validity (e.g. ω above the low-Re limit)."""
+
+
+class DatasetWarning(UserWarning):
+    """A sweep dataset is not what it should be: points missing when it is read (a sweep that was
+    killed), or a damaged shard set aside and recomputed on ``resume``."""

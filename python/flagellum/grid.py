@@ -41,6 +41,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from flagellum import _core
 from flagellum.errors import InvalidParameterError
 from flagellum.model import Model, _walk, preset_names
 
@@ -61,8 +62,9 @@ __all__ = [
     "default_grid_path",
 ]
 
-MODES = ("steady", "simulate", "rft", "lighthill")
-"""What each point computes."""
+MODE_DOFS: dict[str, tuple[int, ...]] = {m: tuple(d) for m, d in _core.point_modes()}
+"""What each point computes, with the body freedoms each mode accepts (the core's table)."""
+MODES = tuple(MODE_DOFS)
 
 DERIVED_AXES = {
     "tail.slenderness": "L_i/a [-]: sets tail.filament_radius = (Λ/N)/slenderness",
@@ -204,13 +206,15 @@ class Grid:
             raise _bad("mode", self.mode, f"one of {', '.join(MODES)}")
         if self.dof is not None and self.dof not in (0, 2, 6):
             raise _bad("dof", self.dof, "0, 2 or 6")
-        if self.mode in ("rft", "lighthill") and self.dof == 6:
-            raise _bad("dof", self.dof, f"0 or 2 for mode {self.mode!r}")
-        if self.mode == "lighthill" and self.dof == 0:
+        allowed = MODE_DOFS[self.mode]
+        if self.dof is not None and self.dof not in allowed:
+            why = (
+                " (Lighthill's model gives no fixed-body thrust: use mode rft for 0 DOF)"
+                if self.mode == "lighthill" and self.dof == 0
+                else ""
+            )
             raise _bad(
-                "dof",
-                self.dof,
-                "2: Lighthill's model gives no fixed-body thrust (use mode rft for 0 DOF)",
+                "dof", self.dof, f"{' or '.join(map(str, allowed))} for mode {self.mode!r}{why}"
             )
         if (
             isinstance(self.chunk_size, bool)

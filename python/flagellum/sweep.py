@@ -53,7 +53,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from flagellum._tables import unit_of
-from flagellum.errors import InvalidParameterError
+from flagellum.errors import DatasetWarning, InvalidParameterError
 from flagellum.grid import MAX_THREADS, Grid, column_name
 
 __all__ = [
@@ -114,47 +114,20 @@ RESOLVED_INPUTS = {
     "dof": "dof",
 }
 
-SUMMARY_OUTPUTS = [
-    "propulsive_force",
-    "motor_torque",
-    "lateral_force",
-    "swimming_speed",
-    "body_rotation_rate",
-    "efficiency",
-    "helix_error",
-]
+_ARROW_TYPES = {
+    "float": pa.float64(),
+    "bool": pa.bool_(),
+    "int": pa.int64(),
+    "float_list": pa.list_(pa.float64()),
+}
 
 
 def output_columns(mode: str, dof: int) -> dict[str, pa.DataType]:
-    """The output columns of a mode (same for every row, so every shard has one schema)."""
-    if mode == "rft":
-        names = ["propulsive_force", "motor_torque"] + (
-            ["swimming_speed", "body_rotation_rate", "efficiency"] if dof == 2 else []
-        )
-        return {n: pa.float64() for n in names}
-    if mode == "lighthill":
-        return {
-            n: pa.float64()
-            for n in [
-                "swimming_speed",
-                "body_rotation_rate",
-                "propulsive_force",
-                "motor_torque",
-                "efficiency",
-                "chi",
-                "a1",
-            ]
-        }
-    cols: dict[str, pa.DataType] = {n: pa.float64() for n in SUMMARY_OUTPUTS}
-    cols["joint_angles"] = pa.list_(pa.float64())
-    if mode == "simulate":
-        cols["revolutions_to_steady"] = pa.float64()
-    else:
-        cols["converged"] = pa.bool_()
-        cols["stable"] = pa.bool_()
-        cols["iterations"] = pa.int64()
-        cols["residual"] = pa.float64()
-    return cols
+    """The output columns of a mode (same for every row, so every shard has one schema): the
+    core's row schema (``_core.output_columns``), the one definition of it."""
+    from flagellum import _core
+
+    return {name: _ARROW_TYPES[kind] for name, kind, _unit in _core.output_columns(mode, int(dof))}
 
 
 Evaluator = Callable[[str, list[dict[str, Any]], int], list[dict[str, Any]]]
@@ -248,11 +221,10 @@ def _schema(grid: Grid, dof: int) -> pa.Schema:
         )
         fields.append(pa.field(col, t, metadata={"unit": _unit_of_path(path), "path": path}))
     for name, t in output_columns(grid.mode, dof).items():
-        fields.append(
-            pa.field(name, t, metadata={"unit": "rad" if name == "joint_angles" else unit_of(name)})
-        )
+        fields.append(pa.field(name, t, metadata={"unit": unit_of(name)}))
     fields.append(pa.field("status", pa.string(), metadata={"unit": ""}))
     fields.append(pa.field("message", pa.string(), metadata={"unit": ""}))
+    fields.append(pa.field("within_validity", pa.bool_(), metadata={"unit": ""}))
     fields.append(pa.field("wall_time", pa.float64(), metadata={"unit": "s"}))
     meta = {
         "flagellum": json.dumps(
@@ -283,26 +255,9 @@ def _first_values(grid: Grid, path: str) -> list[Any]:
     return []
 
 
-_PATH_UNITS = {
-    "omega": "rad/s",
-    "viscosity": "Pa*s",
-    "density": "kg/m^3",
-    "wavelength": "m",
-    "amplitude": "m",
-    "filament_radius": "m",
-    "radius": "m",
-    "length": "m",
-    "tilt": "rad",
-    "taper": "1",
-    "n_links": "1",
-    "slenderness": "1",
-    "ramp_time": "s",
-    "youngs_modulus": "Pa",
-}
-
-
 def _unit_of_path(path: str) -> str:
-    return _PATH_UNITS.get(path.split(".")[-1], "")
+    """The unit of a model field column, by its last name (the core's unit table)."""
+    return unit_of(path.split(".")[-1])
 
 
 def _finite_or_none(value: Any) -> Any:
@@ -361,6 +316,8 @@ def run_chunk(
         columns[name] = [_finite_or_none(r.get(name)) if k else None for r, k in zip(results, keep)]
     columns["status"] = statuses
     columns["message"] = [str(r.get("message", "")) for r in results]
+    # null where the point was not evaluated (the status says why)
+    columns["within_validity"] = [r.get("within_validity") for r in results]
     columns["wall_time"] = [float(r.get("wall_time", 0.0)) for r in results]
     arrays = [pa.array(columns[f.name], type=f.type) for f in schema]
     return pa.Table.from_arrays(arrays, schema=schema)
@@ -970,7 +927,7 @@ def _sweep_locked(
                 + (
                     f"; {sum(1 for m in moved if _SHARD_NAME.fullmatch(m['file']))} shard(s) recomputed"
                 ),
-                UserWarning,
+                DatasetWarning,
                 stacklevel=3,
             )
         _write_json(
@@ -1137,7 +1094,7 @@ def read(path: str | Path) -> pa.Table:
     ``expected_points`` (the grid's points, from ``_grid.json``; None when unknown),
     ``present_points`` (rows read), ``complete`` (every point present; None when unknown) and
     the grid's ``description``. An incomplete dataset (an interrupted sweep) is read with a
-    :class:`UserWarning` that says how many points are present. A shard that cannot be read or
+    :class:`~flagellum.errors.DatasetWarning` that says how many points are present. A shard that cannot be read or
     comes from another grid raises :class:`InvalidParameterError` naming it."""
     p = Path(path)
     if p.is_dir():
@@ -1217,7 +1174,7 @@ def _read_dataset(p: Path) -> pa.Table:
         warnings.warn(
             f"the dataset {p} has no _grid.json: {present} points are present, and without the "
             "grid's size it cannot tell whether the sweep finished",
-            UserWarning,
+            DatasetWarning,
             stacklevel=3,
         )
     elif not complete:
@@ -1225,7 +1182,7 @@ def _read_dataset(p: Path) -> pa.Table:
             f"the dataset {p} is incomplete: {present} of the grid's {expected} points are present "
             "(the sweep was interrupted or still runs); finish it with `flagellum sweep GRID -o "
             f"{p} --resume`",
-            UserWarning,
+            DatasetWarning,
             stacklevel=3,
         )
     return table

@@ -131,8 +131,9 @@ class Plot:
     series: list[Series] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
 
-    def save(self, directory: str | Path, *, svg: bool = False, dpi: int = 110,
-             close: bool = True) -> list[Path]:
+    def save(
+        self, directory: str | Path, *, svg: bool = False, dpi: int = 110, close: bool = True
+    ) -> list[Path]:
         """Write ``NAME.png`` (and ``NAME.svg``) into ``directory``; returns the paths."""
         out = Path(directory)
         out.mkdir(parents=True, exist_ok=True)
@@ -161,8 +162,9 @@ class Plot:
         return p
 
 
-def new_figure(ncols: int = 1, nrows: int = 1, size: Sequence[float] = (7.0, 4.6),
-               **kwargs: Any) -> tuple[Any, Any]:
+def new_figure(
+    ncols: int = 1, nrows: int = 1, size: Sequence[float] = (7.0, 4.6), **kwargs: Any
+) -> tuple[Any, Any]:
     """A figure with constrained layout (no tight_layout warnings)."""
     plt = pyplot()
     return plt.subplots(nrows, ncols, figsize=tuple(size), layout="constrained", **kwargs)

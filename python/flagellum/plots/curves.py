@@ -29,8 +29,15 @@ DEFAULT_OMEGA = np.linspace(math.pi / 2, 7 * math.pi, 14)
 OMEGA_LIMIT = 19.68
 """Low-Reynolds-number limit of the reference helix in water, eq 4.47 [rad/s]."""
 
-OUTPUTS = ("propulsive_force", "motor_torque", "lateral_force", "swimming_speed",
-           "body_rotation_rate", "efficiency", "helix_error")
+OUTPUTS = (
+    "propulsive_force",
+    "motor_torque",
+    "lateral_force",
+    "swimming_speed",
+    "body_rotation_rate",
+    "efficiency",
+    "helix_error",
+)
 
 PresetSpec = str | Model | tuple[Any, int]
 
@@ -59,9 +66,15 @@ def _small_system(m: Model) -> tuple[float, float, float]:
     return s.omega_ratio, s.force_ratio, s.torque_ratio
 
 
-def model_curve(model: PresetSpec, dof: int = 0, omega: Any = None, *,
-                solver: str = "auto", revolutions: float | None = None,
-                small_system: bool = True) -> dict[str, np.ndarray]:
+def model_curve(
+    model: PresetSpec,
+    dof: int = 0,
+    omega: Any = None,
+    *,
+    solver: str = "auto",
+    revolutions: float | None = None,
+    small_system: bool = True,
+) -> dict[str, np.ndarray]:
     """Steady outputs of a lumped-link model over ω.
 
     Parameters
@@ -121,7 +134,7 @@ def model_curve(model: PresetSpec, dof: int = 0, omega: Any = None, *,
     out["propulsive_force"] /= f_ratio
     out["lateral_force"] /= f_ratio
     out["motor_torque"] /= m_ratio
-    out["swimming_speed"] /= (w_ratio * float(m["tail.wavelength"]) / _REFERENCE_WAVELENGTH)
+    out["swimming_speed"] /= w_ratio * float(m["tail.wavelength"]) / _REFERENCE_WAVELENGTH
     out["body_rotation_rate"] /= w_ratio
     out["omega"] = w
     out["ok"] = ok
@@ -145,11 +158,15 @@ def analytic_curve(name: str, quantity: str, dof: int, omega: Any = None) -> np.
             if dof == 0:
                 return r.columns["fixed_motor_torque"] if quantity == "motor_torque" else None
             return r.columns.get(quantity)
-    raise InvalidParameterError(f"invalid parameter `analytic` = {name!r}: expected rft or lighthill")
+    raise InvalidParameterError(
+        f"invalid parameter `analytic` = {name!r}: expected rft or lighthill"
+    )
 
 
-_ANALYTIC_STYLE = {"rft": ("C0", "RFT, Lighthill coefficients"),
-                   "lighthill": ("C1", "Lighthill helical Stokeslets, χ = 0.24")}
+_ANALYTIC_STYLE = {
+    "rft": ("C0", "RFT, Lighthill coefficients"),
+    "lighthill": ("C1", "Lighthill helical Stokeslets, χ = 0.24"),
+}
 _THESIS_STYLE = {
     "RFT": ("C0", (0, (1, 1.5))),
     "ADAMS rigid": ("C2", (0, (5, 2))),
@@ -161,8 +178,13 @@ _THESIS_STYLE = {
 }
 _PRESET_COLOURS = ("C2", "C3", "C4", "C5", "C6", "C8", "C9")
 # a preset takes the colour of the thesis series it corresponds to
-_MATCHING = (("bench-rigid", "k"), ("bench-flex-cyl", "C5"), ("bench-flex-rec", "C6"),
-             ("thesis-rigid", "C2"), ("thesis-flex", "C3"))
+_MATCHING = (
+    ("bench-rigid", "k"),
+    ("bench-flex-cyl", "C5"),
+    ("bench-flex-rec", "C6"),
+    ("thesis-rigid", "C2"),
+    ("thesis-flex", "C3"),
+)
 
 
 def _preset_colour(label: str, k: int) -> str:
@@ -174,12 +196,20 @@ def _preset_colour(label: str, k: int) -> str:
     return _PRESET_COLOURS[k % len(_PRESET_COLOURS)]
 
 
-def curves(quantity: str, dof: int, omega: Any = None, *,
-           analytic: Sequence[str] = ("rft", "lighthill"),
-           presets: Sequence[PresetSpec] = (),
-           thesis: Sequence[Any] | None = None,
-           title: str | None = None, name: str | None = None,
-           solver: str = "auto", ax: Any = None, caption: str = "") -> Plot:
+def curves(
+    quantity: str,
+    dof: int,
+    omega: Any = None,
+    *,
+    analytic: Sequence[str] = ("rft", "lighthill"),
+    presets: Sequence[PresetSpec] = (),
+    thesis: Sequence[Any] | None = None,
+    title: str | None = None,
+    name: str | None = None,
+    solver: str = "auto",
+    ax: Any = None,
+    caption: str = "",
+) -> Plot:
     """One output against ω with analytic overlays, presets and the thesis's fitted lines.
 
     Parameters
@@ -219,8 +249,16 @@ def curves(quantity: str, dof: int, omega: Any = None, *,
         label = f"{pname} ({how}, {pdof} DOF)"
         if float(m["tail.wavelength"]) != _REFERENCE_WAVELENGTH:
             label += ", scaled to the small system"
-        series.append(Series(label, w, data[quantity], "preset", quantity,
-                             note="" if data["ok"].all() else f"{int((~data['ok']).sum())} points failed"))
+        series.append(
+            Series(
+                label,
+                w,
+                data[quantity],
+                "preset",
+                quantity,
+                note="" if data["ok"].all() else f"{int((~data['ok']).sum())} points failed",
+            )
+        )
     if thesis is None:
         lines = _thesis.lines_for(quantity, dof)
     else:
@@ -229,14 +267,16 @@ def curves(quantity: str, dof: int, omega: Any = None, *,
             if isinstance(t, _thesis.ThesisLine):
                 lines.append(t)
             else:
-                found = [ln for ln in _thesis.LINES if ln.source == t and ln.quantity == quantity
-                         and ln.dof == dof]
+                found = [
+                    ln
+                    for ln in _thesis.LINES
+                    if ln.source == t and ln.quantity == quantity and ln.dof == dof
+                ]
                 lines.extend(found)
     for ln in lines:
         dense = np.linspace(0.0, float(w.max()), 60)
         label = ln.label if ln.dof == dof else ln.label[:-1] + f", {ln.dof} DOF)"
-        series.append(Series(label, dense, ln(dense), "thesis", quantity,
-                             note=ln.equation()))
+        series.append(Series(label, dense, ln(dense), "thesis", quantity, note=ln.equation()))
     if not series:
         raise InvalidParameterError(f"nothing to draw for {quantity!r} at {dof} DOF")
     allv = np.concatenate([s.y for s in series])
@@ -246,7 +286,9 @@ def curves(quantity: str, dof: int, omega: Any = None, *,
             colour = "C0" if s.label.startswith("RFT") else "C1"
             ax.plot(s.x, s.y / factor, "-", color=colour, lw=1.8, label=s.label)
         elif s.kind == "preset":
-            colour = _preset_colour(s.label, len([t for t in series[:series.index(s)] if t.kind == "preset"]))
+            colour = _preset_colour(
+                s.label, len([t for t in series[: series.index(s)] if t.kind == "preset"])
+            )
             ax.plot(s.x, s.y / factor, "o-", color=colour, ms=4, lw=1.2, label=s.label)
         else:
             src = s.label.replace("thesis ", "").replace("≈ ", "").rsplit(" (", 1)[0]
@@ -255,13 +297,23 @@ def curves(quantity: str, dof: int, omega: Any = None, *,
     ax.axhline(0.0, color="0.85", lw=0.8, zorder=0)
     if w.max() > OMEGA_LIMIT:
         ax.axvline(OMEGA_LIMIT, color="0.6", lw=0.8, ls=":")
-        ax.annotate("low-Re limit (eq 4.47)", (OMEGA_LIMIT, 0.02), xycoords=("data", "axes fraction"),
-                    rotation=90, ha="right", va="bottom", fontsize="x-small", color="0.4")
+        ax.annotate(
+            "low-Re limit (eq 4.47)",
+            (OMEGA_LIMIT, 0.02),
+            xycoords=("data", "axes fraction"),
+            rotation=90,
+            ha="right",
+            va="bottom",
+            fontsize="x-small",
+            color="0.4",
+        )
     ax.set_xlabel("motor rate ω [rad/s]")
     ax.set_ylabel(ylabel)
     ax.set_xlim(0.0, float(w.max()) * 1.02)
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize="x-small", framealpha=0.9)
-    ax.set_title(title or f"{quantity_label(quantity, None, dof)[0].split(' [')[0]}, {dof} DOF",
-                 fontsize="medium")
+    ax.set_title(
+        title or f"{quantity_label(quantity, None, dof)[0].split(' [')[0]}, {dof} DOF",
+        fontsize="medium",
+    )
     return Plot(fig, name or f"{quantity}_{dof}dof", caption, series, notes)

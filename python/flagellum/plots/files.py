@@ -46,7 +46,9 @@ def load(path: str | Path) -> Any:
 
     p = Path(path)
     if not p.exists():
-        raise InvalidParameterError(f"invalid parameter `results` = {str(p)!r}: no such file or directory")
+        raise InvalidParameterError(
+            f"invalid parameter `results` = {str(p)!r}: no such file or directory"
+        )
     try:
         if p.is_dir():
             from flagellum.sweep import read
@@ -56,7 +58,8 @@ def load(path: str | Path) -> Any:
     except (pa.ArrowInvalid, OSError) as err:
         raise InvalidParameterError(
             f"invalid parameter `results` = {str(p)!r}: not a Parquet file or dataset written by "
-            f"flagellum ({str(err).splitlines()[0]})") from None
+            f"flagellum ({str(err).splitlines()[0]})"
+        ) from None
 
 
 def identify(table: Any) -> str:
@@ -73,17 +76,22 @@ def identify(table: Any) -> str:
     if model.startswith("bench."):
         raise InvalidParameterError(
             f"this is a bench {model.split('.', 1)[1]} table; plot the thrust or torque results "
-            "it came from (or use `flagellum bench plot`)")
+            "it came from (or use `flagellum bench plot`)"
+        )
     raise InvalidParameterError(
         "this file was not written by flagellum: its Parquet schema has no `flagellum` metadata "
-        "naming a simulation, branch, sweep, analytic or bench result")
+        "naming a simulation, branch, sweep, analytic or bench result"
+    )
 
 
 def _analytic_curves(table: Any) -> Plot:
     meta = table_metadata(table)
     omega = np.asarray(table.column("omega").to_numpy(zero_copy_only=False), float)
-    names = [c for c in ("propulsive_force", "motor_torque", "swimming_speed", "body_rotation_rate")
-             if c in table.column_names]
+    names = [
+        c
+        for c in ("propulsive_force", "motor_torque", "swimming_speed", "body_rotation_rate")
+        if c in table.column_names
+    ]
     dof = int(meta.get("dof", 2 if "swimming_speed" in names else 0))
     ncols = 2 if len(names) > 1 else 1
     nrows = (len(names) + 1) // 2
@@ -98,9 +106,11 @@ def _analytic_curves(table: Any) -> Plot:
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize="x-small")
         series.append(Series(n, omega, y, "model", n))
-    for ax in axes.ravel()[len(names):]:
+    for ax in axes.ravel()[len(names) :]:
         ax.set_visible(False)
-    fig.suptitle(f"{meta.get('model', '')} ({meta.get('coefficients', '')}), {dof} DOF", fontsize="medium")
+    fig.suptitle(
+        f"{meta.get('model', '')} ({meta.get('coefficients', '')}), {dof} DOF", fontsize="medium"
+    )
     return Plot(fig, "curves", "", series, [])
 
 
@@ -122,13 +132,30 @@ def _bench_omega(table: Any) -> Plot:
     ax.set_ylabel(label.split(" [")[0] + " [N]")
     ax.set_xlabel("small-system motor rate ω_A [rad/s]")
     ax.legend(loc="best", fontsize="x-small")
-    ax.set_title(f"Bench {quantity.replace('_', ' ')} against ω, scaled to the small system",
-                 fontsize="medium")
-    return Plot(fig, "bench_omega", "", [Series(quantity, omega, np.asarray(
-        table.column(quantity).to_numpy(zero_copy_only=False), float), "data", quantity)], [])
+    ax.set_title(
+        f"Bench {quantity.replace('_', ' ')} against ω, scaled to the small system",
+        fontsize="medium",
+    )
+    return Plot(
+        fig,
+        "bench_omega",
+        "",
+        [
+            Series(
+                quantity,
+                omega,
+                np.asarray(table.column(quantity).to_numpy(zero_copy_only=False), float),
+                "data",
+                quantity,
+            )
+        ],
+        [],
+    )
 
 
-def plots_for(table: Any, kinds: Sequence[str] | None = None, *, value: str | None = None) -> list[Plot]:
+def plots_for(
+    table: Any, kinds: Sequence[str] | None = None, *, value: str | None = None
+) -> list[Plot]:
     """The figures of a table for the given kinds (default: every kind that fits)."""
     from flagellum.plots import maps, motion
 
@@ -138,15 +165,20 @@ def plots_for(table: Any, kinds: Sequence[str] | None = None, *, value: str | No
     for k in wanted:
         if k not in fitting:
             raise InvalidParameterError(
-                f"kind {k!r} does not fit a {what} file: choose from {', '.join(fitting)}")
+                f"kind {k!r} does not fit a {what} file: choose from {', '.join(fitting)}"
+            )
     out: list[Plot] = []
     for k in wanted:
         if what == "simulation":
             d = motion.run_data(table)
             if k == "trajectory" and not kinds and d.dof == 0:
                 continue  # a held body has no path; only an explicit request is an error
-            fn = {"joints": motion.joint_angles, "shape": motion.tail_shape,
-                  "trajectory": motion.trajectory, "forces": motion.forces}[k]
+            fn = {
+                "joints": motion.joint_angles,
+                "shape": motion.tail_shape,
+                "trajectory": motion.trajectory,
+                "forces": motion.forces,
+            }[k]
             out.append(fn(d))
         elif what == "branch":
             qs = (value or "propulsive_force", "joint_angles")
@@ -160,8 +192,14 @@ def plots_for(table: Any, kinds: Sequence[str] | None = None, *, value: str | No
     return out
 
 
-def plot_file(path: str | Path, output: str | Path, kinds: Sequence[str] | None = None, *,
-              svg: bool = False, value: str | None = None) -> list[Path]:
+def plot_file(
+    path: str | Path,
+    output: str | Path,
+    kinds: Sequence[str] | None = None,
+    *,
+    svg: bool = False,
+    value: str | None = None,
+) -> list[Path]:
     """Draw every fitting kind (or the given ones) of a file into ``output`` as PNG (and SVG).
 
     Raises

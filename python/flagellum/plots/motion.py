@@ -53,8 +53,10 @@ class RunData:
         tail = self.model.get("tail", {})
         joint = tail.get("joint", "")
         kind = "rigid" if joint == "locked" else joint
-        return (f"{self.n_links}-link {kind} tail, {self.dof} DOF, ω = {self.omega:.4g} rad/s "
-                f"({self.omega / math.pi:.2f}π)")
+        return (
+            f"{self.n_links}-link {kind} tail, {self.dof} DOF, ω = {self.omega:.4g} rad/s "
+            f"({self.omega / math.pi:.2f}π)"
+        )
 
 
 def run_data(run: Any) -> RunData:
@@ -63,12 +65,24 @@ def run_data(run: Any) -> RunData:
         return run
     if hasattr(run, "link_points") and hasattr(run, "summary"):
         return RunData(
-            time=np.asarray(run.time), joint_angles=np.asarray(run.joint_angles),
-            link_points=np.asarray(run.link_points), body_position=np.asarray(run.body_position),
-            outputs={k: np.asarray(getattr(run, k)) for k in (
-                "propulsive_force", "lateral_force", "motor_torque", "swimming_speed",
-                "body_rotation_rate")},
-            model=run.model.to_dict(), summary=run.summary.to_dict(), status=run.status)
+            time=np.asarray(run.time),
+            joint_angles=np.asarray(run.joint_angles),
+            link_points=np.asarray(run.link_points),
+            body_position=np.asarray(run.body_position),
+            outputs={
+                k: np.asarray(getattr(run, k))
+                for k in (
+                    "propulsive_force",
+                    "lateral_force",
+                    "motor_torque",
+                    "swimming_speed",
+                    "body_rotation_rate",
+                )
+            },
+            model=run.model.to_dict(),
+            summary=run.summary.to_dict(),
+            status=run.status,
+        )
     table = run
     if isinstance(run, (str, Path)):
         import pyarrow.parquet as pq
@@ -76,13 +90,17 @@ def run_data(run: Any) -> RunData:
         table = pq.read_table(run)
     meta = json.loads((table.schema.metadata or {}).get(b"flagellum", b"{}"))
     if meta.get("kind") != "simulation":
-        raise InvalidParameterError("expected the table of a simulation (schema metadata kind = simulation)")
+        raise InvalidParameterError(
+            "expected the table of a simulation (schema metadata kind = simulation)"
+        )
     cols = table.column_names
 
     def col(name: str) -> np.ndarray:
         return np.asarray(table.column(name).to_numpy(zero_copy_only=False), dtype=float)
 
-    joints = sorted((c for c in cols if c.startswith("joint_angle_")), key=lambda c: int(c.rsplit("_", 1)[1]))
+    joints = sorted(
+        (c for c in cols if c.startswith("joint_angle_")), key=lambda c: int(c.rsplit("_", 1)[1])
+    )
     points = sorted({int(c.split("_")[1]) for c in cols if c.startswith("point_")})
     n = table.num_rows
     lp = np.zeros((n, len(points), 3))
@@ -94,23 +112,39 @@ def run_data(run: Any) -> RunData:
         joint_angles=np.stack([col(c) for c in joints], axis=1) if joints else np.zeros((n, 0)),
         link_points=lp,
         body_position=np.stack([col(f"body_position_{a}") for a in "xyz"], axis=1),
-        outputs={k: col(k) for k in ("propulsive_force", "lateral_force", "motor_torque",
-                                     "swimming_speed", "body_rotation_rate") if k in cols},
-        model=meta.get("model", {}), summary=meta.get("summary", {}), status=meta.get("status", ""))
+        outputs={
+            k: col(k)
+            for k in (
+                "propulsive_force",
+                "lateral_force",
+                "motor_torque",
+                "swimming_speed",
+                "body_rotation_rate",
+            )
+            if k in cols
+        },
+        model=meta.get("model", {}),
+        summary=meta.get("summary", {}),
+        status=meta.get("status", ""),
+    )
 
 
 def _design_deflections(d: RunData) -> np.ndarray:
     import flagellum
 
     tail = d.model.get("tail", {})
-    helix = flagellum.Helix(float(tail.get("wavelength", 5e-3)), float(tail.get("amplitude", 0.5e-3)),
-                            float(tail.get("filament_radius", 0.06e-3)))
+    helix = flagellum.Helix(
+        float(tail.get("wavelength", 5e-3)),
+        float(tail.get("amplitude", 0.5e-3)),
+        float(tail.get("filament_radius", 0.06e-3)),
+    )
     q = flagellum.design_quantities(helix, n_links=d.n_links)
     return np.array([q.first_joint_deflection] + [q.joint_deflection] * (d.n_links - 1))
 
 
-def joint_angles(run: Any, *, thesis_dof: int | None = None, name: str | None = None,
-                 title: str | None = None) -> Plot:
+def joint_angles(
+    run: Any, *, thesis_dof: int | None = None, name: str | None = None, title: str | None = None
+) -> Plot:
     """Joint angles [deg] against time with the design deflections (thesis Figs 4.28, 4.37).
 
     ``thesis_dof`` (0, 2 or 6) adds the steady ADAMS angles of Tables A.2–A.4 as markers at the
@@ -126,28 +160,52 @@ def joint_angles(run: Any, *, thesis_dof: int | None = None, name: str | None = 
     for j in range(nj):
         colour = cmap(j / max(nj - 1, 1))
         ax.plot(d.time, ang[:, j], color=colour, lw=1.3, label=f"joint {j + 1}")
-        series.append(Series(f"joint {j + 1}", d.time, d.joint_angles[:, j], "model", f"joint_angle_{j + 1}"))
+        series.append(
+            Series(f"joint {j + 1}", d.time, d.joint_angles[:, j], "model", f"joint_angle_{j + 1}")
+        )
     notes: list[str] = []
     if design is not None:
         ax.axhline(design[0], color="k", ls="--", lw=1.0, label=f"design φ₁ = {design[0]:.2f}°")
-        ax.axhline(design[1], color="k", ls=(0, (5, 2, 1, 2)), lw=1.0, label=f"design φ = {design[1]:.2f}°")
+        ax.axhline(
+            design[1], color="k", ls=(0, (5, 2, 1, 2)), lw=1.0, label=f"design φ = {design[1]:.2f}°"
+        )
     if thesis_dof is not None and nj == 8:
         vals = _thesis.JOINT_ANGLES_DEG[thesis_dof]
         tt = np.full(8, d.time[-1] * 1.015)
-        ax.scatter(tt, vals, marker="<", c=[cmap(j / 7) for j in range(8)], edgecolors="k",
-                   linewidths=0.5, s=36, zorder=5, clip_on=False,
-                   label=f"thesis ADAMS at ω = 2π ({_thesis.JOINT_ANGLE_TABLES[thesis_dof]})")
-        series.append(Series(f"thesis {_thesis.JOINT_ANGLE_TABLES[thesis_dof]}", np.arange(1, 9),
-                             np.radians(vals), "thesis", "joint_angle"))
+        ax.scatter(
+            tt,
+            vals,
+            marker="<",
+            c=[cmap(j / 7) for j in range(8)],
+            edgecolors="k",
+            linewidths=0.5,
+            s=36,
+            zorder=5,
+            clip_on=False,
+            label=f"thesis ADAMS at ω = 2π ({_thesis.JOINT_ANGLE_TABLES[thesis_dof]})",
+        )
+        series.append(
+            Series(
+                f"thesis {_thesis.JOINT_ANGLE_TABLES[thesis_dof]}",
+                np.arange(1, 9),
+                np.radians(vals),
+                "thesis",
+                "joint_angle",
+            )
+        )
         final = ang[-1]
         diff = final - np.array(vals)
-        notes.append(f"final angles [deg]: {' '.join(f'{a:.2f}' for a in final)}; thesis "
-                     f"{_thesis.JOINT_ANGLE_TABLES[thesis_dof]}: {' '.join(f'{a:.2f}' for a in vals)}; "
-                     f"mean |difference| {np.mean(np.abs(diff)):.2f}°, max {np.max(np.abs(diff)):.2f}°")
+        notes.append(
+            f"final angles [deg]: {' '.join(f'{a:.2f}' for a in final)}; thesis "
+            f"{_thesis.JOINT_ANGLE_TABLES[thesis_dof]}: {' '.join(f'{a:.2f}' for a in vals)}; "
+            f"mean |difference| {np.mean(np.abs(diff)):.2f}°, max {np.max(np.abs(diff)):.2f}°"
+        )
     if design is not None:
         err = np.abs(ang[-1] / design - 1)
-        notes.append(f"final deviation from the design deflections: mean {100 * err.mean():.1f} %, "
-                     f"max {100 * err.max():.1f} %")
+        notes.append(
+            f"final deviation from the design deflections: mean {100 * err.mean():.1f} %, "
+            f"max {100 * err.max():.1f} %"
+        )
     ax.set_xlabel("time t [s]")
     ax.set_ylabel("joint angle φ [deg]")
     ax.set_xlim(d.time[0], d.time[-1] * 1.03)
@@ -191,8 +249,14 @@ def _sphere(ax: Any, centre: np.ndarray, radius: float, factor: float, colour: s
     ax.plot_wireframe(x / factor, y / factor, z / factor, color=colour, lw=0.4, alpha=0.6)
 
 
-def tail_shape(run: Any, times: Sequence[float] | None = None, *, name: str | None = None,
-               title: str | None = None, body: bool = True) -> Plot:
+def tail_shape(
+    run: Any,
+    times: Sequence[float] | None = None,
+    *,
+    name: str | None = None,
+    title: str | None = None,
+    body: bool = True,
+) -> Plot:
     """The tail in 3-D at chosen times, and an end view along the motor axis (thesis Figs
     4.25–4.27, 4.35). Default times: the start, ½, 1 and 2 revolutions and the end."""
     d = run_data(run)
@@ -212,17 +276,32 @@ def tail_shape(run: Any, times: Sequence[float] | None = None, *, name: str | No
         label = f"t = {d.time[i]:.2f} s ({d.time[i] * d.omega / (2 * math.pi):.1f} rev)"
         ax3.plot(p[:, 0], p[:, 1], p[:, 2], "o-", color=colour, ms=2.5, lw=1.6, label=label)
         ax2.plot(p[:, 0], p[:, 1], "o-", color=colour, ms=2.5, lw=1.4, label=label)
-        series.append(Series(label, np.arange(p.shape[0]), d.link_points[i].ravel(), "model", "link_points"))
+        series.append(
+            Series(label, np.arange(p.shape[0]), d.link_points[i].ravel(), "model", "link_points")
+        )
     if body and radius > 0:
         _sphere(ax3, d.body_position[idx[-1]], radius, factor)
-        circle = plt.Circle((d.body_position[idx[-1], 0] / factor, d.body_position[idx[-1], 1] / factor),
-                            radius / factor, color="0.6", fill=False, lw=0.8, ls="--")
+        circle = plt.Circle(
+            (d.body_position[idx[-1], 0] / factor, d.body_position[idx[-1], 1] / factor),
+            radius / factor,
+            color="0.6",
+            fill=False,
+            lw=0.8,
+            ls="--",
+        )
         ax2.add_patch(circle)
     allp = pts.reshape(-1, 3) / factor
     zmin, zmax = float(allp[:, 2].min()), float(allp[:, 2].max())
     base = d.link_points[idx[-1], 0] / factor
-    ax3.plot([base[0], base[0]], [base[1], base[1]], [min(zmin, base[2] - radius / factor), zmax], color="0.5",
-             ls=":", lw=1.0, label="motor axis")
+    ax3.plot(
+        [base[0], base[0]],
+        [base[1], base[1]],
+        [min(zmin, base[2] - radius / factor), zmax],
+        color="0.5",
+        ls=":",
+        lw=1.0,
+        label="motor axis",
+    )
     _equal_3d(ax3, allp)
     ax3.set_xlabel(f"x [{unit}]")
     ax3.set_ylabel(f"y [{unit}]")
@@ -246,7 +325,8 @@ def trajectory(run: Any, *, name: str | None = None, title: str | None = None) -
     travel = float(np.max(np.linalg.norm(pos - pos[0], axis=1)))
     if d.dof == 0 or travel == 0.0:
         raise InvalidParameterError(
-            "kind 'trajectory' does not fit this run: the body is held (0 DOF) and does not move")
+            "kind 'trajectory' does not fit this run: the body is held (0 DOF) and does not move"
+        )
     factor, unit = si_scale(pos - pos[0], "m")
     fig, (a1, a2) = new_figure(2, 1, size=(10.0, 4.6))
     p = pos / factor
@@ -265,8 +345,10 @@ def trajectory(run: Any, *, name: str | None = None, title: str | None = None) -
     fig.colorbar(sc, ax=[a1, a2], label="time t [s]", shrink=0.85)
     fig.suptitle(title or f"Body trajectory: {d.describe()}", fontsize="medium")
     disp = pos[-1] - pos[0]
-    notes = [f"net displacement ({', '.join(f'{v / factor:.3g}' for v in disp)}) {unit} over "
-             f"{d.time[-1]:.3g} s"]
+    notes = [
+        f"net displacement ({', '.join(f'{v / factor:.3g}' for v in disp)}) {unit} over "
+        f"{d.time[-1]:.3g} s"
+    ]
     series = [Series("body position", d.time, pos.ravel(), "model", "body_position")]
     return Plot(fig, name or "trajectory", "", series, notes)
 
@@ -287,7 +369,9 @@ def forces(run: Any, *, name: str | None = None, title: str | None = None) -> Pl
         ax.plot(d.time, y / factor, color="C0", lw=1.2)
         s = d.summary.get(n)
         if isinstance(s, (int, float)) and math.isfinite(s):
-            ax.axhline(s / factor, color="C3", ls="--", lw=1.0, label="mean over the last revolution")
+            ax.axhline(
+                s / factor, color="C3", ls="--", lw=1.0, label="mean over the last revolution"
+            )
             ax.legend(loc="best", fontsize="x-small")
         ax.set_ylabel(label, fontsize="small")
         ax.grid(True, alpha=0.3)
@@ -297,8 +381,9 @@ def forces(run: Any, *, name: str | None = None, title: str | None = None) -> Pl
     return Plot(fig, name or "forces", "", series, [])
 
 
-def animate(run: Any, output: str | Path, *, frames: int = 60, fps: int = 15,
-            dpi: int = 80) -> Path:
+def animate(
+    run: Any, output: str | Path, *, frames: int = 60, fps: int = 15, dpi: int = 80
+) -> Path:
     """An animated GIF of the tail from the start of the run to its end (PillowWriter)."""
     from matplotlib.animation import PillowWriter
 
@@ -306,7 +391,9 @@ def animate(run: Any, output: str | Path, *, frames: int = 60, fps: int = 15,
     plt = pyplot()
     out = Path(output)
     if out.suffix.lower() != ".gif":
-        raise InvalidParameterError(f"invalid parameter `output` = {str(out)!r}: expected a .gif file")
+        raise InvalidParameterError(
+            f"invalid parameter `output` = {str(out)!r}: expected a .gif file"
+        )
     out.parent.mkdir(parents=True, exist_ok=True)
     n = d.time.size
     idx = np.unique(np.linspace(0, n - 1, max(2, min(frames, n))).round().astype(int))
