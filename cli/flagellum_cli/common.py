@@ -102,6 +102,10 @@ json_option = click.option(
 )
 
 
+MAX_RATES = 1_000_000
+"""The most rates one analytic command evaluates (the core's limit too)."""
+
+
 def parse_omega(text: str) -> float | np.ndarray:
     """``W`` or ``start:stop:num`` (inclusive, like numpy.linspace) in rad/s."""
     parts = text.split(":")
@@ -110,7 +114,12 @@ def parse_omega(text: str) -> float | np.ndarray:
             return float(parts[0])
         if len(parts) == 3:
             start, stop, num = float(parts[0]), float(parts[1]), int(parts[2])
-            if num < 1:
+            if num > MAX_RATES:
+                raise click.BadParameter(
+                    f"{text!r} asks for {num} rates: at most {MAX_RATES} in one call",
+                    param_hint="--omega",
+                )
+            if num < 1 or not (math.isfinite(start) and math.isfinite(stop)):
                 raise ValueError
             return np.linspace(start, stop, num)
     except ValueError:
