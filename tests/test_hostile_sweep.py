@@ -407,6 +407,7 @@ def test_plot_of_an_incomplete_dataset_warns(tmp_path: Path) -> None:
     res = cli("plot", out, "-o", tmp_path / "figs")
     assert res.returncode == 0, res.stderr
     assert "warning:" in res.stderr and "16 of the grid's 20 points" in res.stderr
+    assert res.stderr.count("16 of the grid's 20 points") == 1, res.stderr  # said once
 
 
 @pytest.mark.parametrize("how", ["empty", "other_grid"])

@@ -200,8 +200,9 @@ def handle_errors(func: F) -> F:
                 try:
                     return func(*args, **kwargs)
                 finally:
-                    for w in caught:
-                        click.echo(f"warning: {w.message}", err=True)
+                    # each warning once (a file read twice, the same point twice)
+                    for text in dict.fromkeys(str(w.message) for w in caught):
+                        click.echo(f"warning: {text}", err=True)
         except _PASS_THROUGH:
             raise
         except (Exception, KeyboardInterrupt) as err:

@@ -89,7 +89,8 @@ def model_options(func: F) -> F:
             type=click.Choice(["local", "stokeslet"]),
             default=None,
             help="local: drag per link (--drag law, walls); stokeslet: nonlocal regularized Stokeslets "
-            "for crank and links (free space; body as an exact sphere, no body-tail interaction).",
+            "for crank and links, with wall images; the body as an exact sphere, or coupled to the "
+            "tail with --set couple_body=true.",
         ),
         click.option(
             "--set",
