@@ -41,13 +41,15 @@ FIT_MODELS: tuple[str, ...] = ("linear", "linear0", "quadratic")
 """Fit models: a·x + b, a·x, a·x² + b·x + c with x = ω/π."""
 
 _POWERS = {"linear": (1, 0), "linear0": (1,), "quadratic": (2, 1, 0)}
-_UNITS = {
-    "propulsive_force": "N",
-    "motor_torque": "N*m",
-    "bench_propulsive_force": "N",
-    "bench_motor_torque": "N*m",
-}
 FloatArray = npt.NDArray[np.float64]
+
+
+def _unit(quantity: str) -> str:
+    """The unit of a fitted quantity: the core's table, then the bench's own quantities."""
+    from flagellum._tables import unit_of
+    from flagellum.bench._units import BENCH_UNITS
+
+    return unit_of(quantity) or BENCH_UNITS.get(quantity, "")
 
 
 @dataclass(frozen=True)
@@ -291,7 +293,7 @@ class CurveFits:
         ):
             cols[name] = np.array([getattr(f, name) for f in self.fits], dtype=np.float64)
         if self.fits:
-            unit = _UNITS.get(self.fits[0].quantity, "")
+            unit = _unit(self.fits[0].quantity)
             for name in ("residual_std", "mean_abs_error", "max_abs_error") + tuple(
                 f"coefficient_{p}{s}" for p in (2, 1, 0) for s in ("", "_standard_error")
             ):
@@ -469,7 +471,7 @@ class Comparison:
             cols[k] = np.array(
                 [r[k] for r in self.rows], dtype=np.int64 if k == "n" else np.float64
             )
-        unit = _UNITS.get(self.quantity, "")
+        unit = _unit(self.quantity)
         return bench_table(
             cols,
             {"model": "bench.compare", "quantity": self.quantity, "reference": self.reference_name},
