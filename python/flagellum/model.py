@@ -175,6 +175,16 @@ class Model:
         self._json: str = _core.normalise_model(text)
         self._cached: dict[str, Any] | None = None
 
+    @classmethod
+    def _from_plain(cls, data: dict[str, Any]) -> Model:
+        """From data that is plain JSON already (no numpy values, no NaN: :func:`plain` has been
+        applied), skipping that walk over the whole model."""
+        model = cls.__new__(cls)
+        _none_conventions(data)
+        model._json = _core.normalise_model(json.dumps(data, sort_keys=True, allow_nan=False))
+        model._cached = None
+        return model
+
     @property
     def _data(self) -> dict[str, Any]:
         # parsed on first access (many models only travel to the core as JSON)
@@ -299,7 +309,8 @@ class Model:
             raise InvalidParameterError(
                 f"invalid parameter `changes` = {_show(changes)}: expected a dict of dotted paths and values"
             )
-        return Model(set_paths(json.loads(self._json), {**(changes or {}), **kwargs}))
+        # the normalised model is plain JSON already and set_paths makes each new value plain
+        return Model._from_plain(set_paths(json.loads(self._json), {**(changes or {}), **kwargs}))
 
     def to_dict(self) -> dict[str, Any]:
         """The full normalised model as a nested dict."""
