@@ -251,11 +251,9 @@ fn sweep_overrides_switch_variants_in_any_order_and_open_named_values() {
     let row = run(r#"{"tail.stiffness.k": [2e-10, 2e-10], "tail.stiffness.kind": "linear"}"#);
     assert_eq!(row["status"], "ok", "{row}");
     // a new law and a new section inside it: the deeper variant must survive the shallower one
-    let row = run(
-        r#"{"tail.stiffness.section.kind": "rectangular", "tail.stiffness.section.width": 1.25e-4,
+    let row = run(r#"{"tail.stiffness.section.kind": "rectangular", "tail.stiffness.section.width": 1.25e-4,
             "tail.stiffness.section.height": 6.25e-5, "tail.stiffness.kind": "section",
-            "tail.stiffness.youngs_modulus": 2e6}"#,
-    );
+            "tail.stiffness.youngs_modulus": 2e6}"#);
     assert_eq!(row["status"], "ok", "{row}");
     // a named start becomes a table of angles
     let row = run(r#"{"tail.start.angles": [0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1]}"#);
