@@ -8,6 +8,7 @@
 
 use crate::dynamics::{Assembly, Evaluation, JOINT_OFFSET};
 use crate::error::{CoreError, Result};
+use crate::integrate::Status;
 use crate::model::{BodySpec, Dof, Model, StartName, StartSpec};
 use crate::nonlinear::{
     continuation, eigenvalues, is_stable, newton_with, ContinuationEnd, ContinuationOptions, NewtonOptions,
@@ -251,15 +252,19 @@ fn screw_velocities(model: &Model, e: &Evaluation) -> (f64, f64) {
 
 /// Fractions of the drive rate at which the ω-homotopy fallback solves on its way to ω.
 pub const HOMOTOPY_FRACTIONS: [f64; 3] = [0.25, 0.5, 0.75];
-/// Revolutions of the transient whose end the last fallback polishes with Newton.
+/// Revolutions of the first transient whose end the last fallback polishes with Newton; each
+/// further segment doubles the revolutions run so far.
 pub const FALLBACK_TRANSIENT_REVOLUTIONS: f64 = 12.0;
+/// The most revolutions the transient fallback integrates in all (12, 24, 48, 96, 192).
+pub const FALLBACK_TRANSIENT_MAX_REVOLUTIONS: f64 = 192.0;
 
 /// The fallback schedule of [`steady`] in words (for messages), generated from the constants.
 pub fn fallback_description() -> String {
     let fractions: Vec<String> = HOMOTOPY_FRACTIONS.iter().map(|f| format!("{f}")).collect();
     format!(
-        "Newton from the design helix, from the start position, along ω (through {} of it) and from the end of a \
-         {FALLBACK_TRANSIENT_REVOLUTIONS}-revolution transient",
+        "Newton from the design helix, from the start position, along ω (through {} of it) and from the ends of \
+         a transient after {FALLBACK_TRANSIENT_REVOLUTIONS} revolutions and, doubling, up to \
+         {FALLBACK_TRANSIENT_MAX_REVOLUTIONS} revolutions",
         fractions.join(", ")
     )
 }
@@ -269,9 +274,10 @@ pub fn fallback_description() -> String {
 /// With `guess`, Newton starts there. Without, it starts from the design helix (φ₁ = φ/2,
 /// φ₂..N = φ: the shape the tail is designed to form) and, if that does not converge, from the
 /// model's start position, then along the drive rate through [`HOMOTOPY_FRACTIONS`] of it
-/// (natural continuation), and, if none converges, from the end of a
-/// [`FALLBACK_TRANSIENT_REVOLUTIONS`]-revolution transient (the attracting state a simulation
-/// reaches); `started_from` says which one gave the answer.
+/// (natural continuation), and, if none converges, from the end of a transient of
+/// [`FALLBACK_TRANSIENT_REVOLUTIONS`] revolutions, continued in doubling segments up to
+/// [`FALLBACK_TRANSIENT_MAX_REVOLUTIONS`] until Newton converges from its end (the attracting state
+/// a simulation reaches); `started_from` says which one gave the answer.
 pub fn steady(model: &Model, guess: Option<&[f64]>) -> Result<SteadyState> {
     let res = Residual::new(model)?;
     let clock = Instant::now();
@@ -341,25 +347,39 @@ pub fn steady(model: &Model, guess: Option<&[f64]>) -> Result<SteadyState> {
             }
         }
     }
-    // globalise (2): integrate the transient from the start position for a while and polish its
-    // end with Newton: this lands on the attracting state a transient run reaches
+    // globalise (2): integrate the transient from the start position and polish its end with
+    // Newton; while that does not converge, go on integrating from where the transient stopped,
+    // in segments that double the revolutions run so far, up to a cap: this lands on the
+    // attracting state a transient run reaches, however slowly it settles
     if !best.as_ref().is_some_and(|(_, b)| b.converged) && guess.is_none() {
         let mut transient = model.clone();
-        transient.solver.revolutions = FALLBACK_TRANSIENT_REVOLUTIONS;
         transient.solver.rtol = Some(transient.solver.rtol.unwrap_or(1e-5).max(1e-5));
         transient.solver.output_per_revolution = 4;
-        let transient_run = crate::simulate::simulate(&transient);
-        if matches!(transient_run, Err(CoreError::Interrupted)) {
-            return Err(CoreError::Interrupted);
-        }
-        if let Ok(sim) = transient_run {
-            if let Some(end) = sim.joint_angles.last() {
-                let r = newton_with(|q: &[f64]| res.rates(q), |q: &[f64]| res.jacobian(q), end, &options)?;
-                evaluations += r.evaluations + sim.stats.rhs_evals;
-                if r.converged || best.as_ref().map_or(true, |(_, b)| r.residual < b.residual) {
-                    best = Some(("transient", r));
-                }
+        let mut done = 0.0;
+        let mut segment = FALLBACK_TRANSIENT_REVOLUTIONS;
+        while done < FALLBACK_TRANSIENT_MAX_REVOLUTIONS {
+            transient.solver.revolutions = segment;
+            let sim = match crate::simulate::simulate(&transient) {
+                Ok(sim) => sim,
+                Err(CoreError::Interrupted) => return Err(CoreError::Interrupted),
+                Err(_) => break,
+            };
+            evaluations += sim.stats.rhs_evals;
+            let Some(end) = sim.joint_angles.last().cloned() else { break };
+            let r = newton_with(|q: &[f64]| res.rates(q), |q: &[f64]| res.jacobian(q), &end, &options)?;
+            evaluations += r.evaluations;
+            let converged = r.converged;
+            if converged || best.as_ref().map_or(true, |(_, b)| r.residual < b.residual) {
+                best = Some(("transient", r));
             }
+            if converged || !matches!(sim.status, Status::Ok | Status::NotSteady) {
+                break;
+            }
+            done += segment;
+            segment = done.min(FALLBACK_TRANSIENT_MAX_REVOLUTIONS - done);
+            // go on from where it stopped, at the full rate (no second ramp)
+            transient.tail.start = StartSpec::Angles { angles: end };
+            transient.drive.ramp_time = 0.0;
         }
     }
     let (name, r) = best.ok_or_else(|| CoreError::Solver("no starting point".into()))?;

@@ -231,10 +231,36 @@ fn an_installed_interruption_stops_long_computations() {
 
 #[test]
 fn the_fallback_message_is_generated_from_the_schedule() {
+    use flagellum_core::steady::{
+        FALLBACK_TRANSIENT_MAX_REVOLUTIONS, FALLBACK_TRANSIENT_REVOLUTIONS, HOMOTOPY_FRACTIONS,
+    };
     let text = fallback_description();
-    assert!(text.contains(&format!("{}-revolution", flagellum_core::steady::FALLBACK_TRANSIENT_REVOLUTIONS)), "{text}");
-    for f in flagellum_core::steady::HOMOTOPY_FRACTIONS {
+    for n in [FALLBACK_TRANSIENT_REVOLUTIONS, FALLBACK_TRANSIENT_MAX_REVOLUTIONS] {
+        assert!(text.contains(&format!("{n} revolutions")), "{text}");
+    }
+    for f in HOMOTOPY_FRACTIONS {
         assert!(text.contains(&format!("{f}")), "{text}");
+    }
+}
+
+#[test]
+fn a_slowly_settling_tail_is_found_by_the_longer_transient() {
+    // tapered 16-link thesis tails that settle only after 17 revolutions: beyond the first
+    // 12-revolution segment, within the doubling budget
+    for (taper, omega) in [(-0.3, 8.52685), (0.5, 5.83422)] {
+        let mut m = preset("thesis-flex").unwrap();
+        m.tail.taper = taper;
+        m.tail.n_links = 16;
+        m.drive.omega = omega;
+        let s = steady(&m, None).unwrap();
+        assert!(s.converged, "taper {taper}, ω = {omega}: residual {:e}", s.residual);
+        assert_eq!(s.started_from, "transient");
+        // the same state a long transient reaches
+        m.solver.revolutions = 40.0;
+        let sim = simulate(&m).unwrap();
+        let end = sim.joint_angles.last().unwrap();
+        let gap = end.iter().zip(&s.joint_angles).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        assert!(gap < 1e-3, "taper {taper}: {gap} rad from the transient's end");
     }
 }
 
