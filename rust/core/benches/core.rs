@@ -11,10 +11,62 @@
 //! - `flex lighthill N`: flexible tail (odd-power springs with m = 1.3·8/N, j = 11), 2 revolutions,
 //!   N = 8 and 16 only: finer chains get much stiffer and need many more steps (N = 32 takes
 //!   seconds per run).
+//! - `balance cyl N`: one evaluation of the balance (joint rates, forces) of the cylindrical
+//!   silicone filament of `bench-flex-cyl` (universal joints, 0 DOF) with walls and gravity
+//!   removed and Lighthill drag (valid for short links), N = 8 … 1024 links at a bent state: the
+//!   O(N) recursion, so the time per link is about constant.
+//! - `jacobian cyl N`: the exact joint Jacobian of the same filament, O(N²): one solve with the
+//!   recursion's factor per column; N = 8 … 1024.
+//! - `steady cyl N`: its steady state (Newton with the exact joint Jacobian, dense LU steps and
+//!   the eigenvalues of the Jacobian, both O(N³)), N = 8, 64, 128.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
-use flagellum_core::model::{DragLaw, IntegratorMethod, StiffnessSpec};
+use flagellum_core::dynamics::Assembly;
+use flagellum_core::model::{DragLaw, IntegratorMethod, Model, StiffnessSpec};
 use flagellum_core::{preset, simulate};
+
+/// The cylindrical filament of `bench-flex-cyl` in free space, N links, Lighthill drag, 0 DOF.
+fn cylinder(n: usize) -> Model {
+    let mut m = preset("bench-flex-cyl").unwrap();
+    m.walls.clear();
+    m.gravity = None;
+    m.drag.law = DragLaw::Lighthill;
+    m.tail.n_links = n;
+    m
+}
+
+fn multibody(c: &mut Criterion) {
+    let mut group = c.benchmark_group("balance cyl N");
+    for n in [8usize, 32, 128, 512, 1024] {
+        let (assembly, _) = Assembly::new(&cylinder(n)).unwrap();
+        let mut y = assembly.initial_state();
+        for (i, v) in y[8..].iter_mut().enumerate() {
+            *v = 0.3 * (8.0 / n as f64) * ((i % 2) as f64 - 0.3);
+        }
+        group.bench_function(format!("N={n}"), |b| b.iter(|| assembly.evaluate_vector(0.5, black_box(&y)).unwrap()));
+    }
+    group.finish();
+    let mut group = c.benchmark_group("jacobian cyl N");
+    group.sample_size(10);
+    for n in [8usize, 128, 1024] {
+        let (assembly, _) = Assembly::new(&cylinder(n)).unwrap();
+        let y = assembly.initial_state();
+        let mut jac = nalgebra::DMatrix::<f64>::zeros(y.len(), y.len());
+        group.bench_function(format!("N={n}"), |b| {
+            b.iter(|| assembly.joint_jacobian(0.5, black_box(&y), &mut jac).unwrap().unwrap())
+        });
+    }
+    group.finish();
+    let mut group = c.benchmark_group("steady cyl N");
+    group.sample_size(10);
+    for n in [8usize, 64, 128] {
+        let model = cylinder(n);
+        group.bench_function(format!("N={n}"), |b| {
+            b.iter(|| flagellum_core::steady::steady(black_box(&model), None).unwrap())
+        });
+    }
+    group.finish();
+}
 
 fn benches(c: &mut Criterion) {
     let flex = preset("thesis-flex").unwrap();
@@ -59,5 +111,5 @@ fn benches(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(core, benches);
+criterion_group!(core, benches, multibody);
 criterion_main!(core);

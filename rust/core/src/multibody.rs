@@ -214,21 +214,42 @@ fn spd_inverse<const N: usize>(d: &SMatrix<f64, N, N>) -> Option<SMatrix<f64, N,
     inv.iter().all(|v| v.is_finite()).then_some(inv)
 }
 
+/// D⁻¹ of the k × k block of `d` (padded with the identity); `None` unless positive definite.
+fn joint_inverse(d: &Matrix3<f64>, k: usize) -> Option<Matrix3<f64>> {
+    let mut inv = Matrix3::identity();
+    match k {
+        1 => {
+            if !(d[(0, 0)] > 0.0) {
+                return None;
+            }
+            inv[(0, 0)] = 1.0 / d[(0, 0)];
+        }
+        _ => inv = spd_inverse(d)?,
+    }
+    inv.iter().all(|v| v.is_finite()).then_some(inv)
+}
+
 /// One joint of the backward pass: its factor and the part of `child` (R^A outboard of it)
 /// that the parent sees, R^A − U D⁻¹ Uᵀ.
 fn factor_joint(subspace: &MotionSubspace, child: &Resistance, offset: usize) -> Option<(JointFactor, Resistance)> {
     let k = subspace.dim();
-    if k == 0 {
-        let u = SMatrix::zeros();
-        return Some((JointFactor { subspace: *subspace, u, d_inv: Matrix3::identity(), offset }, *child));
+    let mut u = SMatrix::<f64, 6, 3>::zeros();
+    let mut d = Matrix3::identity();
+    for i in 0..k {
+        u.set_column(i, &(child * subspace.columns.column(i)));
     }
-    let u = child * subspace.columns;
-    let mut d = subspace.columns.transpose() * u;
-    for i in k..3 {
-        d[(i, i)] = 1.0;
+    for i in 0..k {
+        for j in 0..k {
+            d[(i, j)] = subspace.columns.column(i).dot(&u.column(j));
+        }
     }
-    let d_inv = spd_inverse(&d)?;
-    let passed = child - u * d_inv * u.transpose();
+    let d_inv = joint_inverse(&d, k)?;
+    let mut passed = *child;
+    for i in 0..k {
+        for j in 0..k {
+            passed -= u.column(i) * (d_inv[(i, j)] * u.column(j).transpose());
+        }
+    }
     Some((JointFactor { subspace: *subspace, u, d_inv, offset }, passed))
 }
 
@@ -286,13 +307,14 @@ impl Articulated {
         for (j, jf) in self.joints.iter().enumerate().rev() {
             let k = jf.subspace.dim();
             if k > 0 {
-                let stp = jf.subspace.columns.transpose() * p;
                 let mut r = SVector::<f64, 3>::zeros();
                 for i in 0..k {
-                    r[i] = loads.joint[jf.offset + i] - stp[i];
+                    r[i] = loads.joint[jf.offset + i] - jf.subspace.columns.column(i).dot(&p);
                 }
                 z[j] = jf.d_inv * r;
-                p += jf.u * z[j];
+                for i in 0..k {
+                    p += jf.u.column(i) * z[j][i];
+                }
             }
             p += bias(j);
         }
@@ -322,7 +344,11 @@ impl Articulated {
         for (j, jf) in self.joints.iter().enumerate() {
             let k = jf.subspace.dim();
             if k > 0 {
-                let rates = z[j] - jf.d_inv * (jf.u.transpose() * t);
+                let mut ut = SVector::<f64, 3>::zeros();
+                for i in 0..k {
+                    ut[i] = jf.u.column(i).dot(&t);
+                }
+                let rates = z[j] - jf.d_inv * ut;
                 joint_rates[jf.offset..jf.offset + k].copy_from_slice(&rates.as_slice()[..k]);
                 t += jf.subspace.motion(rates.as_slice());
             }

@@ -3,9 +3,9 @@
 //! Random states (joint angles, body position and orientation, motor angle, time) of every joint
 //! kind, at 0, 2 and 6 DOF, in free space and with the bench walls and gravity: the joint rates,
 //! body velocities, motor torque, forces and holding wrench of [`Assembly::evaluate_vector`] (the
-//! recursion) equal those of [`Assembly::evaluate_dense`] to 1e-12 relative (1e-10 for universal
-//! and spherical joints bent at random about every axis; see the test), each against the scale
-//! of its kind.
+//! recursion) equal those of [`Assembly::evaluate_dense`] to round-off, each against the scale of
+//! its kind: 2e-12 relative (1e-10 for universal and spherical joints bent at random about every
+//! axis; see the test).
 
 use flagellum_core::dynamics::{Assembly, Evaluation};
 use flagellum_core::integrate::OdeSystem;
@@ -113,13 +113,14 @@ fn the_recursion_equals_the_dense_solve_at_random_states() {
         let length = model.link_lengths().iter().sum::<f64>();
         let mut compared = 0;
         let mut case_worst: f64 = 0.0;
-        // Two- and three-axis joints bent at random by up to 0.4 rad about every axis make the
-        // free block worse conditioned (a spherical joint's twist is resisted by spin drag only,
-        // (a/L)² weaker than bending): the two solves, each backward stable, then differ by the
-        // condition number times the round-off, measured up to 3.4e-11 in these states.
+        // The two solves, each backward stable, differ by the condition number of the free block
+        // times the round-off: measured up to 1.1e-12 with revolute and locked joints. Two- and
+        // three-axis joints bent at random by up to 0.4 rad about every axis are worse
+        // conditioned (a spherical joint's twist is resisted by spin drag only, (a/L)² weaker
+        // than bending): measured up to 4e-11.
         let tolerance = match model.tail.joint {
             JointKind::Universal | JointKind::Spherical => 1e-10,
-            JointKind::Revolute | JointKind::Locked => 1e-12,
+            JointKind::Revolute | JointKind::Locked => 2e-12,
         };
         for _ in 0..40 {
             let mut y = assembly.initial_state();
