@@ -34,26 +34,7 @@ if TYPE_CHECKING:
 __all__ = ["CONTINUATION_PARAMETERS", "SteadyState", "Branch", "steady", "continuation"]
 
 
-def _continuation_parameters() -> tuple[str, ...]:
-    listing = getattr(_core, "continuation_parameters", None)
-    if listing is not None:
-        return tuple(listing())
-    # an extension built before the core listed them: its fixed set
-    return (
-        "drive.omega",
-        "tail.stiffness_scale",
-        "tail.taper",
-        "crank.tilt",
-        "crank.length",
-        "fluid.viscosity",
-        "drag.scale",
-        "tail.filament_radius",
-        "tail.amplitude",
-        "tail.wavelength",
-    )
-
-
-CONTINUATION_PARAMETERS: tuple[str, ...] = _continuation_parameters()
+CONTINUATION_PARAMETERS: tuple[str, ...] = tuple(_core.continuation_parameters())
 """The model fields :func:`continuation` can follow a branch in, as the core lists them
 (``flagellum continue --param`` takes its help from here)."""
 
@@ -217,18 +198,14 @@ class Branch:
 
     def to_arrow(self) -> pa.Table:
         """One row per point: the parameter, the summary outputs, stable, fold."""
+        import pyarrow as pa
+
         cols: dict[str, Any] = {self.parameter.replace(".", "_"): self.values}
-        for name in (
-            "propulsive_force",
-            "motor_torque",
-            "lateral_force",
-            "swimming_speed",
-            "body_rotation_rate",
-            "efficiency",
-            "helix_error",
-            "residual",
-        ):
-            cols[name] = np.array([getattr(s, name) for s in self.states])
+        # the scalar outputs of a steady row, as the core's row schema lists them
+        scalars = [n for n, kind, _ in _core.output_columns("steady", 0) if kind == "float"]
+        for name in scalars:
+            # an undefined value (η of a held body) is a null, not a NaN
+            cols[name] = pa.array([getattr(s, name) for s in self.states], type=pa.float64())
         n = len(self.states[0].joint_angles) if self.states else 0
         for j in range(n):
             cols[f"joint_angle_{j + 1}"] = np.array([s.joint_angles[j] for s in self.states])
