@@ -43,7 +43,7 @@ from typing import Any
 
 from flagellum import _core
 from flagellum.errors import InvalidParameterError
-from flagellum.model import Model, _walk, preset_names
+from flagellum.model import Model, _walk, preset_names, set_paths
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -489,17 +489,10 @@ class Grid:
         return changes
 
     def model_for(self, point: Mapping[str, Any]) -> dict[str, Any]:
-        """The full model dict of one point (base + :meth:`overrides_for`), not yet validated."""
-        data = self.base.to_dict()
-        for path, value in self.overrides_for(point).items():
-            node = data
-            parts = path.split(".")
-            for part in parts[:-1]:
-                if not isinstance(node.get(part), dict):
-                    node[part] = {}
-                node = node[part]
-            node[parts[-1]] = value
-        return data
+        """The full model dict of one point (base + :meth:`overrides_for`), not yet validated: the
+        changes are made as :meth:`Model.replace` and the core's sweep points make them (a new
+        ``kind`` replaces its table, whatever the order)."""
+        return set_paths(self.base.to_dict(), self.overrides_for(point))
 
     @property
     def n_chunks(self) -> int:
