@@ -235,25 +235,22 @@ struct Solution {
 }
 
 impl Solution {
-    /// x with M_ff x = `rhs` (free coordinates: `nb` body rates, then the joints).
-    fn solve_free(&self, rhs: &DVector<f64>, nb: usize) -> Option<DVector<f64>> {
+    /// x with M_ff x = `rhs` (free coordinates: `nb` body rates, then the joints) into `x`; false
+    /// when singular.
+    fn solve_free(&self, rhs: &DVector<f64>, nb: usize, x: &mut DVector<f64>) -> bool {
         match &self.factor {
-            FreeFactor::Empty => Some(DVector::zeros(0)),
+            FreeFactor::Empty => true,
             FreeFactor::Cholesky(l, n) => {
-                let mut x = rhs.clone();
+                x.copy_from(rhs);
                 cholesky_solve_in_place(l, *n, x.as_mut_slice());
-                Some(x)
+                true
             }
-            FreeFactor::Lu(lu) => lu.solve(rhs),
+            FreeFactor::Lu(lu) => lu.solve(rhs).map(|s| x.copy_from(&s)).is_some(),
             FreeFactor::Recursive(chain) => {
-                let motion = chain.solve(&Loads {
-                    motor_rate: 0.0,
-                    joint: &rhs.as_slice()[nb..],
-                    body: &rhs.as_slice()[..nb],
-                    bias: None,
-                });
-                let x = DVector::from_iterator(rhs.len(), motion.body_rates.into_iter().chain(motion.joint_rates));
-                x.iter().all(|v| v.is_finite()).then_some(x)
+                let loads = Loads { motor_rate: 0.0, joint: &rhs.as_slice()[nb..], body: &rhs.as_slice()[..nb], bias: None };
+                let (body, joints) = x.as_mut_slice().split_at_mut(nb);
+                chain.solve_into(&loads, body, joints);
+                x.iter().all(|v| v.is_finite())
             }
         }
     }
@@ -736,7 +733,10 @@ impl Assembly {
         let factor = Articulated::new(&chain).ok_or_else(singular)?;
         let q = &y[JOINT_OFFSET..];
         let springs: Vec<f64> = self.springs.iter().enumerate().map(|(j, law)| law.torque(q[j])).collect();
-        let bias: Vec<Wrench> = terms.weight.iter().map(|w| -w).collect();
+        let bias: Vec<Wrench> = match self.link_weights {
+            Some(_) => terms.weight.iter().map(|w| -w).collect(),
+            None => Vec::new(),
+        };
         let body = vec![0.0; nb];
         let loads = Loads {
             motor_rate: omega,
@@ -820,10 +820,13 @@ impl Assembly {
         let mut solution = Solution { u: u.clone(), motor_torque: 0.0, coupled, factor };
         if nf > 0 {
             let rhs = DVector::<f64>::from_fn(nf, |i, _| q_gen[free(i)] - mat[(free(i), theta_col)] * omega);
-            let uf = solution.solve_free(&rhs, nb).ok_or_else(|| Stop {
-                status: Status::NonFinite,
-                message: format!("singular resistance matrix at t = {time}"),
-            })?;
+            let mut uf = DVector::<f64>::zeros(nf);
+            if !solution.solve_free(&rhs, nb, &mut uf) {
+                return Err(Stop {
+                    status: Status::NonFinite,
+                    message: format!("singular resistance matrix at t = {time}"),
+                });
+            }
             for i in 0..nf {
                 u[free(i)] = uf[i];
             }
@@ -921,6 +924,7 @@ impl Assembly {
         let (qw, qv) = (y[3], Vector3::new(y[4], y[5], y[6]));
         let mut prefix = Twist::zeros();
         let mut rhs = DVector::<f64>::zeros(n_act - 1);
+        let mut col = DVector::<f64>::zeros(n_act - 1);
         let mut cm: Vec<Option<Wrench>> = vec![None; levels + 1];
         for c in 0..n_act {
             prefix += xi[c] * u[c];
@@ -944,12 +948,12 @@ impl Assembly {
                 let dq = if a == c { self.springs[jj].torque_derivative(joints[jj]) } else { 0.0 };
                 rhs[if a < theta_col { a } else { a - 1 }] = dq - dg;
             }
-            let Some(col) = solution.solve_free(&rhs, nb) else {
+            if !solution.solve_free(&rhs, nb, &mut col) {
                 return Err(Stop {
                     status: Status::NonFinite,
                     message: format!("singular resistance matrix at t = {time}"),
                 });
-            };
+            }
             let sc = JOINT_OFFSET + jj;
             for i in 0..nq {
                 jac[(JOINT_OFFSET + i, sc)] = col[nb + i];

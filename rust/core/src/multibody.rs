@@ -34,7 +34,7 @@
 //! prescribed motor rate and the external generalized forces only.
 
 use crate::drag::LinkResistance;
-use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, SVector, Vector3};
+use nalgebra::{DMatrix, Matrix3, SMatrix, SVector, Vector3};
 
 /// A rigid motion (v at the reference point, ω), world axes.
 pub type Twist = SVector<f64, 6>;
@@ -186,8 +186,6 @@ pub struct Motion {
     pub body_rates: Vec<f64>,
     /// Joint coordinate rates.
     pub joint_rates: Vec<f64>,
-    /// Twist of every level.
-    pub level_twists: Vec<Twist>,
     /// Generalized force the motor applies, ξ_θᵀ F_0.
     pub motor_torque: f64,
 }
@@ -195,6 +193,7 @@ pub struct Motion {
 /// The factored chain (the backward pass of the resistances): solves for any loads in O(N).
 #[derive(Debug, Clone)]
 pub struct Articulated {
+    /// The joints from the tip to the root.
     joints: Vec<JointFactor>,
     /// R^A_0 (the rotor and everything outboard).
     root: Resistance,
@@ -231,7 +230,12 @@ fn joint_inverse(d: &Matrix3<f64>, k: usize) -> Option<Matrix3<f64>> {
 
 /// One joint of the backward pass: its factor and the part of `child` (R^A outboard of it)
 /// that the parent sees, R^A − U D⁻¹ Uᵀ.
-fn factor_joint(subspace: &MotionSubspace, child: &Resistance, offset: usize) -> Option<(JointFactor, Resistance)> {
+fn factor_joint(
+    subspace: &MotionSubspace,
+    child: &Resistance,
+    offset: usize,
+    out: &mut Vec<JointFactor>,
+) -> Option<Resistance> {
     let k = subspace.dim();
     let mut u = SMatrix::<f64, 6, 3>::zeros();
     let mut d = Matrix3::identity();
@@ -250,7 +254,8 @@ fn factor_joint(subspace: &MotionSubspace, child: &Resistance, offset: usize) ->
             passed -= u.column(i) * (d_inv[(i, j)] * u.column(j).transpose());
         }
     }
-    Some((JointFactor { subspace: *subspace, u, d_inv, offset }, passed))
+    out.push(JointFactor { subspace: *subspace, u, d_inv, offset });
+    Some(passed)
 }
 
 impl Articulated {
@@ -267,11 +272,9 @@ impl Articulated {
         let mut joints = Vec::with_capacity(chain.joints.len());
         let mut articulated = chain.levels[n_levels - 1];
         for j in (0..chain.joints.len()).rev() {
-            let (factor, passed) = factor_joint(&chain.joints[j], &articulated, offsets[j])?;
-            joints.push(factor);
+            let passed = factor_joint(&chain.joints[j], &articulated, offsets[j], &mut joints)?;
             articulated = chain.levels[j] + passed;
         }
-        joints.reverse();
         let nb = chain.body_free.len();
         let body_factor = if nb > 0 {
             let total = chain.body + articulated;
@@ -299,68 +302,80 @@ impl Articulated {
         self.n_coords
     }
 
-    /// The bias pass, backward: z_j for every joint and p_0.
-    fn bias_pass(&self, loads: &Loads) -> (Vec<SVector<f64, 3>>, Wrench) {
+    /// The bias pass, backward: z_j = D⁻¹ (τ_j − S_jᵀ p_{j+1}) into the joint's slots of `z`,
+    /// and p_0.
+    fn bias_pass(&self, loads: &Loads, z: &mut [f64]) -> Wrench {
         let bias = |l: usize| loads.bias.map_or(Wrench::zeros(), |b| b[l]);
-        let mut z = vec![SVector::<f64, 3>::zeros(); self.joints.len()];
         let mut p = bias(self.n_levels - 1);
-        for (j, jf) in self.joints.iter().enumerate().rev() {
+        let n_joints = self.joints.len();
+        for (idx, jf) in self.joints.iter().enumerate() {
+            let j = n_joints - 1 - idx;
             let k = jf.subspace.dim();
             if k > 0 {
                 let mut r = SVector::<f64, 3>::zeros();
                 for i in 0..k {
                     r[i] = loads.joint[jf.offset + i] - jf.subspace.columns.column(i).dot(&p);
                 }
-                z[j] = jf.d_inv * r;
+                let zj = jf.d_inv * r;
                 for i in 0..k {
-                    p += jf.u.column(i) * z[j][i];
+                    z[jf.offset + i] = zj[i];
+                    p += jf.u.column(i) * zj[i];
                 }
             }
             p += bias(j);
         }
-        (z, p)
+        p
     }
 
     /// The rates for `loads` (the bias pass backward, then the forward pass).
     pub fn solve(&self, loads: &Loads) -> Motion {
-        let (z, p0) = self.bias_pass(loads);
+        let mut body_rates = vec![0.0; self.body_free.len()];
+        let mut joint_rates = vec![0.0; self.n_coords];
+        let motor_torque = self.solve_into(loads, &mut body_rates, &mut joint_rates);
+        Motion { body_rates, joint_rates, motor_torque }
+    }
+
+    /// [`Articulated::solve`] into `body_rates` and `joint_rates` without allocating; returns the
+    /// motor torque.
+    pub fn solve_into(&self, loads: &Loads, body_rates: &mut [f64], joint_rates: &mut [f64]) -> f64 {
+        // z_j in the joint-rate slots, replaced by the rates in the forward pass
+        let p0 = self.bias_pass(loads, joint_rates);
         let prescribed = self.motor * loads.motor_rate;
         let mut body = Twist::zeros();
-        let mut body_rates = vec![0.0; self.body_free.len()];
         if let Some(inv) = &self.body_factor {
             let rhs0 = self.root * prescribed + p0;
-            let rhs = DVector::<f64>::from_fn(self.body_free.len(), |a, _| loads.body[a] - rhs0[self.body_free[a]]);
-            let ub = inv * rhs;
-            for (a, &c) in self.body_free.iter().enumerate() {
-                body_rates[a] = ub[a];
-                body[c] = ub[a];
+            let nb = self.body_free.len();
+            for a in 0..nb {
+                let v: f64 = (0..nb).map(|b| inv[(a, b)] * (loads.body[b] - rhs0[self.body_free[b]])).sum();
+                body_rates[a] = v;
+                body[self.body_free[a]] = v;
             }
         }
         let mut t = body + prescribed;
         let motor_torque = self.motor.dot(&(self.root * t + p0));
-        let mut level_twists = Vec::with_capacity(self.n_levels);
-        level_twists.push(t);
-        let mut joint_rates = vec![0.0; self.n_coords];
-        for (j, jf) in self.joints.iter().enumerate() {
+        for jf in self.joints.iter().rev() {
             let k = jf.subspace.dim();
             if k > 0 {
-                let mut ut = SVector::<f64, 3>::zeros();
+                let mut rhs = SVector::<f64, 3>::zeros();
                 for i in 0..k {
-                    ut[i] = jf.u.column(i).dot(&t);
+                    rhs[i] = jf.u.column(i).dot(&t);
                 }
-                let rates = z[j] - jf.d_inv * ut;
-                joint_rates[jf.offset..jf.offset + k].copy_from_slice(&rates.as_slice()[..k]);
-                t += jf.subspace.motion(rates.as_slice());
+                let correction = jf.d_inv * rhs;
+                for i in 0..k {
+                    let rate = joint_rates[jf.offset + i] - correction[i];
+                    joint_rates[jf.offset + i] = rate;
+                    t += jf.subspace.columns.column(i) * rate;
+                }
             }
-            level_twists.push(t);
         }
-        Motion { body_rates, joint_rates, level_twists, motor_torque }
+        motor_torque
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::DVector;
 
     /// A random-looking symmetric positive definite resistance.
     fn resistance(seed: usize) -> Resistance {
