@@ -11,10 +11,13 @@
 //! ```
 //!
 //! The body coordinates allowed by the dof setting (0: none, 2: U_z and Ω_z, 6: all) and the joint
-//! rates are free, θ̇ = ω(t) is prescribed, the other body coordinates are held (u = 0). The free
-//! block is solved by Cholesky (LU as fall-back); the motor torque is the generalized force the
-//! motor applies on θ, and the wrench that holds the body is minus the sum of the external
-//! (hydrodynamic and gravitational) wrenches on the assembly.
+//! rates are free, θ̇ = ω(t) is prescribed, the other body coordinates are held (u = 0). With local
+//! drag the free block is solved in O(N) by the articulated-resistance recursion of
+//! [`crate::multibody`]; with Stokeslets it is assembled densely and solved by Cholesky (LU as
+//! fall-back), the path [`Assembly::evaluate_dense`] also offers as the recursion's reference. The
+//! motor torque is the generalized force the motor applies on θ, and the wrench that holds the
+//! body is minus the sum of the external (hydrodynamic and gravitational) wrenches on the
+//! assembly.
 //!
 //! State vector: [X (3), body quaternion (w, x, y, z), θ, joint coordinates].
 //!
@@ -222,7 +225,7 @@ enum FreeFactor {
     /// LU (the Cholesky factorization failed).
     Lu(nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>),
     /// The articulated chain.
-    Recursive(Articulated),
+    Recursive(Box<Articulated>),
 }
 
 /// The generalized velocities u (body free, θ, joints) of one balance and what the read-out needs.
@@ -247,7 +250,8 @@ impl Solution {
             }
             FreeFactor::Lu(lu) => lu.solve(rhs).map(|s| x.copy_from(&s)).is_some(),
             FreeFactor::Recursive(chain) => {
-                let loads = Loads { motor_rate: 0.0, joint: &rhs.as_slice()[nb..], body: &rhs.as_slice()[..nb], bias: None };
+                let loads =
+                    Loads { motor_rate: 0.0, joint: &rhs.as_slice()[nb..], body: &rhs.as_slice()[..nb], bias: None };
                 let (body, joints) = x.as_mut_slice().split_at_mut(nb);
                 chain.solve_into(&loads, body, joints);
                 x.iter().all(|v| v.is_finite())
@@ -749,7 +753,12 @@ impl Assembly {
         u.rows_mut(0, nb).copy_from_slice(&motion.body_rates);
         u[nb] = omega;
         u.rows_mut(nb + 1, self.n_joint).copy_from_slice(&motion.joint_rates);
-        Ok(Solution { u, motor_torque: motion.motor_torque, coupled: None, factor: FreeFactor::Recursive(factor) })
+        Ok(Solution {
+            u,
+            motor_torque: motion.motor_torque,
+            coupled: None,
+            factor: FreeFactor::Recursive(Box::new(factor)),
+        })
     }
 
     /// The dense solve: the composite resistance M (O(N²)) and its Cholesky factor (O(N³)); the

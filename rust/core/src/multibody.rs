@@ -218,7 +218,7 @@ fn joint_inverse(d: &Matrix3<f64>, k: usize) -> Option<Matrix3<f64>> {
     let mut inv = Matrix3::identity();
     match k {
         1 => {
-            if !(d[(0, 0)] > 0.0) {
+            if d[(0, 0)].partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
                 return None;
             }
             inv[(0, 0)] = 1.0 / d[(0, 0)];
