@@ -316,10 +316,10 @@ impl Articulated {
                 for i in 0..k {
                     r[i] = loads.joint[jf.offset + i] - jf.subspace.columns.column(i).dot(&p);
                 }
-                let zj = jf.d_inv * r;
                 for i in 0..k {
-                    z[jf.offset + i] = zj[i];
-                    p += jf.u.column(i) * zj[i];
+                    let zi: f64 = (0..k).map(|m| jf.d_inv[(i, m)] * r[m]).sum();
+                    z[jf.offset + i] = zi;
+                    p += jf.u.column(i) * zi;
                 }
             }
             p += bias(j);
@@ -352,7 +352,12 @@ impl Articulated {
             }
         }
         let mut t = body + prescribed;
-        let motor_torque = self.motor.dot(&(self.root * t + p0));
+        // (t = 0 for a pure generalized-force solve without a body: the Jacobian's columns)
+        let motor_torque = if loads.motor_rate == 0.0 && self.body_factor.is_none() {
+            self.motor.dot(&p0)
+        } else {
+            self.motor.dot(&(self.root * t + p0))
+        };
         for jf in self.joints.iter().rev() {
             let k = jf.subspace.dim();
             if k > 0 {
@@ -360,9 +365,9 @@ impl Articulated {
                 for i in 0..k {
                     rhs[i] = jf.u.column(i).dot(&t);
                 }
-                let correction = jf.d_inv * rhs;
                 for i in 0..k {
-                    let rate = joint_rates[jf.offset + i] - correction[i];
+                    let correction: f64 = (0..k).map(|m| jf.d_inv[(i, m)] * rhs[m]).sum();
+                    let rate = joint_rates[jf.offset + i] - correction;
                     joint_rates[jf.offset + i] = rate;
                     t += jf.subspace.columns.column(i) * rate;
                 }
