@@ -16,9 +16,9 @@ CALLS = {
     "stokeslet simulate": "flagellum.simulate('thesis-flex', hydrodynamics='stokeslet', revolutions=50)",
     "continuation": "flagellum.continuation('thesis-flex', param='drive.omega', start=1.0, stop=1e4, "
     "max_points=10**6, max_step=1e-5)",
-    "sweep": "flagellum.sweep(flagellum.Grid.from_toml_text('base = \"thesis-flex\"\\nmode = \"simulate\"\\n"
-    "[overrides]\\n\"solver.revolutions\" = 20000.0\\n\"solver.max_steps\" = 100000000\\n"
-    "[axes]\\n\"drive.omega\" = [5.0, 6.0]\\n'), sys.argv[1], threads=2, progress=False)",
+    "sweep": 'flagellum.sweep(flagellum.Grid.from_toml_text(\'base = "thesis-flex"\\nmode = "simulate"\\n'
+    '[overrides]\\n"solver.revolutions" = 20000.0\\n"solver.max_steps" = 100000000\\n'
+    '[axes]\\n"drive.omega" = [5.0, 6.0]\\n\'), sys.argv[1], threads=2, progress=False)',
 }
 
 SCRIPT = """
