@@ -94,8 +94,9 @@ chunk_size = 256
     from flagellum.sweep import _write_shard, run_chunk
 
     table = run_chunk(grid, 0, 2)
+    shards = iter(range(10**6))  # a new shard each time: a sweep never replaces a finished one
     with tempfile.TemporaryDirectory() as tmp:
-        t_write = best_of(lambda: _write_shard(Path(tmp), 0, table), repeat)
+        t_write = best_of(lambda: _write_shard(Path(tmp), next(shards), table), repeat)
     out["parquet_rows_per_s"] = table.num_rows / t_write
 
     # lazy expansion: peak RSS while iterating grids of 1e4 and 1e6 points
