@@ -83,7 +83,8 @@ where
     });
     let pending = raised.lock().ok().and_then(|mut g| g.take());
     match outcome {
-        Ok(Ok(value)) => Ok(value),
+        // a signal handler that raised as the work finished still wins (Ctrl-C is never lost)
+        Ok(Ok(value)) => pending.map_or(Ok(value), Err),
         Ok(Err(CoreError::Interrupted)) => Err(pending.unwrap_or_else(|| PyKeyboardInterrupt::new_err("interrupted"))),
         Ok(Err(err)) => Err(to_py(err)),
         Err(panic) => Err(panic_error(&*panic)),
