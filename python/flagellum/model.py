@@ -48,8 +48,6 @@ _MAX_BASE_DEPTH = 32
 
 # optional tables that an empty table switches off (TOML has no null)
 _EMPTY_MEANS_NONE = ("container",)
-# vectors whose all-zero value means none
-_ZERO_MEANS_NONE = ("gravity",)
 
 
 def _walk(data: Mapping[str, Any], prefix: str = "") -> Iterator[tuple[str, Any]]:
@@ -105,24 +103,6 @@ def plain(value: Any, path: str = "model") -> Any:
     )
 
 
-def _none_conventions(data: dict[str, Any]) -> None:
-    """Apply the ways a TOML file says "none" (it has no null): ``gravity = [0, 0, 0]`` and
-    ``container = {}``; ``walls = []`` is the core's own empty list."""
-    for key in _ZERO_MEANS_NONE:
-        value = data.get(key)
-        if (
-            isinstance(value, list)
-            and value
-            and all(
-                isinstance(v, (int, float)) and not isinstance(v, bool) and v == 0 for v in value
-            )
-        ):
-            data[key] = None
-    for key in _EMPTY_MEANS_NONE:
-        if data.get(key) == {}:
-            data[key] = None
-
-
 def _read_toml(p: Path, named_by: Path | None = None) -> dict[str, Any]:
     where = (
         f"invalid parameter `model` = {str(p)!r}"
@@ -169,9 +149,9 @@ class Model:
                 "model fields (a dict), a preset name or a TOML path"
             )
         clean = plain(data)
-        _none_conventions(clean)
         text = json.dumps(clean, sort_keys=True, allow_nan=False)
         # the core parses and validates; it returns the normalised model with defaults filled in
+        # (and the file conventions for "none": `gravity = [0, 0, 0]`, `container = {}`)
         self._json: str = _core.normalise_model(text)
         self._cached: dict[str, Any] | None = None
 
@@ -180,7 +160,6 @@ class Model:
         """From data that is plain JSON already (no numpy values, no NaN: :func:`plain` has been
         applied), skipping that walk over the whole model."""
         model = cls.__new__(cls)
-        _none_conventions(data)
         model._json = _core.normalise_model(json.dumps(data, sort_keys=True, allow_nan=False))
         model._cached = None
         return model
