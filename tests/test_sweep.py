@@ -294,7 +294,7 @@ def test_ctrl_c_stops_cleanly_with_exit_130_and_resume_finishes(tmp_path: Path) 
 
 
 def test_the_main_job_answers_every_point_of_the_default_grid(tmp_path: Path) -> None:
-    """`flagellum sweep -o results/` (the README's first command): every one of the 528 designs
+    """`flagellum sweep -o results/` (the README's first command): every one of the 462 designs
     is answered (tapered 16-link tails that settle only after 17 revolutions included: the
     transient fallback goes on past its first 12), so it exits 0."""
     res = subprocess.run(
@@ -306,5 +306,5 @@ def test_the_main_job_answers_every_point_of_the_default_grid(tmp_path: Path) ->
     assert res.returncode == 0, res.stderr + res.stdout
     table = flagellum.read(tmp_path / "results")
     statuses = set(table.column("status").to_pylist())
-    assert table.num_rows == len(flagellum.Grid.default()) == 528
+    assert table.num_rows == len(flagellum.Grid.default()) == 462
     assert statuses == {"ok"}, statuses

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import shlex
 import sys
 from pathlib import Path
 
@@ -142,7 +143,8 @@ def sweep(
     """Run a design grid (TOML) to a Parquet dataset, in parallel and resumable.
 
     Without GRID_FILE, runs the built-in default: the thesis's taper question
-    (examples/thesis-taper.toml: taper x links x rotation rate x drag law, 528 steady states).
+    (examples/thesis-taper.toml: 11 tapers x 3 link counts x 7 rotation rates, from pi to
+    7 pi rad/s, x 2 drag laws: 462 steady states).
 
     \b
     Grid file:
@@ -152,7 +154,8 @@ def sweep(
       threads = 4                 # optional default for --threads
       description = "..."         # optional, kept with the dataset
       [axes]                      # Cartesian product
-      "drive.omega"  = { start = 6.283, stop = 21.99, num = 8 }
+      "drive.omega"  = { start = 1, stop = 7, num = 7, scale = "pi" }  # pi, 2 pi, ..., 7 pi
+      "tail.taper"   = { start = -0.5, stop = 0.5, num = 11 }  # -0.5, -0.4, ..., 0.5
       "tail.n_links" = [8, 12, 16]
       [[zip]]                     # axes that vary together
       "fluid.viscosity" = [1e-3, 0.299]
@@ -172,7 +175,7 @@ def sweep(
 
     \b
     Read the result with pyarrow, pandas, polars or DuckDB, e.g.
-      python -c "import flagellum; print(flagellum.read('results').to_pandas())"
+      python -c 'import flagellum; print(flagellum.read("results").to_pandas())'
     """
     grid = flagellum.Grid.from_toml(grid_file) if grid_file else flagellum.Grid.default()
     from dataclasses import replace
@@ -231,8 +234,10 @@ def sweep(
                 + " (the status and message columns say why)",
                 err=True,
             )
-        click.echo(
-            f"read it with: python -c \"import flagellum; print(flagellum.read('{result.output}').to_pandas())\""
+        # a command that runs as printed, whatever the directory's name (quoted for the shell)
+        code = (
+            f"import flagellum; print(flagellum.read({json.dumps(str(result.output))}).to_pandas())"
         )
+        click.echo(f"read it with: python -c {shlex.quote(code)}")
     if result.failed:
         sys.exit(3)

@@ -16,9 +16,17 @@ A grid is described in TOML::
     "drive.omega" = { start = 6.283, stop = 21.99, num = 8 }        # linspace (inclusive)
     "tail.n_links" = [8, 12, 16]
     "fluid.viscosity" = { start = 1e-3, stop = 1e-1, num = 3, scale = "log" }
+    "tail.taper" = { start = -0.5, stop = 0.5, num = 11 }           # -0.5, -0.4, ..., 0.5
+    "crank.tilt" = { start = 0, stop = 0.5, num = 3, scale = "pi" } # 0, pi/4, pi/2 (rad)
     [[zip]]                           # axes that vary together (one group per [[zip]])
     "fluid.viscosity" = [1e-3, 0.299]
     "fluid.density"   = [1000, 875]
+
+Axis values are exactly as written: a ``{start, stop, num}`` table gives, for each point, the
+double nearest to the exact ``start + i·(stop − start)/(num − 1)`` with ``start`` and ``stop``
+read as the decimals they are written as (so ``0.1``, never ``0.09999999999999998``; see
+:func:`axis_range`); ``scale = "log"`` spaces them geometrically, and ``scale = "pi"`` makes
+them multiples of π (each ``m * math.pi`` for the linear value ``m``). Lists are kept as given.
 
 Axis paths are model fields (``flagellum.Model.paths()``) or the derived axis
 ``tail.slenderness`` (L_i/a: sets ``tail.filament_radius`` from the link length). Points are
@@ -33,11 +41,11 @@ and a NaN or infinite axis value are refused, naming the field.
 from __future__ import annotations
 
 import functools
-import itertools
 import math
 import sys
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
+from decimal import Decimal, localcontext
 from pathlib import Path
 from typing import Any
 
@@ -59,6 +67,8 @@ __all__ = [
     "MAX_CHUNK_SIZE",
     "MAX_POINTS",
     "MAX_THREADS",
+    "SCALES",
+    "axis_range",
     "default_grid_path",
 ]
 
@@ -132,16 +142,11 @@ def _axis_values(path: str, spec: Any, where: str | None = None) -> list[Any]:
         if isinstance(num, bool) or not isinstance(num, int) or not 1 <= num <= MAX_AXIS_VALUES:
             raise _bad(f"{where}.num", num, f"an integer from 1 to {MAX_AXIS_VALUES:,}")
         scale = spec.get("scale", "linear")
-        if scale not in ("linear", "log"):
-            raise _bad(f"{where}.scale", scale, "`linear` or `log`")
-        if num == 1:
-            return [float(start)]
-        if scale == "log":
-            if start <= 0 or stop <= 0:
-                raise _bad(where, dict(spec), "positive start and stop for a log scale")
-            a, b = math.log(start), math.log(stop)
-            return [math.exp(a + (b - a) * i / (num - 1)) for i in range(num)]
-        return [start + (stop - start) * i / (num - 1) for i in range(num)]
+        if scale not in SCALES:
+            raise _bad(f"{where}.scale", scale, "`linear`, `log` or `pi`")
+        if scale == "log" and (start <= 0 or stop <= 0):
+            raise _bad(where, dict(spec), "positive start and stop for a log scale")
+        return axis_range(start, stop, num, scale)
     if isinstance(spec, list):
         if not spec:
             raise _bad(where, spec, "a non-empty list of values or a {start, stop, num} table")
@@ -151,6 +156,58 @@ def _axis_values(path: str, spec: Any, where: str | None = None) -> list[Any]:
             _check_finite(where, v)
         return list(spec)
     raise _bad(where, spec, "a list of values or a {start, stop, num} table")
+
+
+SCALES = ("linear", "log", "pi")
+"""The ``scale`` of a ``{start, stop, num}`` axis table (see :func:`axis_range`)."""
+
+
+def _exact(x: int | float) -> tuple[int, int]:
+    """``(m, e)`` with ``x == m·10^e`` for the shortest decimal that reads back as ``x`` (the
+    number as it is written in a TOML file: ``0.1`` is ``(1, -1)``)."""
+    sign, digits, exp = Decimal(repr(float(x)) if isinstance(x, float) else int(x)).as_tuple()
+    assert isinstance(exp, int)  # finite: checked by the callers
+    m = int("".join(map(str, digits)) or "0")
+    return (-m if sign else m), exp
+
+
+def axis_range(start: float, stop: float, num: int, scale: str = "linear") -> list[float]:
+    """The values of a ``{start, stop, num, scale}`` axis table, each the double nearest to the
+    exact value of the point, with ``start`` and ``stop`` taken as the decimals they are written
+    as (their shortest representation):
+
+    * ``linear``: ``start + i·(stop − start)/(num − 1)``, computed exactly in integers and rounded
+      once, so ``axis_range(-0.5, 0.5, 11)`` holds ``0.1`` (not ``0.09999999999999998``), every
+      value that is a short decimal comes out as that decimal, and both ends are exact;
+    * ``log``: ``start·(stop/start)^(i/(num − 1))`` in 50-digit decimal arithmetic (relative error
+      below 1e-40), rounded once (``1e-3 … 1e-1`` in 3 values is ``0.001, 0.01, 0.1``);
+    * ``pi``: the ``linear`` values as multiples of π, each ``m * math.pi`` (one rounding), so
+      ``{ start = 1, stop = 7, num = 7, scale = "pi" }`` is ``math.pi, 2 * math.pi, …, 7 * math.pi``.
+
+    ``num = 1`` gives ``[start]`` (``[start * math.pi]`` for ``pi``). Values are floats, also for
+    integer ends.
+    """
+    if num == 1:
+        return [float(start) * math.pi if scale == "pi" else float(start)]
+    if scale == "log":
+        with localcontext() as ctx:
+            ctx.prec = 50  # each product rounds at 1e-50: num ≤ 10⁶ of them stay below 1e-43
+            a = Decimal(repr(float(start)))
+            ratio = ((Decimal(repr(float(stop))) / a).ln() / (num - 1)).exp()
+            out, x = [], a
+            for _ in range(num):
+                out.append(float(x))
+                x *= ratio
+            return out
+    (ms, es), (mt, et) = _exact(start), _exact(stop)
+    e = min(es, et)
+    s, t = ms * 10 ** (es - e), mt * 10 ** (et - e)
+    n = num - 1
+    # value i = (s·n + i·(t − s))·10^e / n: integer numerator and denominator, one correctly
+    # rounded true division
+    scale_up, den = (10**e, n) if e >= 0 else (1, n * 10 ** (-e))
+    values = [(s * n + i * (t - s)) * scale_up / den for i in range(num)]
+    return [v * math.pi for v in values] if scale == "pi" else values
 
 
 def _check_finite(where: str, value: Any) -> None:
@@ -455,18 +512,48 @@ class Grid:
         return {p: out[p] for p in self.varied}
 
     def points(self, start: int = 0, stop: int | None = None) -> Iterator[dict[str, Any]]:
-        """Points ``start`` … ``stop − 1`` lazily."""
+        """Points ``start`` … ``stop − 1`` lazily, in the order of :meth:`point`.
+
+        The first point is found by index arithmetic (``start`` in the mixed radix of the factor
+        lengths: each axis one digit, each zip group one digit, the last factor fastest), so
+        chunk k of a large grid starts in a time that grows with the number of axes, not with k.
+        """
+        if isinstance(start, bool) or not isinstance(start, int) or start < 0:
+            raise _bad("start", start, "a point index >= 0")
+        if stop is not None and (isinstance(stop, bool) or not isinstance(stop, int) or stop < 0):
+            raise _bad("stop", stop, "a point index >= 0, or None for the end")
         stop = len(self) if stop is None else min(stop, len(self))
         factors = self._factors()
         if not factors:
             if start < stop:
                 yield {}
             return
-        for combo in itertools.islice(itertools.product(*(v for _, v in factors)), start, stop):
+        if start >= stop:
+            return
+        # each factor's values as (path, value) pairs to merge into a point
+        pieces = [[tuple(zip(paths, row)) for row in rows] for paths, rows in factors]
+        radix = [len(rows) for rows in pieces]
+        digits = [0] * len(pieces)
+        rest = start
+        for j in reversed(range(len(pieces))):
+            rest, digits[j] = divmod(rest, radix[j])
+        current = [pieces[j][d] for j, d in enumerate(digits)]
+        last = len(pieces) - 1
+        for _ in range(stop - start):
             out: dict[str, Any] = {}
-            for (paths, _), values in zip(factors, combo):
-                out.update(zip(paths, values))
+            for piece in current:
+                out.update(piece)
             yield out
+            j = last  # the next index: add one to the last digit, carry to the left
+            while j >= 0:
+                d = digits[j] + 1
+                if d < radix[j]:
+                    digits[j] = d
+                    current[j] = pieces[j][d]
+                    break
+                digits[j] = 0
+                current[j] = pieces[j][0]
+                j -= 1
 
     def overrides_for(self, point: Mapping[str, Any]) -> dict[str, Any]:
         """The dotted-path changes to the base model that make point ``point`` (its axis values,
