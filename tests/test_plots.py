@@ -308,3 +308,176 @@ def test_report_produces_every_figure_it_lists(tmp_path: Path) -> None:
     assert code == 0 and len(out.strip().splitlines()) == len(plots.FIGURES)
     code, _, err = run("report", "-o", str(tmp_path), "--only", "fig9_99")
     assert code == 2 and "not a figure" in err
+
+
+# --- sweep maps: every slice, explicit selections, units ----------------------------------------
+
+WIDE_GRID = """
+base = "thesis-rigid"
+mode = "rft"
+dof = 0
+[axes]
+"tail.wavelength" = [4e-3, 5e-3]
+"drive.omega" = { start = 1, stop = 3, num = 3, scale = "pi" }
+"tail.amplitude" = [0.4e-3, 0.5e-3]
+"drag.law" = ["cox", "lighthill"]
+[[zip]]
+"fluid.viscosity" = [1e-3, 2e-3]
+"fluid.density" = [1000.0, 1100.0]
+"""
+
+
+@pytest.fixture(scope="module")
+def wide(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A sweep with five varied axes (one a string, two zipped): more than a map draws."""
+    out = tmp_path_factory.mktemp("wide") / "wide"
+    flagellum.sweep(flagellum.Grid.from_toml_text(WIDE_GRID), out, progress=False)
+    return out
+
+
+def drawn_values(made: list[plots.Plot]) -> list[float]:
+    return sorted(float(v) for p in made for s in p.series for v in s.y if np.isfinite(v))
+
+
+def test_a_map_refuses_to_drop_slices_and_names_the_open_axes(wide: Path) -> None:
+    table = plots.files.load(wide)
+    with pytest.raises(flagellum.InvalidParameterError) as err:
+        plots.sweep_map(table, "propulsive_force")
+    msg = str(err.value)
+    # x, y, facet are wavelength, ω, amplitude; the law and the zipped fluid are open
+    assert "drag_law: cox, lighthill" in msg and "fluid_viscosity" in msg and "fluid_density" in msg
+    with pytest.raises(flagellum.InvalidParameterError, match="drag_law holds 'cox', 'lighthill'"):
+        plots.sweep_map(table, where={"drag_law": "gamma", "fluid_viscosity": 1e-3})
+    with pytest.raises(flagellum.InvalidParameterError, match="not an axis of this sweep"):
+        plots.sweep_map(table, where={"n_links": 8})
+
+
+def test_every_slice_is_drawn_once_with_its_own_name(wide: Path, tmp_path: Path) -> None:
+    table = plots.files.load(wide)
+    made = plots.sweep_maps(table, "propulsive_force")
+    # law × (viscosity, density) as zipped: 2 × 2 slices, not the 2 × 2 × 2 product
+    assert len(made) == 4
+    names = [p.name for p in made]
+    assert len(set(names)) == 4
+    assert "map_propulsive_force-drag_law=cox-fluid_viscosity=0.001-fluid_density=1000" in names
+    # every point of the dataset is in exactly one panel of one figure
+    force = table.column("propulsive_force").to_pylist()
+    assert drawn_values(made) == sorted(force) and len(force) == 48
+    for p in made:
+        assert_units(p)
+        assert_image(p.save(tmp_path)[0])
+
+
+def test_a_selection_draws_exactly_its_rows(wide: Path) -> None:
+    table = plots.files.load(wide)
+    where = plots.maps.parse_where(table, ["drag_law=lighthill", "fluid_viscosity=0.002"])
+    assert where == {"drag_law": "lighthill", "fluid_viscosity": 0.002}
+    p = plots.sweep_map(table, "motor_torque", where={**where, "fluid_density": 1100.0})
+    rows = [
+        r["motor_torque"]
+        for r in table.to_pylist()
+        if r["drag_law"] == "lighthill" and r["fluid_viscosity"] == 0.002
+    ]
+    assert drawn_values([p]) == sorted(rows) and len(rows) == 12
+    # the fixed axes are named in the title, with their units
+    assert "drag law = lighthill" in p.figure._suptitle.get_text()
+    assert "μ = 0.002 Pa*s" in p.figure._suptitle.get_text()
+    # panel titles (the facet) and axis labels carry units from the dataset's field metadata
+    panels = [a for a in p.figure.axes if a.get_label() != "<colorbar>" and a.get_visible()]
+    assert [a.get_title() for a in panels] == ["b = 0.0004 m", "b = 0.0005 m"]
+    assert panels[0].get_xlabel() == "helix wavelength λ [m]"
+    assert panels[0].get_ylabel() == "motor rate ω [rad/s]"
+    p.close()
+
+
+@pytest.mark.parametrize(
+    "items,needle",
+    [
+        (["drag_law"], "expected COLUMN=VALUE"),
+        (["nope=1"], "axes: tail_wavelength, drive_omega, tail_amplitude, drag_law"),
+        (["drag_law=gamma"], "drag_law holds 'cox', 'lighthill'"),
+        (["tail_wavelength=abc"], "tail_wavelength holds 0.004, 0.005"),
+        (["tail_wavelength=0.0045"], "tail_wavelength holds 0.004, 0.005"),
+        (["drag_law=cox", "drag_law=lighthill"], "selected twice"),
+    ],
+)
+def test_where_text_is_checked_against_the_columns(
+    wide: Path, items: list[str], needle: str
+) -> None:
+    with pytest.raises(flagellum.InvalidParameterError) as err:
+        plots.maps.parse_where(plots.files.load(wide), items)
+    assert needle in str(err.value)
+
+
+def test_where_numbers_match_by_value(wide: Path) -> None:
+    table = plots.files.load(wide)
+    got = plots.maps.parse_where(table, ["drive_omega=6.28318530718", "tail_wavelength=4e-3"])
+    assert got == {"drive_omega": 2 * math.pi, "tail_wavelength": 0.004}
+
+
+def test_a_long_facet_is_split_over_figures(tmp_path: Path) -> None:
+    grid = flagellum.Grid.from_toml_text(
+        'base = "thesis-rigid"\nmode = "rft"\ndof = 0\n[axes]\n'
+        '"tail.wavelength" = [4e-3, 5e-3]\n"tail.amplitude" = [0.4e-3, 0.5e-3]\n'
+        '"drive.omega" = { start = 1, stop = 14, num = 14 }\n'
+    )
+    flagellum.sweep(grid, tmp_path / "long", progress=False)
+    table = plots.files.load(tmp_path / "long")
+    with pytest.raises(flagellum.InvalidParameterError, match="14 values, more panels than"):
+        plots.sweep_map(table)
+    made = plots.sweep_maps(table)
+    assert [p.name for p in made] == [
+        "map_propulsive_force-panels1-12",
+        "map_propulsive_force-panels13-14",
+    ]
+    assert drawn_values(made) == sorted(table.column("propulsive_force").to_pylist())
+    for p in made:
+        p.close()
+
+
+def test_cli_plot_writes_every_slice_or_the_selected_one(wide: Path, tmp_path: Path) -> None:
+    code, out, err = run("plot", str(wide), "-o", str(tmp_path / "all"), "--json")
+    assert code == 0, err
+    import json
+
+    files = json.loads(out)["files"]
+    assert len(files) == len(set(files)) == 4
+    assert all("drag_law=" in f and "fluid_viscosity=" in f for f in files)
+    code, out, err = run(
+        "plot",
+        str(wide),
+        "-o",
+        str(tmp_path / "one"),
+        "--where",
+        "drag_law=lighthill",
+        "--where",
+        "fluid_density=1100",
+    )
+    assert code == 0, err
+    assert [Path(f).name for f in out.split()] == [
+        "wide-map_propulsive_force-drag_law=lighthill-fluid_density=1100-fluid_viscosity=0.002.png"
+    ]
+
+
+def test_cli_plot_where_errors_exit_2_with_the_choices(
+    files: dict[str, Path], wide: Path, tmp_path: Path
+) -> None:
+    code, _, err = run("plot", str(wide), "-o", str(tmp_path / "a"), "--where", "drag_law=gamma")
+    assert code == 2 and "drag_law holds 'cox', 'lighthill'" in err and "Traceback" not in err
+    assert not (tmp_path / "a").exists()
+    code, _, err = run("plot", str(wide), "-o", str(tmp_path), "--where", "law=cox")
+    assert code == 2 and "not an axis of this sweep; axes: tail_wavelength" in err
+    code, _, err = run("plot", str(files["held"]), "-o", str(tmp_path), "--where", "a=1")
+    assert code == 2 and "this is a simulation file" in err
+
+
+def test_report_tells_its_progress_unless_quiet(tmp_path: Path) -> None:
+    lines: list[str] = []
+    name = "fig4_05_propulsive_force_0dof"
+    result = plots.report(tmp_path / "py", only=[name], gif=False, progress=lines.append)
+    assert result["failed"] == {} and len(lines) == 1
+    assert lines[0].startswith(f"[1/1] {name}: ") and lines[0].endswith(" s")
+    code, _, err = run("report", "-o", str(tmp_path / "cli"), "--only", name, "--no-gif")
+    assert code == 0 and f"[1/1] {name}: " in err
+    code, _, err = run("report", "-o", str(tmp_path / "q"), "--only", name, "--quiet")
+    assert code == 0 and "[1/1]" not in err

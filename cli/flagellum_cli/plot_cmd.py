@@ -46,28 +46,57 @@ def _plots() -> object:
     default=None,
     help="Output column to colour a sweep map by / to draw on a branch (default propulsive_force).",
 )
+@click.option(
+    "--where",
+    "where",
+    multiple=True,
+    metavar="COLUMN=VALUE",
+    help="Fix a sweep axis for the map (repeatable), e.g. --where drag_law=lighthill; the value "
+    "is read as the column's type. Without it, every slice of the axes a map does not draw gets "
+    "its own file, named after the slice.",
+)
 @click.option("--svg", is_flag=True, help="Also write SVG.")
 @json_option
 @handle_errors
 def plot(
-    results: Path, output: Path, kinds: tuple[str, ...], value: str | None, svg: bool, as_json: bool
+    results: Path,
+    output: Path,
+    kinds: tuple[str, ...],
+    value: str | None,
+    where: tuple[str, ...],
+    svg: bool,
+    as_json: bool,
 ) -> None:
     """Draw any Parquet file or sweep dataset written by flagellum as PNG (and SVG).
 
     What RESULTS is (simulation, continuation branch, sweep dataset, analytic table, bench
-    results) is read from its schema metadata. Exit 2 for a file flagellum did not write or a
-    kind that does not fit it.
+    results) is read from its schema metadata. A sweep map draws two axes and one panel per
+    value of a third; the other axes are fixed with --where or each of their slices is drawn
+    in its own file (MAP-COLUMN=VALUE.png). Exit 2 for a file flagellum did not write, a kind
+    that does not fit it, or a --where column or value the sweep does not have (the message
+    lists the choices).
 
     \b
     Examples:
       flagellum simulate thesis-flex --dof 6 -o run.parquet && flagellum plot run.parquet -o figs
       flagellum plot results/ -o figs --kind map --value motor_torque
+      flagellum plot results/ -o figs --where drag_law=lighthill
       flagellum plot branch.parquet -o figs --svg
     """
     plots = _plots()
-    kind = plots.identify(plots.files.load(results))  # type: ignore[attr-defined]  # a bad file: before any output
+    table = plots.files.load(results)  # type: ignore[attr-defined]
+    kind = plots.identify(table)  # type: ignore[attr-defined]  # a bad file: before any output
+    if where:  # a bad selection: before any output
+        if kind != "sweep":
+            raise flagellum.InvalidParameterError(
+                f"invalid parameter `--where` = {where[0]!r}: selects a slice of a sweep map, "
+                f"and this is a {kind} file"
+            )
+        plots.maps.parse_where(table, list(where))  # type: ignore[attr-defined]
     output_dir(output)
-    paths = plots.plot_file(results, output, kinds or None, svg=svg, value=value)  # type: ignore[attr-defined]
+    paths = plots.plot_file(  # type: ignore[attr-defined]
+        results, output, kinds or None, svg=svg, value=value, where=list(where) or None
+    )
     data = {"kind": kind, "files": [str(p) for p in paths]}
     if as_json:
         emit(data, True)
@@ -94,6 +123,9 @@ def plot(
     help="Draw only these figures (repeatable; names as in --list).",
 )
 @click.option("--list", "list_only", is_flag=True, help="List the figures and exit.")
+@click.option(
+    "-q", "--quiet", is_flag=True, help="No progress lines on stderr (one per finished figure)."
+)
 @json_option
 @handle_errors
 def report(
@@ -103,6 +135,7 @@ def report(
     no_gif: bool,
     only: tuple[str, ...],
     list_only: bool,
+    quiet: bool,
     as_json: bool,
 ) -> None:
     """Reproduce the thesis's figures from presets in one go, with an index.html.
@@ -112,7 +145,8 @@ def report(
     4.37), tail shapes (4.25–4.27, 4.35), the body trajectory (4.36), the bench figures 5.15 and
     5.21, a bifurcation diagram, a sweep heat map and an animation. index.html shows each with its
     caption and the numbers behind it (slopes per ω/π against the thesis's); every curve is also
-    written as CSV.
+    written as CSV. Each finished figure prints a line on stderr ([k/n] name: seconds) unless
+    --quiet.
     """
     plots = _plots()
     if list_only:
@@ -133,7 +167,12 @@ def report(
             )
     output_dir(output)  # before hours of figures
     result = plots.report(  # type: ignore[attr-defined]
-        output, svg=svg, quick=quick, gif=not no_gif, only=list(only) or None
+        output,
+        svg=svg,
+        quick=quick,
+        gif=not no_gif,
+        only=list(only) or None,
+        progress=None if quiet else (lambda line: click.echo(line, err=True)),
     )
     if as_json:
         emit(result, True)

@@ -14,7 +14,9 @@ units and notes); ``plot.save(directory, svg=True)`` writes PNG and SVG.
 * :func:`tail_shape` — the tail in 3-D at chosen times, with an end view (Figs 4.25–4.27, 4.35).
 * :func:`trajectory` — top and side view of the body's path (Fig. 4.36).
 * :func:`forces` — forces, torque, speed and body rotation against time.
-* :func:`sweep_map` — heat maps / small multiples of a sweep dataset, failed points marked.
+* :func:`sweep_map` — heat maps / small multiples of one slice of a sweep dataset, failed points
+  marked; :func:`sweep_maps` — every slice, one figure each; :func:`parse_where` — a slice from
+  ``column=value`` text.
 * :func:`bifurcation` — a continuation branch: stable solid, unstable dashed, folds marked.
 * :func:`animate` — an animated GIF of the filament forming its helix.
 * :func:`plot_file` — any Parquet file or dataset the package writes, by its schema metadata.
@@ -26,7 +28,7 @@ from __future__ import annotations
 from flagellum.plots._base import Plot, Series, quantity_label
 from flagellum.plots.curves import analytic_curve, curves, model_curve
 from flagellum.plots.files import KINDS, identify, plot_file, plots_for
-from flagellum.plots.maps import bifurcation, sweep_map
+from flagellum.plots.maps import bifurcation, parse_where, sweep_map, sweep_maps
 from flagellum.plots.motion import animate, forces, joint_angles, run_data, tail_shape, trajectory
 from flagellum.plots.report import FIGURES, report
 
@@ -43,12 +45,14 @@ __all__ = [
     "identify",
     "joint_angles",
     "model_curve",
+    "parse_where",
     "plot_file",
     "plots_for",
     "quantity_label",
     "report",
     "run_data",
     "sweep_map",
+    "sweep_maps",
     "tail_shape",
     "trajectory",
 ]

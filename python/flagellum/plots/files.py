@@ -16,7 +16,7 @@ bench results      ``model = bench.thrust`` / ``bench.torque``     omega
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -154,12 +154,30 @@ def _bench_omega(table: Any) -> Plot:
 
 
 def plots_for(
-    table: Any, kinds: Sequence[str] | None = None, *, value: str | None = None
+    table: Any,
+    kinds: Sequence[str] | None = None,
+    *,
+    value: str | None = None,
+    where: Sequence[str] | Mapping[str, Any] | None = None,
 ) -> list[Plot]:
-    """The figures of a table for the given kinds (default: every kind that fits)."""
+    """The figures of a table for the given kinds (default: every kind that fits).
+
+    A sweep gives one map per slice of the axes the map does not draw (:func:`maps.sweep_maps`);
+    ``where`` fixes axes, as ``{column: value}`` or ``["column=value", ...]``
+    (:func:`maps.parse_where`), and is refused for the other kinds of file."""
     from flagellum.plots import maps, motion
 
     what = identify(table)
+    if where and what != "sweep":
+        raise InvalidParameterError(
+            f"invalid parameter `where` = {list(where)!r}: selects a slice of a sweep map, and "
+            f"this is a {what} file"
+        )
+    selection: dict[str, Any] | None = None
+    if where:
+        selection = (
+            dict(where) if isinstance(where, Mapping) else maps.parse_where(table, list(where))
+        )
     fitting = KINDS[what]
     wanted = list(kinds) if kinds else list(fitting)
     for k in wanted:
@@ -184,7 +202,7 @@ def plots_for(
             qs = (value or "propulsive_force", "joint_angles")
             out.append(maps.bifurcation(table, qs))
         elif what == "sweep":
-            out.append(maps.sweep_map(table, value or "propulsive_force"))
+            out.extend(maps.sweep_maps(table, value or "propulsive_force", where=selection))
         elif what == "analytic":
             out.append(_analytic_curves(table))
         else:
@@ -199,18 +217,20 @@ def plot_file(
     *,
     svg: bool = False,
     value: str | None = None,
+    where: Sequence[str] | Mapping[str, Any] | None = None,
 ) -> list[Path]:
     """Draw every fitting kind (or the given ones) of a file into ``output`` as PNG (and SVG).
 
     Raises
     ------
     InvalidParameterError
-        For a file the package did not write, or a kind that does not fit it.
+        For a file the package did not write, a kind that does not fit it, or a ``where``
+        that names no axis or value of the sweep.
     """
     table = load(path)
     stem = Path(path).stem if Path(path).is_file() else Path(path).name
     written: list[Path] = []
-    for plot in plots_for(table, kinds, value=value):
+    for plot in plots_for(table, kinds, value=value, where=where):
         plot.name = f"{stem}-{plot.name}"
         written.extend(plot.save(output, svg=svg))
     return written

@@ -4,15 +4,15 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 
 from flagellum.errors import InvalidParameterError
-from flagellum.plots._base import Plot, Series, new_figure, pyplot, quantity_label
+from flagellum.plots._base import QUANTITIES, Plot, Series, new_figure, pyplot, quantity_label
 
-__all__ = ["bifurcation", "sweep_map", "table_metadata"]
+__all__ = ["bifurcation", "parse_where", "sweep_map", "sweep_maps", "table_metadata"]
 
 
 def table_metadata(table: Any) -> dict[str, Any]:
@@ -31,15 +31,234 @@ def _column(table: Any, name: str) -> np.ndarray:
     return np.asarray(table.column(name).to_pylist(), dtype=object)
 
 
-def _axis_label(col: str) -> str:
-    label, _ = quantity_label(col, [1.0])
-    return label
+def _unit(table: Any, col: str) -> str | None:
+    """The unit a column's Arrow field metadata names (``None`` when it names none)."""
+    try:
+        meta = table.schema.field(col).metadata or {}
+    except KeyError:
+        return None
+    raw = meta.get(b"unit")
+    return raw.decode() if raw is not None else None
+
+
+def _axis_label(col: str, table: Any = None) -> str:
+    """``readable symbol [unit]`` of an axis column: the unit from the column's metadata (the
+    core's unit table), else from the package's quantity table, ``-`` for none."""
+    symbol, unit, readable = QUANTITIES.get(col, (col, "", col.replace("_", " ")))
+    stored = _unit(table, col) if table is not None else None
+    if stored is not None:
+        unit = stored
+    shown = unit if unit and unit != "-" else "-"
+    return f"{readable} {symbol} [{shown}]" if symbol != col else f"{readable} [{shown}]"
 
 
 def _fmt(v: Any) -> str:
     if isinstance(v, float):
         return f"{v:.3g}"
     return str(v)
+
+
+def _with_unit(col: str, v: Any, table: Any) -> str:
+    """``symbol = value unit`` for a panel or figure title (``drag law = cox``)."""
+    symbol, unit, readable = QUANTITIES.get(col, (col, "", col.replace("_", " ")))
+    stored = _unit(table, col)
+    if stored is not None:
+        unit = stored
+    name = symbol if symbol != col else readable
+    tail = f" {unit}" if unit and unit != "-" and isinstance(v, (int, float)) else ""
+    return f"{name} = {_fmt(v)}{tail}"
+
+
+def _varied_axes(table: Any) -> list[str]:
+    """The axis columns of a sweep that take more than one value, in grid order."""
+    from flagellum.grid import column_name
+
+    axes = [column_name(p) for p in table_metadata(table).get("axes", [])]
+    return [a for a in axes if a in table.column_names and len(set(_column(table, a))) > 1]
+
+
+def _axis_columns(table: Any) -> list[str]:
+    from flagellum.grid import column_name
+
+    axes = [column_name(p) for p in table_metadata(table).get("axes", [])]
+    return [a for a in axes if a in table.column_names]
+
+
+def parse_where(table: Any, items: Sequence[str]) -> dict[str, Any]:
+    """``["drag_law=lighthill", "tail_n_links=12"]`` as ``{column: value}`` for :func:`sweep_map`:
+    each value parsed by its column's type and matched to a value the column holds (a float to
+    the one within 1e-9 relative, so ``3.14159265`` finds ``math.pi``).
+
+    Raises
+    ------
+    InvalidParameterError
+        For an item without ``=``, a column that is not an axis of the sweep (naming the axes),
+        or a value the column does not hold (naming its values).
+    """
+    axes = _axis_columns(table)
+    out: dict[str, Any] = {}
+    for item in items:
+        col, sep, text = item.partition("=")
+        col, text = col.strip(), text.strip()
+        if not sep or not col:
+            raise InvalidParameterError(
+                f"invalid parameter `where` = {item!r}: expected COLUMN=VALUE, e.g. drag_law=lighthill"
+            )
+        if col not in axes:
+            raise InvalidParameterError(
+                f"invalid parameter `where` = {item!r}: {col!r} is not an axis of this sweep; "
+                f"axes: {', '.join(axes) or 'none'}"
+            )
+        if col in out:
+            raise InvalidParameterError(
+                f"invalid parameter `where` = {item!r}: {col!r} is selected twice"
+            )
+        out[col] = _match(table, col, text, item)
+    return out
+
+
+def _match(table: Any, col: str, text: str, item: str) -> Any:
+    held = sorted(set(_column(table, col)), key=_sort_key)
+    choices = ", ".join(repr(v) if isinstance(v, str) else str(v) for v in held)
+    refuse = InvalidParameterError(f"invalid parameter `where` = {item!r}: {col} holds {choices}")
+    sample = held[0]
+    if isinstance(sample, bool):
+        lowered = text.lower()
+        if lowered not in ("true", "false"):
+            raise refuse
+        value: Any = lowered == "true"
+        if value not in held:
+            raise refuse
+        return value
+    if isinstance(sample, (int, float)):
+        try:
+            number = float(text)
+        except ValueError:
+            raise refuse from None
+        if not math.isfinite(number):
+            raise refuse
+        near = [v for v in held if math.isclose(float(v), number, rel_tol=1e-9, abs_tol=0.0)]
+        exact = [v for v in held if float(v) == number]
+        found = exact or near
+        if len(found) != 1:
+            raise refuse
+        return found[0]
+    if text not in held:
+        raise refuse
+    return text
+
+
+def _slice_name(values: dict[str, Any], table: Any) -> str:
+    """A file-name part naming one slice, e.g. ``-drag_law=cox-tail_n_links=12``: floats with as
+    many digits as the column needs to tell its values apart."""
+    parts = []
+    for col, v in values.items():
+        if isinstance(v, float):
+            held = [x for x in set(_column(table, col)) if isinstance(x, float)]
+            digits = 4
+            while digits < 17 and len({f"{x:.{digits}g}" for x in held}) < len(held):
+                digits += 1
+            text = f"{v:.{digits}g}"
+        else:
+            text = str(v)
+        safe = "".join(c if c.isalnum() or c in "._+-" else "_" for c in text)
+        parts.append(f"-{col}={safe}")
+    return "".join(parts)
+
+
+def _layout(
+    table: Any,
+    x: str | None,
+    y: str | None,
+    facet: str | None,
+    where: Mapping[str, Any] | None,
+) -> tuple[str, str | None, str | None, list[str]]:
+    """The drawn axes (given or the first varied ones in grid order) and the varied axes neither
+    drawn nor fixed by ``where``."""
+    varied = _varied_axes(table)
+    chosen = [c for c in (x, y, facet) if c is not None]
+    for c in chosen:
+        if c not in table.column_names:
+            raise InvalidParameterError(
+                f"invalid parameter `axis` = {c!r}: axes of this sweep: {', '.join(varied)}"
+            )
+    fixed = dict(where or {})
+    axes = _axis_columns(table)
+    for c, v in fixed.items():
+        if c not in axes:
+            raise InvalidParameterError(
+                f"invalid parameter `where` = {c!r}: not an axis of this sweep; axes: "
+                f"{', '.join(axes) or 'none'}"
+            )
+        held = set(_column(table, c))
+        if v not in held:
+            values = ", ".join(map(repr, sorted(held, key=_sort_key)))
+            raise InvalidParameterError(
+                f"invalid parameter `where.{c}` = {v!r}: {c} holds {values}"
+            )
+    rest = [a for a in varied if a not in chosen and a not in fixed]
+    x = x or (rest.pop(0) if rest else None)
+    if x is None:
+        raise InvalidParameterError("kind 'map' needs a sweep with at least one varied axis")
+    y = y or (rest.pop(0) if rest else None)
+    facet = facet or (rest.pop(0) if rest else None)
+    return x, y, facet, rest
+
+
+def sweep_maps(
+    table: Any,
+    value: str = "propulsive_force",
+    *,
+    x: str | None = None,
+    y: str | None = None,
+    facet: str | None = None,
+    where: Mapping[str, Any] | None = None,
+    max_panels: int = 12,
+) -> list[Plot]:
+    """Every slice of a sweep as heat maps: one :func:`sweep_map` figure per combination of the
+    varied axes that are neither drawn (``x``, ``y``, ``facet``) nor fixed by ``where``, each
+    named after its slice (``map_propulsive_force-drag_law=cox``), and a facet axis of more than
+    ``max_panels`` values split over several figures (``…-panels1-12``). No point of the
+    selection is left out."""
+    x, y, facet, rest = _layout(table, x, y, facet, where)
+    fixed = dict(where or {})
+    keep = np.ones(table.num_rows, dtype=bool)
+    for a, v in fixed.items():
+        keep &= _column(table, a) == v
+    # the slices that hold points (zipped axes vary together: not their full product)
+    held = set(zip(*(_column(table, a)[keep] for a in rest))) if rest else {()}
+    combos = [
+        dict(zip(rest, t)) for t in sorted(held, key=lambda t: tuple(_sort_key(v) for v in t))
+    ]
+    if facet:
+        fvals = sorted(set(_column(table, facet)[keep]), key=_sort_key)
+    pages: list[list[Any] | None] = (
+        [fvals[i : i + max_panels] for i in range(0, len(fvals), max_panels)]
+        if facet and len(fvals) > max_panels
+        else [None]
+    )
+    out: list[Plot] = []
+    for combo in combos:
+        sel = {**fixed, **combo}
+        for k, page in enumerate(pages):
+            name = f"map_{value}" + _slice_name(sel, table)
+            if page is not None:
+                first = k * max_panels + 1
+                name += f"-panels{first}-{first + len(page) - 1}"
+            out.append(
+                sweep_map(
+                    table,
+                    value,
+                    x=x,
+                    y=y,
+                    facet=facet,
+                    where=sel,
+                    name=name,
+                    max_panels=max_panels,
+                    facet_values=page,
+                )
+            )
+    return out
 
 
 def sweep_map(
@@ -49,10 +268,11 @@ def sweep_map(
     x: str | None = None,
     y: str | None = None,
     facet: str | None = None,
-    where: dict[str, Any] | None = None,
+    where: Mapping[str, Any] | None = None,
     name: str | None = None,
     title: str | None = None,
     max_panels: int = 12,
+    facet_values: Sequence[Any] | None = None,
 ) -> Plot:
     """A heat map of ``value`` over two axes of a sweep dataset, one panel per value of a third
     axis (small multiples); failed points (status other than ``ok``) are marked ×.
@@ -64,12 +284,23 @@ def sweep_map(
     value : str
         Output column to colour by.
     x, y, facet : str, optional
-        Axis columns (e.g. ``tail_taper``); default: the first varied axes in grid order.
+        Axis columns (e.g. ``tail_taper``); default: the first varied axes in grid order that
+        ``where`` does not fix.
     where : dict, optional
-        Fixed values of the remaining axes (default: their first value).
-    """
-    from flagellum.grid import column_name
+        The value of every other varied axis (``{"drag_law": "lighthill"}``); see
+        :func:`parse_where` for text. One figure shows one slice: a varied axis left out is
+        refused, naming its values (:func:`sweep_maps` draws every slice).
+    max_panels : int
+        Most panels of one figure; a facet axis with more values is refused unless
+        ``facet_values`` picks at most this many of them.
+    facet_values : sequence, optional
+        The facet values to draw (default all).
 
+    Raises
+    ------
+    InvalidParameterError
+        For a dataset that is not a sweep, an unknown column or value, or a slice left open.
+    """
     meta = table_metadata(table)
     if meta.get("kind") != "sweep":
         raise InvalidParameterError(
@@ -92,23 +323,18 @@ def sweep_map(
         raise InvalidParameterError(
             f"invalid parameter `value` = {value!r}: this sweep has no such column; outputs: {', '.join(outputs)}"
         )
-    axes = [column_name(p) for p in meta.get("axes", [])]
-    varied = [a for a in axes if a in table.column_names and len(set(_column(table, a))) > 1]
-    chosen = [c for c in (x, y, facet) if c is not None]
-    for c in chosen:
-        if c not in table.column_names:
-            raise InvalidParameterError(
-                f"invalid parameter `axis` = {c!r}: axes of this sweep: {', '.join(varied)}"
-            )
-    rest = [a for a in varied if a not in chosen]
-    x = x or (rest.pop(0) if rest else None)
-    if x is None:
-        raise InvalidParameterError("kind 'map' needs a sweep with at least one varied axis")
-    y = y or (rest.pop(0) if rest else None)
-    facet = facet or (rest.pop(0) if rest else None)
-    fixed = {
-        a: (where or {}).get(a, sorted(set(_column(table, a)), key=_sort_key)[0]) for a in rest
-    }
+    x, y, facet, rest = _layout(table, x, y, facet, where)
+    fixed = dict(where or {})
+    if rest:
+        open_axes = "; ".join(
+            f"{a}: {', '.join(_fmt(v) for v in sorted(set(_column(table, a)), key=_sort_key))}"
+            for a in rest
+        )
+        raise InvalidParameterError(
+            f"invalid parameter `where` = {fixed!r}: the sweep varies more axes than a map "
+            f"draws ({x}, {y}, {facet}); choose a value of each other axis ({open_axes}), or "
+            "draw every slice with sweep_maps"
+        )
     status = (
         _column(table, "status")
         if "status" in table.column_names
@@ -120,11 +346,34 @@ def sweep_map(
         keep &= _column(table, a) == v
     xs = sorted(set(_column(table, x)[keep]), key=_sort_key)
     ys = sorted(set(_column(table, y)[keep]), key=_sort_key) if y else [None]
-    fs = sorted(set(_column(table, facet)[keep]), key=_sort_key)[:max_panels] if facet else [None]
+    if facet:
+        fs = sorted(set(_column(table, facet)[keep]), key=_sort_key)
+        if facet_values is not None:
+            unknown = [v for v in facet_values if v not in fs]
+            if unknown:
+                raise InvalidParameterError(
+                    f"invalid parameter `facet_values` = {unknown!r}: {facet} holds "
+                    + ", ".join(map(repr, fs))
+                )
+            fs = list(facet_values)
+        if len(fs) > max_panels:
+            raise InvalidParameterError(
+                f"invalid parameter `facet` = {facet!r}: {len(fs)} values, more panels than "
+                f"max_panels = {max_panels}; raise max_panels, pick facet_values, or draw "
+                "them over several figures with sweep_maps"
+            )
+        shown = set(fs)
+        keep &= np.array([v in shown for v in _column(table, facet)], dtype=bool)
+    else:
+        fs = [None]
     dof = meta.get("dof")
     label, factor = quantity_label(
         value, vals[keep & (status == "ok")] if np.any(keep & (status == "ok")) else vals, dof
     )
+    unit = _unit(table, value)
+    if unit is not None and value not in QUANTITIES:
+        label = f"{value.replace('_', ' ')} [{unit or '-'}]"
+        factor = 1.0
     finite = vals[keep & np.isfinite(vals)] / factor
     vmin, vmax = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
     ncols = min(len(fs), 4)
@@ -139,15 +388,16 @@ def sweep_map(
     series: list[Series] = []
     for k, fv in enumerate(fs):
         ax = axs[k // ncols][k % ncols]
-        grid = np.full((len(ys), len(xs)), np.nan)
-        bad = np.zeros_like(grid, dtype=bool)
+        si = np.full((len(ys), len(xs)), np.nan)  # the values in SI, for the series
+        bad = np.zeros_like(si, dtype=bool)
         sel = keep & ((fcol == fv) if facet else True)
         for r in np.nonzero(sel)[0]:
             i = xs.index(xcol[r])
             j = ys.index(ycol[r]) if y else 0
-            grid[j, i] = vals[r] / factor
+            si[j, i] = vals[r]
             bad[j, i] = status[r] != "ok"
-        grid[bad] = np.nan
+        si[bad] = np.nan
+        grid = si / factor
         mesh = ax.pcolormesh(
             np.arange(len(xs) + 1) - 0.5,
             np.arange(len(ys) + 1) - 0.5,
@@ -168,16 +418,16 @@ def sweep_map(
             rotation=45 if len(xs) > 6 else 0,
         )
         ax.set_yticks(range(len(ys)), [_fmt(v) for v in ys] if y else [""], fontsize="x-small")
-        ax.set_xlabel(_axis_label(x), fontsize="small")
+        ax.set_xlabel(_axis_label(x, table), fontsize="small")
         if y:
-            ax.set_ylabel(_axis_label(y), fontsize="small")
+            ax.set_ylabel(_axis_label(y, table), fontsize="small")
         if facet:
-            ax.set_title(f"{_axis_label(facet).split(' [')[0]} = {_fmt(fv)}", fontsize="small")
+            ax.set_title(_with_unit(facet, fv, table), fontsize="small")
         series.append(
             Series(
                 f"{facet}={_fmt(fv)}" if facet else value,
                 np.array(xs, dtype=object),
-                grid.ravel() * factor,
+                si.ravel(),
                 "data",
                 value,
             )
@@ -191,7 +441,8 @@ def sweep_map(
         # a proxy handle: the marked points may sit in any panel
         marker = Line2D([], [], marker="x", linestyle="", color="C3", ms=7, mew=1.8, label="failed")
         axs[0][0].legend(handles=[marker], loc="upper right", fontsize="x-small")
-    extra = ", ".join(f"{a} = {_fmt(v)}" for a, v in fixed.items())
+    drawn = {a for a in (x, y, facet) if a}
+    extra = ", ".join(_with_unit(a, v, table) for a, v in fixed.items() if a not in drawn)
     base = meta.get("base") or "sweep"
     fig.suptitle(
         title
@@ -302,7 +553,7 @@ def bifurcation(
             if fold.any():
                 ax.plot(p[fold], y[fold], "D", color="k", ms=5, label="fold" if k == 0 else None)
             series.append(Series(c, p, y, "model", c))
-        ax.set_xlabel(_axis_label(pcol))
+        ax.set_xlabel(_axis_label(pcol, table))
         ax.grid(True, alpha=0.3)
         ax.legend(loc="best", fontsize="x-small")
     folds = meta.get("folds", [])

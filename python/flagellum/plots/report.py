@@ -423,6 +423,7 @@ def report(
     quick: bool = False,
     gif: bool = True,
     only: list[str] | None = None,
+    progress: Callable[[str], None] | None = None,
 ) -> dict[str, Any]:
     """Draw :data:`FIGURES` into ``output`` with ``index.html``.
 
@@ -436,6 +437,9 @@ def report(
         Also write ``helix-formation.gif`` (the 0 DOF run as an animation).
     only : list of str, optional
         Names of the figures to draw (default all).
+    progress : callable, optional
+        Called with one line per figure as it is finished, e.g.
+        ``[3/40] fig4_07_swimming_speed_2dof: 0.4 s`` (``failed: ...`` for one that failed).
 
     Returns
     -------
@@ -453,11 +457,22 @@ def report(
     failed: dict[str, str] = {}
     sections: list[str] = []
     specs = [f for f in FIGURES if only is None or f.name in only]
-    for spec in specs:
+    total = len(specs) + (1 if gif and only is None else 0)
+
+    def tell(k: int, name: str, since: float, failure: str = "") -> None:
+        if progress is not None:
+            took = time.perf_counter() - since
+            progress(
+                f"[{k}/{total}] {name}: " + (f"failed: {failure}" if failure else f"{took:.1f} s")
+            )
+
+    for k, spec in enumerate(specs, start=1):
+        t_fig = time.perf_counter()
         try:
             plot = spec.build(ctx)
         except Exception as err:  # keep going; the report says what failed
             failed[spec.name] = f"{type(err).__name__}: {err}"
+            tell(k, spec.name, t_fig, failed[spec.name])
             sections.append(
                 f"<figure id='{spec.name}'><h3>{html.escape(spec.thesis)}</h3>"
                 f"<p><b>failed:</b> {html.escape(failed[spec.name])}</p></figure>"
@@ -477,7 +492,9 @@ def report(
             + (f"<ul>{notes}</ul>" if notes else "")
             + f"<p class='thesis'>numbers: <a href='{spec.name}.csv'>{spec.name}.csv</a> (SI)</p></figure>"
         )
+        tell(k, spec.name, t_fig)
     if gif and only is None:
+        t_fig = time.perf_counter()
         path = motion.animate(
             ctx.run("thesis-flex", 0), out / "helix-formation.gif", frames=24 if quick else 60
         )
@@ -488,6 +505,7 @@ def report(
             "<figcaption>thesis-flex, 0 DOF, ω = 2π rad/s: the filament forming its helix "
             "from the straight start (grey: the tip's path).</figcaption></figure>"
         )
+        tell(total, "helix-formation.gif", t_fig)
     import flagellum
 
     index = out / "index.html"
