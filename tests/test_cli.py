@@ -6,6 +6,8 @@ import json
 import math
 import shutil
 import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
@@ -117,3 +119,30 @@ def test_real_subprocess() -> None:
     assert json.loads(proc.stdout)["motor_torque"] == pytest.approx(1.59e-11, rel=4e-3)
     bad = subprocess.run([exe, "design", "--amplitude", "nan"], capture_output=True, text=True)
     assert bad.returncode == 2 and "amplitude" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_the_sweep_hint_runs_as_printed_whatever_the_directory(tmp_path: Path) -> None:
+    """The `read it with:` line after a sweep is a shell command that works when pasted, for a
+    directory with a space and a quote in its name as for `results`."""
+    pytest.importorskip("pandas")
+    grid = tmp_path / "grid.toml"
+    grid.write_text(
+        'base = "thesis-rigid"\nmode = "rft"\ndof = 0\n[axes]\n'
+        '"drive.omega" = { start = 1, stop = 2, num = 2, scale = "pi" }\n'
+    )
+    out_dir = "it's my results"
+    code, out, err = run("sweep", str(grid), "-o", str(tmp_path / out_dir), "--no-progress")
+    assert code == 0, err
+    hint = next(line for line in out.splitlines() if line.startswith("read it with: "))
+    command = hint.removeprefix("read it with: ")
+    assert command.startswith("python -c ")
+    shell = shutil.which("sh")
+    assert shell is not None
+    proc = subprocess.run(
+        [shell, "-c", f'python() {{ "{sys.executable}" "$@"; }}; {command}'],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "[2 rows x " in proc.stdout and "3.14159" in proc.stdout
