@@ -1,5 +1,6 @@
 """Every example runs as written, outside the checkout: the README's commands and the hint the
-main job prints, and every ```python block of README.md and docs/*.md.
+main job prints, the ``flagellum ...`` command blocks of docs/*.md, and every ```python block of
+README.md and docs/*.md.
 
 The examples run in one temporary directory (not the checkout, so a path into ``examples/``
 fails here as it would for a user), in the order a reader meets them: the README's commands
@@ -59,11 +60,16 @@ def python_blocks() -> list[Any]:
     return out
 
 
-def readme_commands() -> list[list[str]]:
-    """The ``flagellum ...`` commands of the README's shell blocks, comments and ``&&`` split."""
+SHELL = ("", "bash", "sh", "console", "shell")
+
+
+def shell_commands(path: Path) -> list[list[str]]:
+    """The ``flagellum ...`` commands of a file's shell blocks (```bash, or a bare ``` fence of
+    command lines), comments dropped and ``&&`` split; ```text blocks (help output) are not
+    commands."""
     cmds = []
-    for info, body, _ in blocks(ROOT / "README.md"):
-        if info.split()[:1] not in (["bash"], ["sh"], ["console"], ["shell"]):
+    for info, body, _ in blocks(path):
+        if (info.split() or [""])[0] not in SHELL:
             continue
         for line in body.splitlines():
             line = line.split(" #", 1)[0].strip().removeprefix("$ ")
@@ -72,6 +78,10 @@ def readme_commands() -> list[list[str]]:
                 if words[:1] == ["flagellum"]:
                     cmds.append(words[1:])
     return cmds
+
+
+def readme_commands() -> list[list[str]]:
+    return shell_commands(ROOT / "README.md")
 
 
 def env() -> dict[str, str]:
@@ -94,22 +104,40 @@ def flagellum_cmd(args: list[str], cwd: Path) -> subprocess.CompletedProcess[str
 
 @pytest.fixture(scope="module")
 def workdir(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list[str]]:
-    """A directory where the README's commands have run, and what they printed."""
+    """A directory where the README's commands, then the docs' commands, have run, and what
+    they printed."""
     cwd = tmp_path_factory.mktemp("reader")
     printed = []
-    for args in readme_commands():
+    for args in readme_commands():  # as a user runs them: a new process each
         res = flagellum_cmd(args, cwd)
         assert res.returncode == 0, (args, res.stdout, res.stderr)
         printed.append(res.stdout)
+    # the docs' commands in this process (the same entry point, without an interpreter start
+    # per command), in the same directory
+    from click.testing import CliRunner
+
+    from flagellum_cli.main import main
+
+    here = Path.cwd()
+    os.chdir(cwd)
+    try:
+        for path in DOCS[1:]:
+            for args in shell_commands(path):
+                result = CliRunner().invoke(main, args)
+                assert result.exit_code == 0, (path.name, args, result.output)
+    finally:
+        os.chdir(here)
     return cwd, printed
 
 
 def test_the_readme_has_the_main_job_and_a_python_example() -> None:
-    assert ["sweep", "-o", "results/"] in readme_commands()
+    assert readme_commands()[0] == ["sweep", "-o", "results/"]
+    # the bench pipeline's commands in docs/bench.md are found too
+    assert ["bench", "synth", "--output", "RUNS/"] in shell_commands(ROOT / "docs" / "bench.md")
     assert any(p.values[0].startswith("README.md") for p in python_blocks())
 
 
-def test_readme_commands_run_and_the_printed_hint_works(workdir: tuple[Path, list[str]]) -> None:
+def test_commands_run_and_the_printed_hint_works(workdir: tuple[Path, list[str]]) -> None:
     pytest.importorskip("pandas")
     cwd, printed = workdir
     assert (cwd / "results" / "_manifest.json").exists()
