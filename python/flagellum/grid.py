@@ -495,6 +495,11 @@ class Grid:
             factors.append((paths, list(zip(*(z[p] for p in paths)))))
         return factors
 
+    @functools.cached_property
+    def _pieces(self) -> list[list[tuple[tuple[str, Any], ...]]]:
+        """Each factor's rows as (path, value) pairs to merge into a point."""
+        return [[tuple(zip(paths, row)) for row in rows] for paths, rows in self._factors()]
+
     def _factors(self) -> list[tuple[list[str], list[tuple[Any, ...]]]]:
         return self._factor_list  # built once (the grid is immutable)
 
@@ -530,8 +535,7 @@ class Grid:
             return
         if start >= stop:
             return
-        # each factor's values as (path, value) pairs to merge into a point
-        pieces = [[tuple(zip(paths, row)) for row in rows] for paths, rows in factors]
+        pieces = self._pieces
         radix = [len(rows) for rows in pieces]
         digits = [0] * len(pieces)
         rest = start
