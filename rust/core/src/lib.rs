@@ -45,6 +45,7 @@ pub mod model;
 pub mod multibody;
 pub mod nonlinear;
 pub mod outputs;
+pub mod periodic;
 pub mod points;
 pub mod presets;
 pub mod similitude;
