@@ -13,6 +13,7 @@ use crate::model::{BodySpec, Dof, Model, StartName, StartSpec};
 use crate::nonlinear::{
     continuation, eigenvalues, is_stable, newton_with, ContinuationEnd, ContinuationOptions, NewtonOptions,
 };
+use crate::periodic::{estimate_period, periodic_orbit, PeriodicOrbit};
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
@@ -60,6 +61,22 @@ pub struct SteadyState {
     /// design helix) or `transient` (Newton from the end of a 12-revolution transient from the
     /// start position).
     pub started_from: String,
+    /// The attracting state is a limit cycle in the frame turning with the motor, not a fixed
+    /// point: the outputs above are then averages over one cycle, `joint_angles` the
+    /// cycle-averaged joint coordinates and `stable` the cycle's (Floquet) stability
+    /// ([`crate::periodic`]).
+    #[serde(default)]
+    pub periodic: bool,
+    /// Period of the cycle in the frame turning with the motor [s] (periodic states only).
+    #[serde(default)]
+    pub period: Option<f64>,
+    /// Floquet multipliers (re, im) of the cycle, by decreasing modulus, the trivial one (≈ 1)
+    /// included (periodic states only).
+    #[serde(default)]
+    pub floquet_multipliers: Vec<(f64, f64)>,
+    /// Peak-to-peak range of each joint coordinate over the cycle [rad] (periodic states only).
+    #[serde(default)]
+    pub joint_ranges: Option<Vec<f64>>,
 }
 
 /// Refuse set-ups that are not invariant under rotation about the motor axis.
@@ -217,6 +234,44 @@ fn summarise(model: &Model, res: &Residual, q: &[f64], jac: &nalgebra::DMatrix<f
     })
 }
 
+/// Fill a [`SteadyState`] from a stable cycle: cycle averages of the outputs.
+///
+/// The speed and body rotation rate are the cycle averages of the balance's own values along
+/// and about the motor axis (at 6 DOF the axis of a wobbling body; the screw axis of a fixed
+/// point does not exist for a cycle).
+fn summarise_cycle(model: &Model, res: &Residual, orbit: &PeriodicOrbit) -> SteadyState {
+    let (u, w) = match model.dof {
+        Dof::Fixed => (0.0, 0.0),
+        _ => (orbit.mean.swimming_speed, orbit.mean.body_rotation_rate),
+    };
+    let (ab, db) = crate::outputs::body_axial_resistance(model);
+    let q = &orbit.mean_joint_angles;
+    SteadyState {
+        joint_angles: q.clone(),
+        propulsive_force: orbit.mean.propulsive_force,
+        motor_torque: orbit.mean.motor_torque,
+        lateral_force: orbit.mean.lateral_force,
+        swimming_speed: u,
+        body_rotation_rate: w,
+        body_drag_force: if model.dof == Dof::Fixed { 0.0 } else { ab * u },
+        body_drag_torque: if model.dof == Dof::Fixed { 0.0 } else { db * w },
+        efficiency: crate::outputs::efficiency(model, u, w),
+        helix_error: crate::outputs::helix_error(&res.assembly().chain.bending_angles(q), &model.design_angles()),
+        converged: true,
+        stable: orbit.stable,
+        iterations: orbit.iterations,
+        residual: orbit.closure,
+        eigenvalues: Vec::new(),
+        warnings: res.warnings.clone(),
+        started_from: "transient".to_string(),
+        periodic: true,
+        period: Some(orbit.period),
+        floquet_multipliers: orbit.multipliers.clone(),
+        joint_ranges: Some(orbit.joint_ranges.clone()),
+        ..SteadyState::default()
+    }
+}
+
 /// Forward speed and body rotation rate about the screw axis of the steady motion.
 ///
 /// 0 DOF: zero. 2 DOF: along −z and about z (the evaluation's own values). 6 DOF: the tail moves
@@ -351,10 +406,15 @@ pub fn steady(model: &Model, guess: Option<&[f64]>) -> Result<SteadyState> {
     // Newton; while that does not converge, go on integrating from where the transient stopped,
     // in segments that double the revolutions run so far, up to a cap: this lands on the
     // attracting state a transient run reaches, however slowly it settles
-    if !best.as_ref().is_some_and(|(_, b)| b.converged) && guess.is_none() {
+    // a fixed point that is unstable is not what a transient reaches: look on, for a stable
+    // fixed point or a cycle
+    let settled = |b: &crate::nonlinear::NewtonResult| b.converged && is_stable(&eigenvalues(&b.jacobian));
+    let mut cycle: Option<PeriodicOrbit> = None;
+    if !best.as_ref().is_some_and(|(_, b)| settled(b)) && guess.is_none() {
         let mut transient = model.clone();
         transient.solver.rtol = Some(transient.solver.rtol.unwrap_or(1e-5).max(1e-5));
-        transient.solver.output_per_revolution = 4;
+        // fine enough to read the period of a cycle off the segment
+        transient.solver.output_per_revolution = 32;
         let mut done = 0.0;
         let mut segment = FALLBACK_TRANSIENT_REVOLUTIONS;
         while done < FALLBACK_TRANSIENT_MAX_REVOLUTIONS {
@@ -368,12 +428,29 @@ pub fn steady(model: &Model, guess: Option<&[f64]>) -> Result<SteadyState> {
             let Some(end) = sim.joint_angles.last().cloned() else { break };
             let r = newton_with(|q: &[f64]| res.rates(q), |q: &[f64]| res.jacobian(q), &end, &options)?;
             evaluations += r.evaluations;
-            let converged = r.converged;
-            if converged || best.as_ref().map_or(true, |(_, b)| r.residual < b.residual) {
+            let converged = settled(&r);
+            let keep = match &best {
+                None => true,
+                Some((_, b)) => converged || (!b.converged && (r.converged || r.residual < b.residual)),
+            };
+            if keep {
                 best = Some(("transient", r));
             }
             if converged || !matches!(sim.status, Status::Ok | Status::NotSteady) {
                 break;
+            }
+            // not settled on a stable fixed point: does the segment repeat?
+            if let Some((period, at)) = estimate_period(&sim.time, &sim.joint_angles) {
+                match periodic_orbit(&res, &sim.joint_angles[at], period) {
+                    Ok(orbit) if orbit.stable => {
+                        evaluations += orbit.evaluations;
+                        cycle = Some(orbit);
+                        break;
+                    }
+                    Ok(orbit) => evaluations += orbit.evaluations,
+                    Err(CoreError::Interrupted) => return Err(CoreError::Interrupted),
+                    Err(_) => {}
+                }
             }
             done += segment;
             segment = done.min(FALLBACK_TRANSIENT_MAX_REVOLUTIONS - done);
@@ -381,6 +458,12 @@ pub fn steady(model: &Model, guess: Option<&[f64]>) -> Result<SteadyState> {
             transient.tail.start = StartSpec::Angles { angles: end };
             transient.drive.ramp_time = 0.0;
         }
+    }
+    if let Some(orbit) = cycle {
+        let mut out = summarise_cycle(model, &res, &orbit);
+        out.evaluations = evaluations;
+        out.wall_time = clock.elapsed().as_secs_f64();
+        return Ok(out);
     }
     let (name, r) = best.ok_or_else(|| CoreError::Solver("no starting point".into()))?;
     let mut out = summarise(model, &res, &r.x, &r.jacobian)?;

@@ -25,14 +25,17 @@ fn whirling() -> Model {
 #[test]
 fn a_whirling_filament_settles_on_a_stable_cycle_around_its_unstable_fixed_point() {
     let model = whirling();
-    let fixed = steady(&model, None).unwrap();
-    assert!(fixed.converged);
-    assert!(!fixed.stable, "the fixed point must be unstable here");
     let res = Residual::new(&model).unwrap();
     let period_of_drive = 2.0 * PI / model.drive.omega;
     let orbit = orbit_from_transient(&res, &res.start(), 60.0 * period_of_drive, 400.0 / period_of_drive)
         .unwrap()
         .expect("a cycle");
+    // Newton from the cycle's mean (a guess: no fallback) finds the fixed point inside it
+    let fixed = steady(&model, Some(&orbit.mean_joint_angles)).unwrap();
+    assert!(fixed.converged && !fixed.periodic);
+    assert!(!fixed.stable, "the fixed point must be unstable here");
+    let (re, im) = fixed.eigenvalues[0];
+    assert!(re > 0.0 && im.abs() > 0.0, "a complex pair crossed: {re} ± {im}i");
     eprintln!(
         "period {} s, multipliers {:?}, closure {}, iterations {}, evaluations {}, mean F {} vs fixed {}",
         orbit.period,
@@ -75,4 +78,25 @@ fn period_estimate_needs_a_regular_signal() {
     let times: Vec<f64> = (0..1000).map(|i| i as f64 * 0.01).collect();
     let chirp: Vec<Vec<f64>> = times.iter().map(|t| vec![(t * t).sin()]).collect();
     assert!(estimate_period(&times, &chirp).is_none());
+}
+
+#[test]
+fn steady_reports_the_cycle_when_no_stable_fixed_point_attracts() {
+    let model = whirling();
+    let st = steady(&model, None).unwrap();
+    assert!(st.periodic, "started from {}, stable {}", st.started_from, st.stable);
+    assert!(st.stable && st.converged);
+    let period = st.period.unwrap();
+    // the same cycle as shooting from a transient of the joint dynamics alone
+    let res = Residual::new(&model).unwrap();
+    let p = 2.0 * PI / model.drive.omega;
+    let orbit = orbit_from_transient(&res, &res.start(), 60.0 * p, 400.0 / p).unwrap().unwrap();
+    assert!((period - orbit.period).abs() < 1e-6 * period, "{period} vs {}", orbit.period);
+    assert!((st.propulsive_force - orbit.mean.propulsive_force).abs() < 1e-5 * orbit.mean.propulsive_force.abs());
+    assert!(st.eigenvalues.is_empty() && st.floquet_multipliers.len() == st.joint_angles.len());
+    // a stiffer filament keeps its fixed point
+    let mut stiff = whirling();
+    stiff.tail.stiffness_scale = 1.0;
+    let fixed = steady(&stiff, None).unwrap();
+    assert!(!fixed.periodic && fixed.stable && fixed.period.is_none());
 }
