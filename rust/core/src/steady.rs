@@ -520,6 +520,19 @@ pub struct BranchPoint {
     pub state: SteadyState,
     /// A fold (turning point) lies between the previous point and this one.
     pub fold: bool,
+    /// A complex pair of eigenvalues crosses the imaginary axis between the previous point and
+    /// this one (a Hopf bifurcation): on its unstable side a transient leaves the fixed point for
+    /// a cycle, which [`steady`] reports as a periodic state.
+    #[serde(default)]
+    pub hopf: bool,
+}
+
+/// Eigenvalues with a positive real part that come in complex pairs (a tolerance relative to the
+/// largest magnitude, as [`is_stable`]).
+fn unstable_oscillatory(eigenvalues: &[(f64, f64)]) -> usize {
+    let scale = eigenvalues.iter().fold(0.0_f64, |m, (re, im)| m.max(re.hypot(*im)));
+    let tol = 1e-9 * scale.max(1e-300);
+    eigenvalues.iter().filter(|(re, im)| *re > tol && im.abs() > tol).count()
 }
 
 /// A continuation branch.
@@ -531,6 +544,9 @@ pub struct Branch {
     pub points: Vec<BranchPoint>,
     /// Parameter values of the folds found.
     pub folds: Vec<f64>,
+    /// Parameter values of the points just past a Hopf bifurcation ([`BranchPoint::hopf`]).
+    #[serde(default)]
+    pub hopf_points: Vec<f64>,
     /// `reached`, `max_points` or `step_too_small`.
     pub end: String,
     /// Seconds spent.
@@ -561,7 +577,11 @@ pub fn continue_branch(
     let mut start_model = model.clone();
     set_parameter(&mut start_model, parameter, from)?;
     start_model.validate()?;
-    let first = steady(&start_model, guess)?;
+    let mut first = steady(&start_model, guess)?;
+    if first.periodic {
+        // the branch is one of fixed points: the one inside the cycle, from its mean
+        first = steady(&start_model, Some(&first.joint_angles.clone()))?;
+    }
     if !first.converged {
         return Err(CoreError::Solver(format!(
             "no steady state at {parameter} = {from} to start the branch from (residual {:.3e}); give a guess",
@@ -584,6 +604,8 @@ pub fn continue_branch(
     let (points, end) = continuation(residual_at, &first.joint_angles, from, &options)?;
     let mut out = Vec::with_capacity(points.len());
     let mut folds = Vec::new();
+    let mut hopf_points = Vec::new();
+    let mut previous_oscillatory: Option<usize> = None;
     for p in points {
         let mut m = model.clone();
         set_parameter(&mut m, parameter, p.parameter)?;
@@ -595,7 +617,13 @@ pub fn continue_branch(
         if p.fold {
             folds.push(p.parameter);
         }
-        out.push(BranchPoint { parameter: p.parameter, state: s, fold: p.fold });
+        let oscillatory = unstable_oscillatory(&s.eigenvalues);
+        let hopf = previous_oscillatory.is_some_and(|before| before != oscillatory);
+        previous_oscillatory = Some(oscillatory);
+        if hopf {
+            hopf_points.push(p.parameter);
+        }
+        out.push(BranchPoint { parameter: p.parameter, state: s, fold: p.fold, hopf });
     }
     let end = match end {
         ContinuationEnd::Reached => "reached",
@@ -606,6 +634,7 @@ pub fn continue_branch(
         parameter: parameter.to_string(),
         points: out,
         folds,
+        hopf_points,
         end: end.to_string(),
         wall_time: clock.elapsed().as_secs_f64(),
     })

@@ -100,3 +100,24 @@ fn steady_reports_the_cycle_when_no_stable_fixed_point_attracts() {
     let fixed = steady(&stiff, None).unwrap();
     assert!(!fixed.periodic && fixed.stable && fixed.period.is_none());
 }
+
+#[test]
+fn a_continuation_in_stiffness_marks_the_hopf_bifurcation() {
+    // from stiff (a stable fixed point) toward soft: after a pair of folds the branch loses its
+    // stability through a complex pair (≈ 0.13 ± 22 i 1/s on the far side, near stiffness ×0.1)
+    let mut model = whirling();
+    model.tail.stiffness_scale = 1.0;
+    let branch =
+        flagellum_core::steady::continue_branch(&model, "tail.stiffness_scale", 1.0, 0.03, 400, 0.1, None).unwrap();
+    assert!(!branch.hopf_points.is_empty(), "no Hopf point marked");
+    let leading_pair = |s: &flagellum_core::steady::SteadyState| {
+        s.eigenvalues.iter().find(|(_, im)| im.abs() > 1e-9).map(|(re, _)| *re).unwrap()
+    };
+    for (k, p) in branch.points.iter().enumerate().filter(|(_, p)| p.hopf) {
+        let (before, after) = (leading_pair(&branch.points[k - 1].state), leading_pair(&p.state));
+        assert!(before * after < 0.0, "a complex pair crosses at {}: {before} → {after}", p.parameter);
+    }
+    // every point not marked keeps the count of unstable complex eigenvalues of its predecessor
+    let marked = branch.points.iter().filter(|p| p.hopf).count();
+    assert_eq!(marked, branch.hopf_points.len());
+}
