@@ -330,8 +330,8 @@ fn averages(residual: &Residual, samples: &[Vec<f64>]) -> Result<(Averages, Vec<
 }
 
 /// Period of the motion sampled at `times` (equally spaced), from the upward crossings of its
-/// mean over the last half by the coordinate that moves most there: the mean spacing of the last
-/// six crossings, if each is within 2 % of it (else `None`: no regular cycle yet). Returns the
+/// mean over the last half by the coordinate that moves most there: the mean of the last six
+/// spacings between crossings, if each is within 2 % of it (else `None`: no regular cycle yet). Returns the
 /// period and the index of the sample at the last crossing.
 pub fn estimate_period(times: &[f64], states: &[Vec<f64>]) -> Option<(f64, usize)> {
     let m = times.len();
