@@ -17,6 +17,7 @@ import click
 import numpy as np
 
 import flagellum
+from flagellum.fields import SHORTCUTS as SHORTCUTS
 from flagellum.simulation import OutputFile, WriteError
 
 F = TypeVar("F", bound=Callable[..., Any])

@@ -14,6 +14,7 @@ import click
 import flagellum
 from flagellum.steady import CONTINUATION_PARAMETERS
 from flagellum_cli.common import (
+    SHORTCUTS,
     at_least,
     emit,
     finite,
@@ -124,14 +125,17 @@ def build_model(
             raise click.BadParameter(f"{item!r} is not PATH=VALUE", param_hint="--set")
         path, value = item.split("=", 1)
         changes[path.strip()] = _parse_value(value)
-    for path, value in {
+    shortcuts = {
         "dof": int(dof) if dof is not None else None,
-        "drive.omega": omega,
-        "tail.n_links": n_links,
-        "drag.law": drag,
-        "drag.application": application,
-        "tail.taper": taper,
+        "omega": omega,
+        "n_links": n_links,
+        "drag": drag,
+        "application": application,
+        "taper": taper,
         "hydrodynamics": hydrodynamics,
+    }
+    for path, value in {
+        **{SHORTCUTS[name]: v for name, v in shortcuts.items()},
         **(extra or {}),
     }.items():
         if value is not None:
@@ -209,7 +213,7 @@ def simulate(
         application,
         taper,
         settings,
-        {"solver.revolutions": revolutions},
+        {SHORTCUTS["revolutions"]: revolutions},
         hydrodynamics=hydrodynamics,
     )
     dest = output_file(output)  # checked before the run, written after it

@@ -27,6 +27,7 @@ import numpy as np
 
 from flagellum import _core
 from flagellum.errors import InvalidParameterError
+from flagellum.fields import is_path
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -140,7 +141,7 @@ class Model:
     :meth:`replace`. Instances are immutable and hashable by content (``to_json``).
     """
 
-    __slots__ = ("_cached", "_json")
+    __slots__ = ("_cached", "_core", "_text")
 
     def __init__(self, data: Mapping[str, Any]) -> None:
         if not isinstance(data, Mapping):
@@ -150,23 +151,39 @@ class Model:
             )
         clean = plain(data)
         text = json.dumps(clean, sort_keys=True, allow_nan=False)
-        # the core parses and validates; it returns the normalised model with defaults filled in
-        # (and the file conventions for "none": `gravity = [0, 0, 0]`, `container = {}`)
-        self._json: str = _core.normalise_model(text)
+        # the core parses and validates once; the typed model it keeps goes to every run, and
+        # its JSON is the normalised model with defaults filled in (and the file conventions for
+        # "none": `gravity = [0, 0, 0]`, `container = {}`)
+        self._core: _core.CoreModel = _core.CoreModel.from_json(text)
+        self._text: str | None = None
         self._cached: dict[str, Any] | None = None
 
     @classmethod
     def _from_plain(cls, data: dict[str, Any]) -> Model:
         """From data that is plain JSON already (no numpy values, no NaN: :func:`plain` has been
         applied), skipping that walk over the whole model."""
+        return cls._from_core(
+            _core.CoreModel.from_json(json.dumps(data, sort_keys=True, allow_nan=False))
+        )
+
+    @classmethod
+    def _from_core(cls, typed: _core.CoreModel) -> Model:
         model = cls.__new__(cls)
-        model._json = _core.normalise_model(json.dumps(data, sort_keys=True, allow_nan=False))
+        model._core = typed
+        model._text = None
         model._cached = None
         return model
 
     @property
+    def _json(self) -> str:
+        # written on first use (many models only travel to the core as the typed object)
+        if self._text is None:
+            self._text = self._core.to_json()
+        return self._text
+
+    @property
     def _data(self) -> dict[str, Any]:
-        # parsed on first access (many models only travel to the core as JSON)
+        # parsed on first access
         if self._cached is None:
             self._cached = json.loads(self._json)
         return self._cached
@@ -279,8 +296,10 @@ class Model:
     def replace(self, changes: Mapping[str, Any] | None = None, /, **kwargs: Any) -> Model:
         """A copy with fields replaced by dotted path, e.g. ``{"drive.omega": 6.28}``.
 
-        Keyword arguments replace top-level fields (``dof=2``). Unknown paths are refused with
-        the list of valid ones nearby; the result is validated by the core. Setting the ``kind``
+        Keyword arguments replace top-level fields (``dof=2``). The paths are those of
+        :mod:`flagellum.fields` (``docs/fields.md``), including the derived ``tail.slenderness``;
+        each value is checked against its field's type, range and choices, an unknown path is
+        refused with the closest valid ones, and the result is validated by the core. Setting the ``kind``
         of a tagged table (``body.kind``, ``tail.stiffness.kind``, ``...section.kind``) to a
         different kind starts that table afresh, so the old kind's fields do not linger.
         """
@@ -288,8 +307,15 @@ class Model:
             raise InvalidParameterError(
                 f"invalid parameter `changes` = {_show(changes)}: expected a dict of dotted paths and values"
             )
+        merged = {**(changes or {}), **kwargs}
+        if not merged:
+            return self
+        if all(isinstance(p, str) and is_path(p) for p in merged):
+            # every path is in the registry: the core checks each value and applies the changes
+            # to its typed model (scalars in place, no JSON round trip)
+            return Model._from_core(self._core.with_paths(merged))
         # the normalised model is plain JSON already and set_paths makes each new value plain
-        return Model._from_plain(set_paths(json.loads(self._json), {**(changes or {}), **kwargs}))
+        return Model._from_plain(set_paths(json.loads(self._json), merged))
 
     def to_dict(self) -> dict[str, Any]:
         """The full normalised model as a nested dict."""
@@ -297,8 +323,13 @@ class Model:
         return data
 
     def to_json(self) -> str:
-        """The normalised model as JSON (what the core receives)."""
+        """The normalised model as JSON (the text form of what the core receives)."""
         return self._json
+
+    @property
+    def core(self) -> _core.CoreModel:
+        """The typed, validated core model that the runs receive (``flagellum._core.CoreModel``)."""
+        return self._core
 
     def __eq__(self, other: object) -> bool:
         return isinstance(other, Model) and other._json == self._json

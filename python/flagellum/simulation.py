@@ -8,6 +8,7 @@ revolution. Runs that fail (step-size underflow, non-finite state, wall contact)
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import secrets
@@ -26,6 +27,7 @@ import numpy.typing as npt
 from flagellum import _core
 from flagellum._tables import arrow_table
 from flagellum.errors import InternalError, InvalidParameterError, ValidityWarning
+from flagellum.fields import resolve_overrides
 from flagellum.model import Model, preset_names
 
 if TYPE_CHECKING:
@@ -45,16 +47,25 @@ def fields_from_core(cls: type, data: Mapping[str, Any], what: str) -> dict[str,
     did not send is a mismatch between the core and this package (:class:`InternalError`), not a
     default that would pass for a result.
     """
-    names = [n for n in cls.__dataclass_fields__ if n != "extra"]  # type: ignore[attr-defined]
-    missing = [n for n in names if n not in data]
-    if missing:
+    names = _field_names(cls)
+    try:
+        kwargs = {n: data[n] for n in names}
+    except KeyError:
+        missing = [n for n in names if n not in data]
         raise InternalError(
             f"the core's {what} lacks {', '.join(missing)}: the installed extension flagellum._core does not "
             "match this flagellum package; reinstall both from one build"
-        )
-    kwargs = {n: data[n] for n in names if n in data}
-    kwargs["extra"] = {k: v for k, v in data.items() if k not in kwargs}
+        ) from None
+    # every field is there: any further key is an output without a field
+    kwargs["extra"] = (
+        {k: v for k, v in data.items() if k not in kwargs} if len(data) > len(names) else {}
+    )
     return kwargs
+
+
+@functools.cache
+def _field_names(cls: type) -> tuple[str, ...]:
+    return tuple(n for n in cls.__dataclass_fields__ if n != "extra")  # type: ignore[attr-defined]
 
 
 class WriteError(OSError):
@@ -380,7 +391,10 @@ def simulate(
     revolutions : float, optional
         Length of the run in motor revolutions (``solver.revolutions``).
     **overrides
-        Further fields by dotted path with ``__`` for the dots, e.g. ``tail__n_links=16``.
+        Further fields: the command line's shortcuts (``n_links``, ``taper``, ``drag``,
+        ``application``, ``hydrodynamics``; :data:`flagellum.fields.SHORTCUTS`) or any field by
+        dotted path with ``__`` for the dots, e.g. ``tail__stiffness_scale=2``. An unknown
+        keyword is refused with the closest form that works.
 
     Returns
     -------
@@ -394,9 +408,9 @@ def simulate(
         For inputs near a model's limits (Cox drag with L/a < 10, ω above the low-Re limit).
     """
     changes: dict[str, Any] = {"dof": dof, "drive.omega": omega, "solver.revolutions": revolutions}
-    changes.update({k.replace("__", "."): v for k, v in overrides.items()})
+    changes.update(resolve_overrides(overrides))
     m = resolve_model(model, changes)
-    raw = _core.simulate(m.to_json())
+    raw = _core.simulate(m.core)
     for w in raw["warnings"]:
         warnings.warn(w, ValidityWarning, stacklevel=2)
     return _simulation_from_core(raw, m)

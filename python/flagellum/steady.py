@@ -24,6 +24,7 @@ import numpy as np
 from flagellum import _core
 from flagellum._tables import arrow_table
 from flagellum.errors import InvalidParameterError, ValidityWarning
+from flagellum.fields import resolve_overrides
 from flagellum.model import Model
 from flagellum.simulation import fields_from_core, resolve_model, write_parquet
 
@@ -97,7 +98,12 @@ class SteadyState:
         d = dict(d)
         if isinstance(d.get("eigenvalues"), list):
             d["eigenvalues"] = [tuple(e) for e in d["eigenvalues"]]
-        return cls(**fields_from_core(cls, d, "steady state"))
+        kwargs = fields_from_core(cls, d, "steady state")
+        # every field is given and the class has no __post_init__: its generated __init__ would
+        # only set them one by one through the frozen dataclass's guard (a few µs per result)
+        state = object.__new__(cls)
+        state.__dict__.update(kwargs)
+        return state
 
     def to_dict(self) -> dict[str, Any]:
         """Plain dict (outputs without a field of their own at the top level too)."""
@@ -154,7 +160,10 @@ def steady(
         Starting joint coordinates [rad] (e.g. the end of a transient); default: the model's start
         position.
     **overrides
-        Further fields by dotted path with ``__`` for the dots.
+        Further fields: the command line's shortcuts (``n_links``, ``taper``, ``drag``,
+        ``application``, ``hydrodynamics``; :data:`flagellum.fields.SHORTCUTS`) or any field by
+        dotted path with ``__`` for the dots (``tail__stiffness_scale=2``). An unknown keyword is
+        refused with the closest form that works.
 
     Raises
     ------
@@ -163,10 +172,9 @@ def steady(
         gravity, a non-axisymmetric body; a free body in a container): use :func:`flagellum.simulate`.
     """
     changes: dict[str, Any] = {"dof": dof, "drive.omega": omega}
-    changes.update({k.replace("__", "."): v for k, v in overrides.items()})
+    changes.update(resolve_overrides(overrides))
     m = resolve_model(model, changes)
-    text = _core.steady(m.to_json(), _guess(guess))
-    state = SteadyState._from_json(text)
+    state = SteadyState._from_core(_core.steady_state(m.core, _guess(guess)))
     for w in state.warnings:
         warnings.warn(w, ValidityWarning, stacklevel=2)
     return state
@@ -258,6 +266,8 @@ def continuation(
         Most points on the branch (>= 1).
     max_step : float
         Largest step in arclength (> 0), with the parameter measured in units of |stop − start|.
+    **overrides
+        Changes to the model, as in :func:`steady` (``n_links=12``, ``tail__taper=-0.3``).
     """
     start_value, stop_value = _finite("start", start), _finite("stop", stop)
     if start_value == stop_value:
@@ -275,10 +285,10 @@ def continuation(
             f"invalid parameter `param` = {param!r}: expected one of {', '.join(CONTINUATION_PARAMETERS)}"
         )
     changes: dict[str, Any] = {"dof": dof}
-    changes.update({k.replace("__", "."): v for k, v in overrides.items()})
+    changes.update(resolve_overrides(overrides))
     m = resolve_model(model, changes)
     text = _core.continue_branch_json(
-        m.to_json(), param, start_value, stop_value, points, step, _guess(guess)
+        m.core, param, start_value, stop_value, points, step, _guess(guess)
     )
     d = json.loads(text)
     states = [SteadyState._from_core(p["state"]) for p in d["points"]]

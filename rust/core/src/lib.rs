@@ -14,7 +14,8 @@
 //! - [`design`]: helix and filament design quantities (SPEC §1).
 //! - [`analytic`]: resistive-force theory and Lighthill's helical-Stokeslet model (SPEC §7).
 //! - [`similitude`]: Buckingham-Π scaling between a system and its test bench (SPEC §8).
-//! - [`model`]: the serde model description of one simulation and its validation.
+//! - [`model`]: the serde model description of one simulation and its validation; [`fields`]: the
+//!   registry of its fields by dotted path (type, unit, default, range) and typed set/get by path.
 //! - [`presets`]: named models (the thesis's ADAMS models, its test bench).
 //! - [`geometry`], [`elastic`], [`drag`]: the link chain, joint springs, local resistance.
 //! - [`dynamics`]: the inertialess balance; [`integrate`]: the stiff Rosenbrock integrator.
@@ -39,6 +40,7 @@ pub mod drag;
 pub mod dynamics;
 pub mod elastic;
 pub mod error;
+pub mod fields;
 pub mod geometry;
 pub mod integrate;
 pub mod model;

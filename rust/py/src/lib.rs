@@ -10,6 +10,7 @@ use pyo3::prelude::*;
 mod analytic;
 mod design;
 mod errors;
+mod model;
 mod resistance;
 mod similitude;
 mod simulate;
@@ -20,6 +21,7 @@ mod steady;
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     errors::register(m)?;
+    model::register(m)?;
     design::register(m)?;
     analytic::register(m)?;
     similitude::register(m)?;

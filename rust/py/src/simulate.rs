@@ -81,10 +81,16 @@ fn simulation_dict<'py>(py: Python<'py>, s: Simulation) -> PyResult<Bound<'py, P
     Ok(out)
 }
 
-/// Run one transient simulation of model JSON.
+/// Run one transient simulation of a model (a `CoreModel`, or model JSON, which the run
+/// validates).
 #[pyfunction]
-fn simulate<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyDict>> {
-    let text = text.to_string();
+fn simulate<'py>(py: Python<'py>, text: &Bound<'_, PyAny>) -> PyResult<Bound<'py, PyDict>> {
+    if let Ok(m) = text.cast::<crate::model::CoreModel>() {
+        let model = m.get().model.clone();
+        let sim = run(py, move || core_simulate(&model))?;
+        return simulation_dict(py, sim);
+    }
+    let text: String = text.extract()?;
     let sim = run(py, move || {
         let model = Model::from_json(&text)?;
         core_simulate(&model)

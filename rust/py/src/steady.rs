@@ -1,29 +1,46 @@
 //! Steady states and continuation (SPEC §6).
 
 use crate::errors::run;
-use flagellum_core::model::Model;
+use crate::model::model_arg;
 use flagellum_core::steady::{continue_branch, steady as core_steady};
 use pyo3::prelude::*;
 
-/// Steady state of model JSON from its start position or `guess`; returns the result as JSON.
+/// Steady state of a model (a `CoreModel`, or model JSON) from its start position or `guess`;
+/// returns the result as JSON.
 #[pyfunction]
 #[pyo3(signature = (text, guess=None))]
-fn steady(py: Python<'_>, text: &str, guess: Option<Vec<f64>>) -> PyResult<String> {
-    let text = text.to_string();
+fn steady(py: Python<'_>, text: &Bound<'_, PyAny>, guess: Option<Vec<f64>>) -> PyResult<String> {
+    let model = model_arg(text)?;
     run(py, move || {
-        let model = Model::from_json(&text)?;
-        model.validate()?;
         let s = core_steady(&model, guess.as_deref())?;
         Ok(serde_json::to_string(&s).unwrap_or_default())
     })
 }
 
-/// Pseudo-arclength continuation in `param` from `start` to `stop`; returns the branch as JSON.
+/// Steady state of a model (a `CoreModel`, or model JSON) as a dict: the fields of the JSON
+/// that `steady` returns, without the text in between.
+#[pyfunction]
+#[pyo3(signature = (model, guess=None))]
+fn steady_state<'py>(
+    py: Python<'py>,
+    model: &Bound<'_, PyAny>,
+    guess: Option<Vec<f64>>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let model = model_arg(model)?;
+    let value = run(py, move || {
+        let s = core_steady(&model, guess.as_deref())?;
+        serde_json::to_value(&s).map_err(|e| flagellum_core::CoreError::Solver(format!("steady state to JSON: {e}")))
+    })?;
+    crate::model::to_py_object(py, &value)
+}
+
+/// Pseudo-arclength continuation of a model (a `CoreModel`, or model JSON) in `param` from
+/// `start` to `stop`; returns the branch as JSON.
 #[pyfunction]
 #[pyo3(signature = (text, param, start, stop, max_points=2000, max_step=0.02, guess=None))]
 fn continue_branch_json(
     py: Python<'_>,
-    text: &str,
+    text: &Bound<'_, PyAny>,
     param: &str,
     start: f64,
     stop: f64,
@@ -31,11 +48,9 @@ fn continue_branch_json(
     max_step: f64,
     guess: Option<Vec<f64>>,
 ) -> PyResult<String> {
-    let text = text.to_string();
+    let model = model_arg(text)?;
     let param = param.to_string();
     run(py, move || {
-        let model = Model::from_json(&text)?;
-        model.validate()?;
         let b = continue_branch(&model, &param, start, stop, max_points, max_step, guess.as_deref())?;
         Ok(serde_json::to_string(&b).unwrap_or_default())
     })
@@ -45,11 +60,9 @@ fn continue_branch_json(
 /// about the motor axis only): the right-hand side whose zeros `steady` finds, exposed so that
 /// other integrators and solvers can be checked against the core.
 #[pyfunction]
-fn rotating_frame_rates(py: Python<'_>, text: &str, joint_angles: Vec<f64>) -> PyResult<Vec<f64>> {
-    let text = text.to_string();
+fn rotating_frame_rates(py: Python<'_>, text: &Bound<'_, PyAny>, joint_angles: Vec<f64>) -> PyResult<Vec<f64>> {
+    let model = model_arg(text)?;
     run(py, move || {
-        let model = Model::from_json(&text)?;
-        model.validate()?;
         let residual = flagellum_core::steady::Residual::new(&model)?;
         if joint_angles.len() != residual.start().len() {
             return Err(flagellum_core::CoreError::invalid(
@@ -72,6 +85,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(continuation_parameters, m)?)?;
     m.add_function(wrap_pyfunction!(rotating_frame_rates, m)?)?;
     m.add_function(wrap_pyfunction!(steady, m)?)?;
+    m.add_function(wrap_pyfunction!(steady_state, m)?)?;
     m.add_function(wrap_pyfunction!(continue_branch_json, m)?)?;
     Ok(())
 }
