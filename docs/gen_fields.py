@@ -114,8 +114,10 @@ def render_tables() -> str:
             rows = [f for f in rows if not f.path.startswith("tail.stiffness.")]
         placed.update(f.path for f in rows)
         with_kind = any(f.variant for f in rows)
-        head = "| path | kind | unit | default | valid | meaning |" if with_kind else (
-            "| path | unit | default | valid | meaning |"
+        head = (
+            "| path | kind | unit | default | valid | meaning |"
+            if with_kind
+            else ("| path | unit | default | valid | meaning |")
         )
         rule = "|---" * (6 if with_kind else 5) + "|"
         block = [f"## {title}", ""]

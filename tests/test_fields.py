@@ -75,7 +75,9 @@ def test_records() -> None:
         ("tail.stiffness.youngs_modulus", 12345.5, 'tail.stiffness.kind = "section"'),
     ],
 )
-def test_bad_values_are_refused_by_path_value_and_range(path: str, value: object, hint: str) -> None:
+def test_bad_values_are_refused_by_path_value_and_range(
+    path: str, value: object, hint: str
+) -> None:
     m = flagellum.Model.preset("thesis-flex")
     with pytest.raises(flagellum.InvalidParameterError, match=path) as err:
         m.replace({path: value})
@@ -158,7 +160,11 @@ def test_shortcuts_as_keywords() -> None:
 
 @pytest.mark.parametrize(
     ("keyword", "suggestion"),
-    [("nlinks", "n_links"), ("tail__nlinks", "tail__n_links"), ("stiffness_scale", "tail__stiffness_scale")],
+    [
+        ("nlinks", "n_links"),
+        ("tail__nlinks", "tail__n_links"),
+        ("stiffness_scale", "tail__stiffness_scale"),
+    ],
 )
 def test_an_unknown_keyword_suggests_the_form_that_works(keyword: str, suggestion: str) -> None:
     with pytest.raises(flagellum.InvalidParameterError, match=f"`{suggestion}`") as err:

@@ -1,12 +1,17 @@
 # Type stubs of the Rust extension module (rust/py). Kept by hand; checked by `python -m mypy.stubtest
 # flagellum._core` (make lint) and tests/test_stubs.py.
-from typing import Any
+from typing import Any, final
 
 import numpy as np
 import numpy.typing as npt
 
 __all__ = [
     "__version__",
+    "CoreModel",
+    "check_field",
+    "field",
+    "fields",
+    "steady_state",
     "InvalidParameterError",
     "ModelValidityError",
     "SolverError",
@@ -53,6 +58,7 @@ class InternalError(Exception): ...
 
 _F = npt.NDArray[np.float64]
 
+@final
 class CoreModel:
     """A validated core model (immutable)."""
 
@@ -64,13 +70,12 @@ class CoreModel:
     def to_json(self) -> str: ...
     @property
     def warnings(self) -> list[str]: ...
-    def __eq__(self, other: object) -> bool: ...
+    def __eq__(self, value: object, /) -> bool: ...
     def __hash__(self) -> int: ...
 
 def fields() -> list[dict[str, Any]]: ...
 def field(path: str) -> dict[str, Any]: ...
 def check_field(path: str, value: Any) -> None: ...
-
 def _panic_for_tests() -> None: ...
 def adams_scaling() -> list[tuple[str, float]]: ...
 def bejan_marden(

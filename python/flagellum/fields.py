@@ -157,9 +157,7 @@ def _suggest(key: str) -> str:
     if not near:
         leaf = key.split("__")[-1]
         near = [
-            f.path.replace(".", "__")
-            for f in _registry()
-            if f.path.rsplit(".", 1)[-1] == leaf
+            f.path.replace(".", "__") for f in _registry() if f.path.rsplit(".", 1)[-1] == leaf
         ][:1]
     if not near:
         return ""

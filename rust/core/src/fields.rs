@@ -837,7 +837,7 @@ pub fn set_value(root: &mut Value, path: &str, value: Value) -> Result<()> {
     }
     let named = FIELDS.iter().any(|f| f.path == path);
     // `tail.start` is a name or a table of fields: a table goes in as a table
-    if is_table(path) && !(named && !value.is_object()) {
+    if is_table(path) && (!named || value.is_object()) {
         let optional = matches!(path, "container" | "tail.stiffness");
         if !(value.is_object() || (value.is_null() && optional)) {
             let null = if optional { " (or null for none)" } else { "" };
@@ -869,8 +869,7 @@ pub fn set_value(root: &mut Value, path: &str, value: Value) -> Result<()> {
             ));
         }
     }
-    if path.ends_with(".kind") {
-        let table = &path[..path.len() - ".kind".len()];
+    if let Some(table) = path.strip_suffix(".kind") {
         let old = lookup(root, path).cloned();
         if old.as_ref() != Some(&value) {
             let mut fresh = Map::new();

@@ -245,7 +245,7 @@ fn record<'py>(py: Python<'py>, f: &Field) -> PyResult<Bound<'py, PyDict>> {
             d.set_item("max", py.None())?;
         }
     }
-    d.set_item("variant", f.variant.map(|(tag, kind)| (tag, kind)))?;
+    d.set_item("variant", f.variant)?;
     d.set_item("doc", f.doc)?;
     d.set_item("derived", f.derived)?;
     d.set_item("expected", registry::expected(f))?;
