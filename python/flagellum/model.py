@@ -334,6 +334,10 @@ class Model:
     def __eq__(self, other: object) -> bool:
         return isinstance(other, Model) and other._json == self._json
 
+    def __reduce__(self) -> tuple[Any, tuple[str]]:
+        # pickled (for worker processes) as its normalised JSON, parsed again on arrival
+        return (_model_from_json, (self._json,))
+
     def __hash__(self) -> int:
         return hash(self._json)
 
@@ -342,6 +346,11 @@ class Model:
             f"Model(dof={self._data.get('dof')}, omega={self['drive.omega']:.4g} rad/s, "
             f"n_links={self['tail.n_links']}, joint={self['tail.joint']!r}, drag={self['drag.law']!r})"
         )
+
+
+def _model_from_json(text: str) -> Model:
+    """A model from its normalised JSON (how a pickled model is rebuilt)."""
+    return Model._from_core(_core.CoreModel.from_json(text))
 
 
 def set_paths(data: dict[str, Any], changes: Mapping[str, Any]) -> dict[str, Any]:

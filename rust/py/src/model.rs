@@ -193,6 +193,11 @@ impl CoreModel {
         h.finish()
     }
 
+    /// Pickled as its JSON, parsed and validated again on arrival.
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, (String,))> {
+        Ok((slf.get_type().getattr("from_json")?, (slf.get().model.to_json(),)))
+    }
+
     fn __repr__(&self) -> String {
         format!(
             "CoreModel(dof={}, omega={} rad/s, n_links={})",
