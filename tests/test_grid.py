@@ -7,6 +7,7 @@ import math
 from collections.abc import Iterator
 from decimal import Decimal
 from fractions import Fraction
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -196,3 +197,20 @@ def test_points_refuse_negative_indices() -> None:
         list(g.points(-1))
     with pytest.raises(flagellum.InvalidParameterError, match="`stop`"):
         list(g.points(0, -2))
+
+
+def test_a_field_accepted_as_an_override_is_accepted_as_an_axis(tmp_path: Path) -> None:
+    """`container.radius` is a registry field the preset does not set (no container): as an
+    override it was always accepted, as an axis it must be too, and each value must act."""
+    base = flagellum.Model.preset("thesis-flex")
+    assert "container.radius" not in base.paths()
+    grid = flagellum.Grid(base=base, mode="steady", axes={"container.radius": [0.01, 0.02]})
+    flagellum.sweep(grid, tmp_path / "o", progress=False)
+    table = flagellum.read(tmp_path / "o")
+    assert table.column("status").to_pylist() == ["ok", "ok"]
+    narrow, wide = table.column("propulsive_force").to_pylist()
+    one = flagellum.steady(base.replace({"container.radius": 0.01}))
+    assert narrow == pytest.approx(one.propulsive_force, rel=1e-12)
+    assert narrow != wide
+    with pytest.raises(flagellum.InvalidParameterError, match="container.radius"):
+        flagellum.Grid(base=base, mode="steady", axes={"container.radiu": [0.01]})

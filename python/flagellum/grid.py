@@ -50,6 +50,7 @@ from pathlib import Path
 from typing import Any
 
 from flagellum import _core
+from flagellum import fields as _fields
 from flagellum.errors import InvalidParameterError
 from flagellum.model import Model, _walk, preset_names, set_paths
 
@@ -295,7 +296,10 @@ class Grid:
             )
         if not isinstance(self.description, str):
             raise _bad("description", self.description, "a string")
+        # an axis may vary any scalar field of the registry (the paths an override accepts),
+        # set in the base model or not (`container.radius` with no container yet)
         valid = set(self.base.paths()) | set(DERIVED_AXES)
+        valid |= {f.path for f in _fields.fields() if f.scalar}
         seen: set[str] = set()
         # plain lists of Python scalars (numpy arrays and tuples welcome), sizes bounded first
         plain: list[dict[str, list[Any]]] = []
@@ -424,7 +428,7 @@ class Grid:
             raise _bad("overrides", overrides, "a table of dotted paths and values")
         if overrides:
             flat = _unique(_walk(overrides), "overrides")
-            valid = set(base.paths())
+            valid = set(base.paths()) | set(_fields.paths())
             for path in flat:
                 if path not in valid and path.split(".")[0] not in {p.split(".")[0] for p in valid}:
                     raise InvalidParameterError(
