@@ -716,7 +716,14 @@ impl Assembly {
         omega: f64,
     ) -> std::result::Result<Solution, Stop> {
         let nb = self.body_free.len();
-        let mut joints = Vec::with_capacity(self.chain.n_links());
+        thread_local! {
+            /// The joint subspaces and spring torques of the last solve on this thread (reused).
+            static SCRATCH: std::cell::RefCell<(Vec<MotionSubspace>, Vec<f64>)> =
+                const { std::cell::RefCell::new((Vec::new(), Vec::new())) };
+        }
+        let mut scratch = SCRATCH.with(|s| std::mem::take(&mut *s.borrow_mut()));
+        let (joints, springs) = &mut scratch;
+        joints.clear();
         let mut a = nb + 1;
         for j in 0..self.chain.n_links() {
             let start = a;
@@ -727,38 +734,37 @@ impl Assembly {
         }
         let chain = MultibodyChain {
             levels: &terms.resistance,
-            joints: &joints,
+            joints: joints.as_slice(),
             body: self.body_world(&kin.wp).unwrap_or_else(Resistance::zeros),
             body_free: &self.body_free,
             motor: kin.xi[nb],
         };
         let singular =
             || Stop { status: Status::NonFinite, message: format!("singular resistance matrix at t = {time}") };
-        let factor = Articulated::new(&chain).ok_or_else(singular)?;
+        let factor = Articulated::new(&chain);
         let q = &y[JOINT_OFFSET..];
-        let springs: Vec<f64> = self.springs.iter().enumerate().map(|(j, law)| law.torque(q[j])).collect();
+        springs.clear();
+        springs.extend(self.springs.iter().enumerate().map(|(j, law)| law.torque(q[j])));
         let bias: Vec<Wrench> = match self.link_weights {
             Some(_) => terms.weight.iter().map(|w| -w).collect(),
             None => Vec::new(),
         };
-        let body = vec![0.0; nb];
+        let body = [0.0; 6];
         let loads = Loads {
             motor_rate: omega,
-            joint: &springs,
-            body: &body,
+            joint: springs,
+            body: &body[..nb],
             bias: self.link_weights.as_ref().map(|_| bias.as_slice()),
         };
-        let motion = factor.solve(&loads);
         let mut u = DVector::<f64>::zeros(nb + 1 + self.n_joint);
-        u.rows_mut(0, nb).copy_from_slice(&motion.body_rates);
+        let motor_torque = factor.as_ref().map(|f| {
+            let (body_rates, rest) = u.as_mut_slice().split_at_mut(nb);
+            f.solve_into(&loads, body_rates, &mut rest[1..])
+        });
+        SCRATCH.with(|s| *s.borrow_mut() = scratch);
+        let (factor, motor_torque) = (factor.ok_or_else(singular)?, motor_torque.unwrap_or_default());
         u[nb] = omega;
-        u.rows_mut(nb + 1, self.n_joint).copy_from_slice(&motion.joint_rates);
-        Ok(Solution {
-            u,
-            motor_torque: motion.motor_torque,
-            coupled: None,
-            factor: FreeFactor::Recursive(Box::new(factor)),
-        })
+        Ok(Solution { u, motor_torque, coupled: None, factor: FreeFactor::Recursive(Box::new(factor)) })
     }
 
     /// The dense solve: the composite resistance M (O(N²)) and its Cholesky factor (O(N³)); the

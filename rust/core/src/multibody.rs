@@ -34,7 +34,7 @@
 //! prescribed motor rate and the external generalized forces only.
 
 use crate::drag::LinkResistance;
-use nalgebra::{DMatrix, Matrix3, SMatrix, SVector, Vector3};
+use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
 /// A rigid motion (v at the reference point, ω), world axes.
 pub type Twist = SVector<f64, 6>;
@@ -191,17 +191,52 @@ pub struct Motion {
 }
 
 /// The factored chain (the backward pass of the resistances): solves for any loads in O(N).
+///
+/// Allocation-free in the steady state of a simulation: the joint factors live in a buffer that
+/// a dropped factor hands back to its thread ([`Articulated::new`] takes it again), and the body
+/// block is a fixed 6 × 6 array.
 #[derive(Debug, Clone)]
 pub struct Articulated {
     /// The joints from the tip to the root.
     joints: Vec<JointFactor>,
     /// R^A_0 (the rotor and everything outboard).
     root: Resistance,
-    body_factor: Option<DMatrix<f64>>,
-    body_free: Vec<usize>,
+    /// Inverse of the free body block (the first `n_body` rows and columns), when there is one.
+    body_factor: Option<Resistance>,
+    body_free: [usize; 6],
+    n_body: usize,
     motor: Twist,
     n_levels: usize,
     n_coords: usize,
+}
+
+thread_local! {
+    /// The joint-factor buffer of the last dropped [`Articulated`] of this thread.
+    static SPARE_JOINTS: std::cell::RefCell<Vec<JointFactor>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+impl Drop for Articulated {
+    fn drop(&mut self) {
+        let joints = std::mem::take(&mut self.joints);
+        // keep the larger buffer; nothing to do while the thread is being torn down
+        let _ = SPARE_JOINTS.try_with(|spare| {
+            if let Ok(mut spare) = spare.try_borrow_mut() {
+                if joints.capacity() > spare.capacity() {
+                    *spare = joints;
+                }
+            }
+        });
+    }
+}
+
+/// A joint-factor buffer with room for `n`: the thread's spare one if there is, else a new one.
+fn joint_buffer(n: usize) -> Vec<JointFactor> {
+    let mut joints = SPARE_JOINTS
+        .try_with(|spare| spare.try_borrow_mut().map(|mut s| std::mem::take(&mut *s)).unwrap_or_default())
+        .unwrap_or_default();
+    joints.clear();
+    joints.reserve(n);
+    joints
 }
 
 /// Inverse of a symmetric positive definite matrix: Cholesky, LU as fall-back.
@@ -229,7 +264,7 @@ fn joint_inverse(d: &Matrix3<f64>, k: usize) -> Option<Matrix3<f64>> {
 }
 
 /// One joint of the backward pass: its factor and the part of `child` (R^A outboard of it)
-/// that the parent sees, R^A − U D⁻¹ Uᵀ.
+/// that the parent sees, R^A − U D⁻¹ Uᵀ (symmetric: the upper triangle, mirrored).
 fn factor_joint(
     subspace: &MotionSubspace,
     child: &Resistance,
@@ -249,9 +284,25 @@ fn factor_joint(
     }
     let d_inv = joint_inverse(&d, k)?;
     let mut passed = *child;
-    for i in 0..k {
-        for j in 0..k {
-            passed -= u.column(i) * (d_inv[(i, j)] * u.column(j).transpose());
+    if k > 0 {
+        // W = U D⁻¹, then R^A − W Uᵀ entry by entry
+        let mut w = SMatrix::<f64, 6, 3>::zeros();
+        for i in 0..k {
+            for j in 0..k {
+                w.set_column(i, &(w.column(i) + u.column(j) * d_inv[(j, i)]));
+            }
+        }
+        for c in 0..6 {
+            for r in 0..=c {
+                let mut s = 0.0;
+                for i in 0..k {
+                    s += w[(r, i)] * u[(c, i)];
+                }
+                passed[(r, c)] -= s;
+                if r != c {
+                    passed[(c, r)] = passed[(r, c)];
+                }
+            }
         }
     }
     out.push(JointFactor { subspace: *subspace, u, d_inv, offset });
@@ -263,38 +314,34 @@ impl Articulated {
     pub fn new(chain: &Chain) -> Option<Articulated> {
         let n_levels = chain.levels.len();
         assert_eq!(chain.joints.len() + 1, n_levels, "one joint between consecutive levels");
-        let mut offsets = Vec::with_capacity(chain.joints.len());
-        let mut n_coords = 0;
-        for s in chain.joints {
-            offsets.push(n_coords);
-            n_coords += s.dim();
-        }
-        let mut joints = Vec::with_capacity(chain.joints.len());
+        assert!(chain.body_free.len() <= 6, "a body has at most six free directions");
+        let n_coords: usize = chain.joints.iter().map(MotionSubspace::dim).sum();
+        let mut joints = joint_buffer(chain.joints.len());
         let mut articulated = chain.levels[n_levels - 1];
+        let mut offset = n_coords;
         for j in (0..chain.joints.len()).rev() {
-            let passed = factor_joint(&chain.joints[j], &articulated, offsets[j], &mut joints)?;
+            offset -= chain.joints[j].dim();
+            let passed = factor_joint(&chain.joints[j], &articulated, offset, &mut joints)?;
             articulated = chain.levels[j] + passed;
         }
         let nb = chain.body_free.len();
+        let mut body_free = [0usize; 6];
+        body_free[..nb].copy_from_slice(chain.body_free);
         let body_factor = if nb > 0 {
             let total = chain.body + articulated;
-            let block = DMatrix::<f64>::from_fn(nb, nb, |a, b| total[(chain.body_free[a], chain.body_free[b])]);
-            Some(match block.clone().cholesky() {
-                Some(c) => c.inverse(),
-                None => block.try_inverse()?,
-            })
+            // the free block, padded with the identity
+            let block = Resistance::from_fn(|a, b| {
+                if a < nb && b < nb {
+                    total[(body_free[a], body_free[b])]
+                } else {
+                    f64::from(u8::from(a == b))
+                }
+            });
+            Some(spd_inverse(&block)?)
         } else {
             None
         };
-        Some(Articulated {
-            joints,
-            root: articulated,
-            body_factor,
-            body_free: chain.body_free.to_vec(),
-            motor: chain.motor,
-            n_levels,
-            n_coords,
-        })
+        Some(Articulated { joints, root: articulated, body_factor, body_free, n_body: nb, motor: chain.motor, n_levels, n_coords })
     }
 
     /// Number of joint coordinates.
@@ -329,7 +376,7 @@ impl Articulated {
 
     /// The rates for `loads` (the bias pass backward, then the forward pass).
     pub fn solve(&self, loads: &Loads) -> Motion {
-        let mut body_rates = vec![0.0; self.body_free.len()];
+        let mut body_rates = vec![0.0; self.n_body];
         let mut joint_rates = vec![0.0; self.n_coords];
         let motor_torque = self.solve_into(loads, &mut body_rates, &mut joint_rates);
         Motion { body_rates, joint_rates, motor_torque }
@@ -344,7 +391,7 @@ impl Articulated {
         let mut body = Twist::zeros();
         if let Some(inv) = &self.body_factor {
             let rhs0 = self.root * prescribed + p0;
-            let nb = self.body_free.len();
+            let nb = self.n_body;
             for a in 0..nb {
                 let v: f64 = (0..nb).map(|b| inv[(a, b)] * (loads.body[b] - rhs0[self.body_free[b]])).sum();
                 body_rates[a] = v;
@@ -380,7 +427,7 @@ impl Articulated {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use nalgebra::DVector;
+    use nalgebra::{DMatrix, DVector};
 
     /// A random-looking symmetric positive definite resistance.
     fn resistance(seed: usize) -> Resistance {

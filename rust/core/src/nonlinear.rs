@@ -223,6 +223,315 @@ where
     Ok(NewtonResult { residual: max_norm(&fx), x, iterations, converged, jacobian: jac, evaluations })
 }
 
+/// Options of [`gmres`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GmresOptions {
+    /// Krylov vectors kept before a restart (GMRES(m)).
+    pub restart: usize,
+    /// Most operator applications in all.
+    pub max_iterations: usize,
+    /// Converged when ‖b − A x‖₂ ≤ `tolerance` ‖b‖₂.
+    pub tolerance: f64,
+}
+
+impl Default for GmresOptions {
+    fn default() -> Self {
+        GmresOptions { restart: 30, max_iterations: 200, tolerance: 1e-8 }
+    }
+}
+
+/// Result of [`gmres`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct GmresResult {
+    /// The approximate solution.
+    pub x: Vec<f64>,
+    /// Operator applications used.
+    pub iterations: usize,
+    /// ‖b − A x‖₂ / ‖b‖₂ at `x` (0 for b = 0).
+    pub residual: f64,
+    /// Whether `residual` ≤ the tolerance.
+    pub converged: bool,
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+fn norm2(a: &[f64]) -> f64 {
+    dot(a, a).sqrt()
+}
+
+/// Restarted GMRES(m) with right preconditioning (Saad, "Iterative Methods for Sparse Linear
+/// Systems", 2nd ed., 2003, §9.3.2): solves A x = b from `x0`, with A applied by
+/// `apply(v, out)` and the preconditioner M⁻¹ by `precondition(v, out)`; each cycle minimises
+/// ‖b − A (x + M⁻¹ V y)‖₂ over the Krylov space of A M⁻¹ (modified Gram–Schmidt, Givens
+/// rotations), and the true residual is recomputed at every restart.
+pub fn gmres<A, P>(
+    mut apply: A,
+    mut precondition: P,
+    b: &[f64],
+    x0: &[f64],
+    options: &GmresOptions,
+) -> Result<GmresResult>
+where
+    A: FnMut(&[f64], &mut [f64]) -> Result<()>,
+    P: FnMut(&[f64], &mut [f64]) -> Result<()>,
+{
+    let n = b.len();
+    if x0.len() != n {
+        return Err(CoreError::invalid("x0", x0.len(), &format!("{n} values (the length of b)")));
+    }
+    let b_norm = norm2(b);
+    if b_norm == 0.0 {
+        return Ok(GmresResult { x: vec![0.0; n], iterations: 0, residual: 0.0, converged: true });
+    }
+    let m = options.restart.max(1);
+    let target = options.tolerance * b_norm;
+    let mut x = x0.to_vec();
+    let mut basis: Vec<Vec<f64>> = Vec::with_capacity(m + 1);
+    let mut h = vec![vec![0.0; m]; m + 1];
+    let (mut cs, mut sn, mut g) = (vec![0.0; m], vec![0.0; m], vec![0.0; m + 1]);
+    let (mut z, mut w) = (vec![0.0; n], vec![0.0; n]);
+    let mut iterations = 0;
+    loop {
+        apply(&x, &mut w)?;
+        let r: Vec<f64> = b.iter().zip(&w).map(|(bi, wi)| bi - wi).collect();
+        let beta = norm2(&r);
+        if !beta.is_finite() {
+            return Err(CoreError::Solver("GMRES: the residual is not finite".into()));
+        }
+        if beta <= target || iterations >= options.max_iterations {
+            return Ok(GmresResult { x, iterations, residual: beta / b_norm, converged: beta <= target });
+        }
+        basis.clear();
+        basis.push(r.iter().map(|v| v / beta).collect());
+        g.iter_mut().for_each(|v| *v = 0.0);
+        g[0] = beta;
+        let mut k = 0;
+        while k < m && iterations < options.max_iterations {
+            precondition(&basis[k], &mut z)?;
+            apply(&z, &mut w)?;
+            iterations += 1;
+            for (i, v) in basis.iter().enumerate() {
+                let hik = dot(&w, v);
+                h[i][k] = hik;
+                w.iter_mut().zip(v).for_each(|(wj, vj)| *wj -= hik * vj);
+            }
+            let next = norm2(&w);
+            if !next.is_finite() {
+                return Err(CoreError::Solver("GMRES: a Krylov vector is not finite".into()));
+            }
+            h[k + 1][k] = next;
+            for i in 0..k {
+                let t = cs[i] * h[i][k] + sn[i] * h[i + 1][k];
+                h[i + 1][k] = -sn[i] * h[i][k] + cs[i] * h[i + 1][k];
+                h[i][k] = t;
+            }
+            let r = h[k][k].hypot(h[k + 1][k]);
+            let (c, s) = if r == 0.0 { (1.0, 0.0) } else { (h[k][k] / r, h[k + 1][k] / r) };
+            cs[k] = c;
+            sn[k] = s;
+            h[k][k] = r;
+            h[k + 1][k] = 0.0;
+            g[k + 1] = -s * g[k];
+            g[k] *= c;
+            k += 1;
+            // an exact (happy) breakdown: the solution lies in the space built so far
+            if g[k].abs() <= target || next <= 1e-14 * beta {
+                break;
+            }
+            basis.push(w.iter().map(|v| v / next).collect());
+        }
+        // y from the k × k triangle, then x += M⁻¹ V y
+        let mut y = vec![0.0; k];
+        for i in (0..k).rev() {
+            let s: f64 = (i + 1..k).map(|j| h[i][j] * y[j]).sum();
+            y[i] = if h[i][i] == 0.0 { 0.0 } else { (g[i] - s) / h[i][i] };
+        }
+        let mut update = vec![0.0; n];
+        for (yi, v) in y.iter().zip(&basis) {
+            update.iter_mut().zip(v).for_each(|(u, vj)| *u += yi * vj);
+        }
+        precondition(&update, &mut z)?;
+        x.iter_mut().zip(&z).for_each(|(xi, zi)| *xi += zi);
+    }
+}
+
+/// Options of [`newton_krylov`] beyond the [`NewtonOptions`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KrylovOptions {
+    /// The inner linear solves (the tolerance is the forcing term η: ‖F + J s‖ ≤ η ‖F‖).
+    pub gmres: GmresOptions,
+    /// Rebuild the preconditioner when one solve needed more operator applications than this.
+    pub refresh_after: usize,
+}
+
+impl Default for KrylovOptions {
+    fn default() -> Self {
+        KrylovOptions { gmres: GmresOptions { restart: 40, max_iterations: 80, tolerance: 1e-6 }, refresh_after: 12 }
+    }
+}
+
+/// Unknowns from which [`newton_auto`] takes the Newton–Krylov path.
+pub const NEWTON_KRYLOV_MIN_UNKNOWNS: usize = 128;
+
+/// [`newton_with`] for fewer than [`NEWTON_KRYLOV_MIN_UNKNOWNS`] unknowns, [`newton_krylov`]
+/// (default [`KrylovOptions`]) from there on.
+pub fn newton_auto<F, J>(f: F, jacobian: J, x0: &[f64], options: &NewtonOptions) -> Result<NewtonResult>
+where
+    F: FnMut(&[f64]) -> Result<Vec<f64>>,
+    J: FnMut(&[f64]) -> Result<Option<DMatrix<f64>>>,
+{
+    if x0.len() < NEWTON_KRYLOV_MIN_UNKNOWNS {
+        newton_with(f, jacobian, x0, options)
+    } else {
+        newton_krylov(f, jacobian, x0, options, &KrylovOptions::default())
+    }
+}
+
+/// Newton–Krylov (inexact Newton): each step s solves J(x) s = −F(x) by [`gmres`] with the
+/// Jacobian-vector products J v ≈ (F(x + h v) − F(x))/h (one evaluation each, h =
+/// `fd_step` · max(1, ‖x‖∞)/‖v‖∞) and, as right preconditioner, the LU factor of a Jacobian from
+/// `jacobian(x)` (or forward differences where it returns `None`) at an earlier iterate, kept
+/// while it works and rebuilt when a solve needs more than `refresh_after` products, fails, or
+/// the line search fails. The line search, the convergence test and the final Jacobian are those
+/// of [`newton_with`], so the two converge to the same fixed point to within the tolerances;
+/// this one factors a dense matrix a few times instead of at every step.
+pub fn newton_krylov<F, J>(
+    mut f: F,
+    mut jacobian: J,
+    x0: &[f64],
+    options: &NewtonOptions,
+    krylov: &KrylovOptions,
+) -> Result<NewtonResult>
+where
+    F: FnMut(&[f64]) -> Result<Vec<f64>>,
+    J: FnMut(&[f64]) -> Result<Option<DMatrix<f64>>>,
+{
+    let mut jacobian_at = |f: &mut F, x: &[f64], fx: &[f64], evaluations: &mut usize| -> Result<DMatrix<f64>> {
+        match jacobian(x)? {
+            Some(j) => {
+                *evaluations += 1;
+                Ok(j)
+            }
+            None => jacobian_forward(f, x, fx, options.fd_step, evaluations),
+        }
+    };
+    let mut x = x0.to_vec();
+    let mut evaluations = 1;
+    let mut fx = f(&x)?;
+    if x.is_empty() {
+        return Ok(NewtonResult {
+            residual: max_norm(&fx),
+            x,
+            iterations: 0,
+            converged: true,
+            jacobian: DMatrix::zeros(fx.len(), 0),
+            evaluations,
+        });
+    }
+    check_finite_vec("the residual at the initial guess", &fx)?;
+    let n = x.len();
+    let mut iterations = 0;
+    let mut converged = max_norm(&fx) < options.residual_tolerance;
+    let mut factor: Option<nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>> = None;
+    let mut fresh = false;
+    while !converged && iterations < options.max_iterations {
+        crate::cancel::check()?;
+        iterations += 1;
+        if factor.is_none() {
+            let jac = jacobian_at(&mut f, &x, &fx, &mut evaluations)?;
+            factor = Some(jac.lu());
+            fresh = true;
+        }
+        let lu = factor.as_ref().expect("factored above");
+        let x_scale = max_norm(&x).max(1.0);
+        let mut products = 0usize;
+        let mut trial = vec![0.0; n];
+        let rhs: Vec<f64> = fx.iter().map(|v| -v).collect();
+        let solved = gmres(
+            |v: &[f64], out: &mut [f64]| {
+                let v_norm = max_norm(v);
+                if v_norm == 0.0 {
+                    out.iter_mut().for_each(|o| *o = 0.0);
+                    return Ok(());
+                }
+                let h = options.fd_step * x_scale / v_norm;
+                for i in 0..n {
+                    trial[i] = x[i] + h * v[i];
+                }
+                let fv = f(&trial)?;
+                products += 1;
+                for i in 0..n {
+                    out[i] = (fv[i] - fx[i]) / h;
+                }
+                Ok(())
+            },
+            |v: &[f64], out: &mut [f64]| {
+                let mut b = DVector::from_column_slice(v);
+                if lu.solve_mut(&mut b) && b.iter().all(|y| y.is_finite()) {
+                    out.copy_from_slice(b.as_slice());
+                } else {
+                    out.copy_from_slice(v);
+                }
+                Ok(())
+            },
+            &rhs,
+            &vec![0.0; n],
+            &krylov.gmres,
+        );
+        evaluations += products;
+        let solved = match solved {
+            Err(CoreError::Interrupted) => return Err(CoreError::Interrupted),
+            Err(_) => None,
+            Ok(r) => Some(r),
+        };
+        let stale = solved.as_ref().map_or(true, |r| !r.converged || products > krylov.refresh_after);
+        if stale && !fresh {
+            // retry this step with a preconditioner at the current iterate
+            factor = None;
+            iterations -= 1;
+            continue;
+        }
+        let Some(step) = solved.map(|r| r.x) else { break };
+        let merit0 = 0.5 * fx.iter().map(|v| v * v).sum::<f64>();
+        let mut alpha = 1.0;
+        let mut accepted = None;
+        for _ in 0..30 {
+            for i in 0..n {
+                trial[i] = x[i] + alpha * step[i];
+            }
+            evaluations += 1;
+            if let Ok(v) = f(&trial) {
+                if v.iter().all(|y| y.is_finite()) {
+                    let merit = 0.5 * v.iter().map(|y| y * y).sum::<f64>();
+                    if merit <= (1.0 - 1e-4 * alpha) * merit0 || merit < 0.25 * options.residual_tolerance.powi(2) {
+                        accepted = Some(v);
+                        break;
+                    }
+                }
+            }
+            alpha *= 0.5;
+        }
+        let Some(f_trial) = accepted else {
+            if !fresh {
+                factor = None;
+                continue;
+            }
+            break;
+        };
+        fresh = false;
+        let step_norm = alpha * max_norm(&step);
+        x.clone_from(&trial);
+        fx = f_trial;
+        let r = max_norm(&fx);
+        converged = r < options.residual_tolerance
+            || (step_norm < options.step_tolerance && r < 1e3 * options.residual_tolerance);
+    }
+    let jac = jacobian_at(&mut f, &x, &fx, &mut evaluations)?;
+    Ok(NewtonResult { residual: max_norm(&fx), x, iterations, converged, jacobian: jac, evaluations })
+}
+
 /// Eigenvalues (re, im) of a real square matrix, sorted by decreasing real part.
 pub fn eigenvalues(matrix: &DMatrix<f64>) -> Vec<(f64, f64)> {
     if matrix.nrows() == 0 {

@@ -11,7 +11,7 @@ use crate::error::{CoreError, Result};
 use crate::integrate::Status;
 use crate::model::{BodySpec, Dof, Model, StartName, StartSpec};
 use crate::nonlinear::{
-    continuation, eigenvalues, is_stable, newton_with, ContinuationEnd, ContinuationOptions, NewtonOptions,
+    continuation, eigenvalues, is_stable, newton_auto, ContinuationEnd, ContinuationOptions, NewtonOptions,
 };
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
@@ -301,7 +301,7 @@ pub fn steady(model: &Model, guess: Option<&[f64]>) -> Result<SteadyState> {
     let mut best: Option<(&'static str, crate::nonlinear::NewtonResult)> = None;
     let mut evaluations = 0;
     for (name, x0) in candidates {
-        let r = newton_with(|q: &[f64]| res.rates(q), |q: &[f64]| res.jacobian(q), &x0, &options)?;
+        let r = newton_auto(|q: &[f64]| res.rates(q), |q: &[f64]| res.jacobian(q), &x0, &options)?;
         evaluations += r.evaluations;
         let better = match &best {
             None => true,
@@ -326,7 +326,7 @@ pub fn steady(model: &Model, guess: Option<&[f64]>) -> Result<SteadyState> {
             let mut stage = model.clone();
             stage.drive.omega = fraction * model.drive.omega;
             let stage_res = Residual::new(&stage)?;
-            let r = newton_with(
+            let r = newton_auto(
                 |x: &[f64]| stage_res.rates(x),
                 |x: &[f64]| stage_res.jacobian(x),
                 &q,
@@ -340,7 +340,7 @@ pub fn steady(model: &Model, guess: Option<&[f64]>) -> Result<SteadyState> {
             q = r.x;
         }
         if ok {
-            let r = newton_with(|x: &[f64]| res.rates(x), |x: &[f64]| res.jacobian(x), &q, &options)?;
+            let r = newton_auto(|x: &[f64]| res.rates(x), |x: &[f64]| res.jacobian(x), &q, &options)?;
             evaluations += r.evaluations;
             if r.converged || best.as_ref().map_or(true, |(_, b)| r.residual < b.residual) {
                 best = Some(("omega-homotopy", r));
@@ -366,7 +366,7 @@ pub fn steady(model: &Model, guess: Option<&[f64]>) -> Result<SteadyState> {
             };
             evaluations += sim.stats.rhs_evals;
             let Some(end) = sim.joint_angles.last().cloned() else { break };
-            let r = newton_with(|q: &[f64]| res.rates(q), |q: &[f64]| res.jacobian(q), &end, &options)?;
+            let r = newton_auto(|q: &[f64]| res.rates(q), |q: &[f64]| res.jacobian(q), &end, &options)?;
             evaluations += r.evaluations;
             let converged = r.converged;
             if converged || best.as_ref().map_or(true, |(_, b)| r.residual < b.residual) {
