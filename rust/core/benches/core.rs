@@ -17,8 +17,11 @@
 //!   O(N) recursion, so the time per link is about constant.
 //! - `jacobian cyl N`: the exact joint Jacobian of the same filament, O(N²): one solve with the
 //!   recursion's factor per column; N = 8 … 1024.
-//! - `steady cyl N`: its steady state (Newton with the exact joint Jacobian, dense LU steps and
-//!   the eigenvalues of the Jacobian, both O(N³)), N = 8, 64, 128.
+//! - `steady cyl N`: its steady state, N = 8, 64, 128, 256: dense Newton (exact joint Jacobian, LU
+//!   steps) below `NEWTON_KRYLOV_MIN_UNKNOWNS` coordinates, Newton–Krylov (GMRES preconditioned by
+//!   the LU of an earlier Jacobian) from there (N ≥ 64 here); the stability test takes every
+//!   eigenvalue of the final Jacobian (O(N³), what dominates from N = 128 on, and why N = 1024 is
+//!   not in the group).
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use flagellum_core::dynamics::Assembly;
@@ -59,7 +62,7 @@ fn multibody(c: &mut Criterion) {
     group.finish();
     let mut group = c.benchmark_group("steady cyl N");
     group.sample_size(10);
-    for n in [8usize, 64, 128] {
+    for n in [8usize, 64, 128, 256] {
         let model = cylinder(n);
         group.bench_function(format!("N={n}"), |b| {
             b.iter(|| flagellum_core::steady::steady(black_box(&model), None).unwrap())

@@ -389,12 +389,12 @@ where
     }
 }
 
-/// Newton–Krylov (inexact Newton): each step s solves J(x) s = −F(x) by [`gmres`] with the
+/// Newton–Krylov (inexact Newton): a step from a fresh Jacobian (`jacobian(x)`, or forward
+/// differences where it returns `None`) is the Newton step by its LU factor; the following steps
+/// keep that factor as right preconditioner of [`gmres`] on J(x) s = −F(x), with the
 /// Jacobian-vector products J v ≈ (F(x + h v) − F(x))/h (one evaluation each, h =
-/// `fd_step` · max(1, ‖x‖∞)/‖v‖∞) and, as right preconditioner, the LU factor of a Jacobian from
-/// `jacobian(x)` (or forward differences where it returns `None`) at an earlier iterate, kept
-/// while it works and rebuilt when a solve needs more than `refresh_after` products, fails, or
-/// the line search fails. The line search, the convergence test and the final Jacobian are those
+/// `fd_step` · max(1, ‖x‖∞)/‖v‖∞), until a solve needs more than `refresh_after` products or the
+/// line search fails; then the Jacobian is refreshed at the current iterate. The line search, the convergence test and the final Jacobian are those
 /// of [`newton_with`], so the two converge to the same fixed point to within the tolerances;
 /// this one factors a dense matrix a few times instead of at every step.
 pub fn newton_krylov<F, J>(
@@ -445,55 +445,59 @@ where
             fresh = true;
         }
         let lu = factor.as_ref().expect("factored above");
-        let x_scale = max_norm(&x).max(1.0);
-        let mut products = 0usize;
-        let mut trial = vec![0.0; n];
         let rhs: Vec<f64> = fx.iter().map(|v| -v).collect();
-        let solved = gmres(
-            |v: &[f64], out: &mut [f64]| {
-                let v_norm = max_norm(v);
-                if v_norm == 0.0 {
-                    out.iter_mut().for_each(|o| *o = 0.0);
-                    return Ok(());
+        let mut trial = vec![0.0; n];
+        let solved = if fresh {
+            // the factor is of the Jacobian here: the Newton step itself
+            let mut b = DVector::from_column_slice(&rhs);
+            (lu.solve_mut(&mut b) && b.iter().all(|y| y.is_finite())).then(|| b.as_slice().to_vec())
+        } else {
+            let x_scale = max_norm(&x).max(1.0);
+            let mut products = 0usize;
+            let solved = gmres(
+                |v: &[f64], out: &mut [f64]| {
+                    let v_norm = max_norm(v);
+                    if v_norm == 0.0 {
+                        out.iter_mut().for_each(|o| *o = 0.0);
+                        return Ok(());
+                    }
+                    let h = options.fd_step * x_scale / v_norm;
+                    for i in 0..n {
+                        trial[i] = x[i] + h * v[i];
+                    }
+                    let fv = f(&trial)?;
+                    products += 1;
+                    for i in 0..n {
+                        out[i] = (fv[i] - fx[i]) / h;
+                    }
+                    Ok(())
+                },
+                |v: &[f64], out: &mut [f64]| {
+                    let mut b = DVector::from_column_slice(v);
+                    if lu.solve_mut(&mut b) && b.iter().all(|y| y.is_finite()) {
+                        out.copy_from_slice(b.as_slice());
+                    } else {
+                        out.copy_from_slice(v);
+                    }
+                    Ok(())
+                },
+                &rhs,
+                &vec![0.0; n],
+                &GmresOptions { max_iterations: krylov.refresh_after, ..krylov.gmres },
+            );
+            evaluations += products;
+            match solved {
+                Err(CoreError::Interrupted) => return Err(CoreError::Interrupted),
+                Ok(r) if r.converged => Some(r.x),
+                _ => {
+                    // too slow with the old factor: refresh it and take this step again
+                    factor = None;
+                    iterations -= 1;
+                    continue;
                 }
-                let h = options.fd_step * x_scale / v_norm;
-                for i in 0..n {
-                    trial[i] = x[i] + h * v[i];
-                }
-                let fv = f(&trial)?;
-                products += 1;
-                for i in 0..n {
-                    out[i] = (fv[i] - fx[i]) / h;
-                }
-                Ok(())
-            },
-            |v: &[f64], out: &mut [f64]| {
-                let mut b = DVector::from_column_slice(v);
-                if lu.solve_mut(&mut b) && b.iter().all(|y| y.is_finite()) {
-                    out.copy_from_slice(b.as_slice());
-                } else {
-                    out.copy_from_slice(v);
-                }
-                Ok(())
-            },
-            &rhs,
-            &vec![0.0; n],
-            &krylov.gmres,
-        );
-        evaluations += products;
-        let solved = match solved {
-            Err(CoreError::Interrupted) => return Err(CoreError::Interrupted),
-            Err(_) => None,
-            Ok(r) => Some(r),
+            }
         };
-        let stale = solved.as_ref().map_or(true, |r| !r.converged || products > krylov.refresh_after);
-        if stale && !fresh {
-            // retry this step with a preconditioner at the current iterate
-            factor = None;
-            iterations -= 1;
-            continue;
-        }
-        let Some(step) = solved.map(|r| r.x) else { break };
+        let Some(step) = solved else { break };
         let merit0 = 0.5 * fx.iter().map(|v| v * v).sum::<f64>();
         let mut alpha = 1.0;
         let mut accepted = None;
