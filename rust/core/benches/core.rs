@@ -19,7 +19,7 @@
 //!   recursion's factor per column; N = 8 … 1024.
 //! - `steady cyl N`: its steady state, N = 8, 64, 128, 256: dense Newton (exact joint Jacobian, LU
 //!   steps) below `NEWTON_KRYLOV_MIN_UNKNOWNS` coordinates, Newton–Krylov (GMRES preconditioned by
-//!   the LU of an earlier Jacobian) from there (N ≥ 64 here); the stability test takes every
+//!   the LU of an earlier Jacobian) from there (N = 256 here); the stability test takes every
 //!   eigenvalue of the final Jacobian (O(N³), what dominates from N = 128 on, and why N = 1024 is
 //!   not in the group).
 

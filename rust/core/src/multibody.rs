@@ -341,7 +341,16 @@ impl Articulated {
         } else {
             None
         };
-        Some(Articulated { joints, root: articulated, body_factor, body_free, n_body: nb, motor: chain.motor, n_levels, n_coords })
+        Some(Articulated {
+            joints,
+            root: articulated,
+            body_factor,
+            body_free,
+            n_body: nb,
+            motor: chain.motor,
+            n_levels,
+            n_coords,
+        })
     }
 
     /// Number of joint coordinates.

@@ -372,8 +372,10 @@ impl Default for KrylovOptions {
     }
 }
 
-/// Unknowns from which [`newton_auto`] takes the Newton–Krylov path.
-pub const NEWTON_KRYLOV_MIN_UNKNOWNS: usize = 128;
+/// Unknowns from which [`newton_auto`] takes the Newton–Krylov path: measured on the steady
+/// state of a universal-joint filament, Newton–Krylov is the faster from 512 unknowns (256
+/// links) and the slower at 256 (a start from which Newton fails takes it more iterations).
+pub const NEWTON_KRYLOV_MIN_UNKNOWNS: usize = 512;
 
 /// [`newton_with`] for fewer than [`NEWTON_KRYLOV_MIN_UNKNOWNS`] unknowns, [`newton_krylov`]
 /// (default [`KrylovOptions`]) from there on.

@@ -139,10 +139,65 @@ fn a_long_chain_takes_the_krylov_path_and_matches_the_dense_newton_path() {
     println!("max |Δq| {dq:.3e} of {scale:.3e}, evaluations {}, iterations {}", s.evaluations, s.iterations);
     assert!(dq < 1e-9 * scale, "max |Δq| {dq:e} of {scale:e}");
     let e = res.evaluate(&dense.x).unwrap();
-    for (got, want) in [(s.propulsive_force, e.propulsive_force), (s.motor_torque, e.motor_torque), (s.lateral_force, e.lateral_force)] {
+    for (got, want) in
+        [(s.propulsive_force, e.propulsive_force), (s.motor_torque, e.motor_torque), (s.lateral_force, e.lateral_force)]
+    {
         assert!((got - want).abs() <= 1e-9 * want.abs(), "{got} vs {want}");
     }
     // the stability flag is read off every eigenvalue of the Jacobian at the solution
     assert_eq!(s.eigenvalues.len(), s.joint_angles.len());
     assert_eq!(s.stable, s.eigenvalues.iter().all(|(re, _)| *re < 0.0));
+}
+
+/// Timing probe (not a check): `cargo test --release --test steady_large -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn probe_dense_and_krylov_paths() {
+    use flagellum_core::model::{StartName, StartSpec};
+    use std::time::Instant;
+    for n in [64usize, 128, 256] {
+        let model = cylinder(n);
+        let res = Residual::new(&model).unwrap();
+        let omega = model.drive.omega.abs();
+        let options = NewtonOptions {
+            residual_tolerance: 1e-9 * omega,
+            step_tolerance: 1e-12,
+            max_iterations: 40,
+            fd_step: 1e-7,
+        };
+        let mut design = model.clone();
+        design.tail.start = StartSpec::Named(StartName::Design);
+        for (name, x0) in [("design", design.start_angles()), ("start", res.start())] {
+            for krylov in [false, true] {
+                let (mut nf, mut nj) = (0, 0);
+                let t = Instant::now();
+                let f = |q: &[f64]| {
+                    nf += 1;
+                    res.rates(q)
+                };
+                let j = |q: &[f64]| {
+                    nj += 1;
+                    res.jacobian(q)
+                };
+                let r = if krylov {
+                    newton_krylov(f, j, &x0, &options, &KrylovOptions::default())
+                } else {
+                    newton_with(f, j, &x0, &options)
+                }
+                .unwrap();
+                println!(
+                    "N={n} {name} {}: {:.4} s, converged {}, iterations {}, f {nf}, jacobians {nj}",
+                    if krylov { "krylov" } else { "dense" },
+                    t.elapsed().as_secs_f64(),
+                    r.converged,
+                    r.iterations
+                );
+            }
+        }
+        let q = steady(&model, None).unwrap().joint_angles;
+        let jac = res.jacobian(&q).unwrap().unwrap();
+        let t = Instant::now();
+        let _ = flagellum_core::nonlinear::eigenvalues(&jac);
+        println!("N={n} eigenvalues {:.4} s", t.elapsed().as_secs_f64());
+    }
 }
