@@ -19,7 +19,9 @@
 //! body is minus the sum of the external (hydrodynamic and gravitational) wrenches on the
 //! assembly.
 //!
-//! State vector: [X (3), body quaternion (w, x, y, z), θ, joint coordinates].
+//! State vector: [X (3), body quaternion (w, x, y, z), θ, joint coordinates], and with inertia the
+//! free body rates and the joint rates after them ([`crate::state::StateLayout`]). With
+//! `inertia = true` the balance becomes the second-order equations of motion of [`inertia`].
 //!
 //! # Nonlocal hydrodynamics (`hydrodynamics = "stokeslet"`)
 //! The crank and links then share one dense 6n × 6n regularized-Stokeslet resistance R
@@ -41,6 +43,7 @@ use crate::error::{CoreError, Result};
 use crate::geometry::{quaternion_matrix, rot_z, Chain, JointAxis};
 use crate::integrate::{OdeSystem, Status, Stop};
 use crate::model::{Application, BodySpec, Dof, DriveSpec, Hydrodynamics, IntegratorMethod, JointKind, Model};
+use crate::state::StateLayout;
 use crate::multibody::{
     force_wrench, piece_resistance_about, twist, Articulated, Chain as MultibodyChain, Loads, MotionSubspace,
     Resistance, Twist, Wrench,
@@ -51,10 +54,8 @@ use std::f64::consts::PI;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 
-/// Index of the motor angle θ in the state vector.
-pub const MOTOR_INDEX: usize = 7;
-/// Index of the first joint coordinate in the state vector.
-pub const JOINT_OFFSET: usize = 8;
+#[path = "inertia.rs"]
+pub mod inertia;
 
 /// A rigid piece of the tail with drag.
 #[derive(Debug, Clone, PartialEq)]
@@ -118,6 +119,9 @@ pub struct Assembly {
     /// The integration formula, `solver.method` with `auto` resolved for this set-up.
     pub method: IntegratorMethod,
     cache: ResistanceCache,
+    layout: StateLayout,
+    /// Mass properties of the pieces and the body (with `inertia`).
+    masses: Option<inertia::MassModel>,
 }
 
 /// The instantaneous balance at one state.
@@ -152,7 +156,8 @@ pub struct Evaluation {
     /// Fluid torque on the body about its centre [N·m] (world).
     pub body_torque: [f64; 3],
     /// Wrench that holds the body: [force; torque about the body centre] (world); zero in the
-    /// free directions up to round-off.
+    /// free directions up to round-off. With inertia it is the rate of change of the assembly's
+    /// momentum less the external wrenches.
     pub holding_wrench: [f64; 6],
 }
 
@@ -172,23 +177,35 @@ pub struct State {
 }
 
 impl State {
-    /// Flat state vector.
+    /// Flat state vector of the configuration ([`StateLayout::configuration`]).
     pub fn to_vector(&self) -> Vec<f64> {
-        let mut y = Vec::with_capacity(JOINT_OFFSET + self.joint_angles.len());
-        y.extend_from_slice(&self.body_position);
-        y.extend_from_slice(&self.body_orientation);
-        y.push(self.motor_angle);
-        y.extend_from_slice(&self.joint_angles);
+        let layout = StateLayout::configuration(self.joint_angles.len());
+        self.to_vector_in(&layout)
+    }
+    /// Flat state vector in `layout`, at rest (velocity slots zero).
+    pub fn to_vector_in(&self, layout: &StateLayout) -> Vec<f64> {
+        let mut y = vec![0.0; layout.dimension()];
+        y[layout.position()].copy_from_slice(&self.body_position);
+        y[layout.orientation()].copy_from_slice(&self.body_orientation);
+        y[layout.motor()] = self.motor_angle;
+        let joints = layout.joints();
+        let n = joints.len().min(self.joint_angles.len());
+        y[joints.start..joints.start + n].copy_from_slice(&self.joint_angles[..n]);
         y
     }
-    /// From a flat state vector.
+    /// From a flat configuration vector (every slot after the motor angle a joint coordinate).
     pub fn from_vector(time: f64, y: &[f64]) -> State {
+        State::from_vector_in(&StateLayout::configuration(y.len().saturating_sub(8)), time, y)
+    }
+    /// From a flat state vector in `layout` (the velocities are not part of a [`State`]).
+    pub fn from_vector_in(layout: &StateLayout, time: f64, y: &[f64]) -> State {
+        let (p, o) = (&y[layout.position()], &y[layout.orientation()]);
         State {
             time,
-            body_position: [y[0], y[1], y[2]],
-            body_orientation: [y[3], y[4], y[5], y[6]],
-            motor_angle: y[MOTOR_INDEX],
-            joint_angles: y[JOINT_OFFSET..].to_vec(),
+            body_position: [p[0], p[1], p[2]],
+            body_orientation: [o[0], o[1], o[2], o[3]],
+            motor_angle: y[layout.motor()],
+            joint_angles: y[layout.joints()].to_vec(),
         }
     }
 }
@@ -235,6 +252,8 @@ struct Solution {
     /// The stacked piece Jacobian and world resistance of the Stokeslet path.
     coupled: Option<(DMatrix<f64>, DMatrix<f64>)>,
     factor: FreeFactor,
+    /// With inertia: the rate of change of the assembly's momentum about X (world).
+    inertial: Option<Wrench>,
 }
 
 impl Solution {
@@ -324,6 +343,8 @@ struct WorldPose {
     points: Vec<Vector3<f64>>,
     /// Link tangents (world).
     tangents: Vec<Vector3<f64>>,
+    /// Link frames (world; columns: first joint axis, second, tangent).
+    frames: Vec<Matrix3<f64>>,
     /// Joint coordinate axes (world) and their joint index.
     axes: Vec<JointAxis>,
     /// Crank base (world).
@@ -370,8 +391,8 @@ impl Assembly {
             boundaries.push(Boundary::Cylinder { radius: c.radius });
         }
         let body_resistance = match &model.body {
-            BodySpec::Sphere { radius } => sphere_resistance(mu, *radius),
-            BodySpec::Resistance { matrix } => SMatrix::<f64, 6, 6>::from_fn(|i, j| matrix[i][j]),
+            BodySpec::Sphere { radius, .. } => sphere_resistance(mu, *radius),
+            BodySpec::Resistance { matrix, .. } => SMatrix::<f64, 6, 6>::from_fn(|i, j| matrix[i][j]),
         };
         let link_weights = model.gravity.map(|g| {
             let g = Vector3::from(g);
@@ -401,6 +422,8 @@ impl Assembly {
             resistance_tolerance: model.solver.resistance_tolerance,
             method: model.solver.method,
             cache: ResistanceCache::default(),
+            layout: StateLayout::of_model(model),
+            masses: if model.inertia { Some(inertia::MassModel::new(model)?) } else { None },
         };
         let mut assembly = assembly;
         // a rigid tail has no stiff joint block: the cheaper steps of ROS34PW2 win there
@@ -516,7 +539,19 @@ impl Assembly {
         self.n_joint
     }
 
+    /// The layout of the state vector.
+    pub fn layout(&self) -> StateLayout {
+        self.layout
+    }
+
+    /// The free body directions, in the order of the body rates (0..6: U_x, U_y, U_z, Ω_x, Ω_y,
+    /// Ω_z).
+    pub fn body_free_directions(&self) -> &[usize] {
+        &self.body_free
+    }
+
     /// The start state: body at the origin with identity orientation, θ = 0, start joint angles.
+    /// With inertia the chain starts at rest relative to the motor (body and joint rates 0).
     pub fn initial_state(&self) -> Vec<f64> {
         State {
             time: 0.0,
@@ -525,18 +560,20 @@ impl Assembly {
             motor_angle: 0.0,
             joint_angles: if self.model.tail.joint == JointKind::Locked { vec![] } else { self.model.start_angles() },
         }
-        .to_vector()
+        .to_vector_in(&self.layout)
     }
 
     fn world_pose(&self, y: &[f64]) -> WorldPose {
-        let x = Vector3::new(y[0], y[1], y[2]);
-        let q = &y[3..7];
+        let l = &self.layout;
+        let p = &y[l.position()];
+        let x = Vector3::new(p[0], p[1], p[2]);
+        let q = &y[l.orientation()];
         let norm = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt();
         let qn = [q[0] / norm, q[1] / norm, q[2] / norm, q[3] / norm];
         let b = quaternion_matrix(&qn);
         let h = self.chain.hand;
-        let g = b * rot_z(-h * y[MOTOR_INDEX]);
-        let mut pose = self.chain.pose(&y[JOINT_OFFSET..]);
+        let g = b * rot_z(-h * y[l.motor()]);
+        let mut pose = self.chain.pose(&y[l.joints()]);
         pose.points.iter_mut().for_each(|p| *p = x + g * *p);
         pose.axes.iter_mut().for_each(|a| a.axis = g * a.axis);
         WorldPose {
@@ -546,6 +583,7 @@ impl Assembly {
             motor_axis: -h * b.column(2).into_owned(),
             points: pose.points,
             tangents: pose.frames.iter().map(|f| g * f.column(2)).collect(),
+            frames: pose.frames.iter().map(|f| g * f).collect(),
             axes: pose.axes,
             crank_base: x + g * self.chain.attachment,
         }
@@ -570,7 +608,8 @@ impl Assembly {
     /// Whether [`Assembly::joint_jacobian`] is exact for this model: local drag that moves
     /// rigidly with its piece (no walls, no container) and no gravity.
     pub fn analytic_jacobian_available(&self) -> bool {
-        self.hydrodynamics == Hydrodynamics::Local && self.boundaries.is_empty() && self.link_weights.is_none()
+        self.masses.is_none()
+            && self.hydrodynamics == Hydrodynamics::Local && self.boundaries.is_empty() && self.link_weights.is_none()
     }
 
     /// The exact Jacobian ∂q̇/∂q of the state rates in the joint columns (every row), written into
@@ -611,6 +650,9 @@ impl Assembly {
         readout: bool,
         solver: Solver,
     ) -> std::result::Result<Option<Evaluation>, Stop> {
+        if self.masses.is_some() {
+            return self.balance_inertial(time, y, dydt, readout);
+        }
         if !y.iter().all(|v| v.is_finite()) {
             return Err(Stop { status: Status::NonFinite, message: format!("non-finite state at t = {time}") });
         }
@@ -735,7 +777,7 @@ impl Assembly {
         let singular =
             || Stop { status: Status::NonFinite, message: format!("singular resistance matrix at t = {time}") };
         let factor = Articulated::new(&chain).ok_or_else(singular)?;
-        let q = &y[JOINT_OFFSET..];
+        let q = &y[self.layout.joints()];
         let springs: Vec<f64> = self.springs.iter().enumerate().map(|(j, law)| law.torque(q[j])).collect();
         let bias: Vec<Wrench> = match self.link_weights {
             Some(_) => terms.weight.iter().map(|w| -w).collect(),
@@ -758,6 +800,7 @@ impl Assembly {
             motor_torque: motion.motor_torque,
             coupled: None,
             factor: FreeFactor::Recursive(Box::new(factor)),
+            inertial: None,
         })
     }
 
@@ -806,7 +849,7 @@ impl Assembly {
                 }
             }
         }
-        let joints = &y[JOINT_OFFSET..];
+        let joints = &y[self.layout.joints()];
         for (j, law) in self.springs.iter().enumerate() {
             q_gen[nb + 1 + j] += law.torque(joints[j]);
         }
@@ -826,7 +869,7 @@ impl Assembly {
         } else {
             FreeFactor::Empty
         };
-        let mut solution = Solution { u: u.clone(), motor_torque: 0.0, coupled, factor };
+        let mut solution = Solution { u: u.clone(), motor_torque: 0.0, coupled, factor, inertial: None };
         if nf > 0 {
             let rhs = DVector::<f64>::from_fn(nf, |i, _| q_gen[free(i)] - mat[(free(i), theta_col)] * omega);
             let mut uf = DVector::<f64>::zeros(nf);
@@ -858,8 +901,8 @@ impl Assembly {
         let np = self.pieces.len();
         let n_act = cols.len();
         let r_world = if self.model.walls.is_empty() && self.model.container.is_none() {
-            let r_tail = self.tail_resistance(&y[JOINT_OFFSET..], frozen)?;
-            let g = wp.body_rotation * rot_z(-self.chain.hand * y[MOTOR_INDEX]);
+            let r_tail = self.tail_resistance(&y[self.layout.joints()], frozen)?;
+            let g = wp.body_rotation * rot_z(-self.chain.hand * y[self.layout.motor()]);
             let mut r_world = r_tail;
             let blocks = r_world.nrows() / 3;
             for k in 0..blocks {
@@ -919,18 +962,18 @@ impl Assembly {
     ) -> std::result::Result<(), Stop> {
         let (cols, xi, u) = (&kin.cols, &kin.xi, &solution.u);
         let nb = self.body_free.len();
-        let nq = self.n_joint;
         let n_act = cols.len();
         let theta_col = nb;
         let levels = self.chain.n_links() + 1;
-        let joints = &y[JOINT_OFFSET..];
+        let joints = &y[self.layout.joints()];
         let composite = suffix_sums(&terms.resistance);
         let t_level = level_twists(cols, xi, u, levels);
         let mut w_level = vec![Wrench::zeros(); levels + 1];
         for l in (0..levels).rev() {
             w_level[l] = w_level[l + 1] + terms.resistance[l] * t_level[l];
         }
-        let (qw, qv) = (y[3], Vector3::new(y[4], y[5], y[6]));
+        let quat = &y[self.layout.orientation()];
+        let (qw, qv) = (quat[0], Vector3::new(quat[1], quat[2], quat[3]));
         let mut prefix = Twist::zeros();
         let mut rhs = DVector::<f64>::zeros(n_act - 1);
         let mut col = DVector::<f64>::zeros(n_act - 1);
@@ -963,20 +1006,22 @@ impl Assembly {
                     message: format!("singular resistance matrix at t = {time}"),
                 });
             }
-            let sc = JOINT_OFFSET + jj;
-            for i in 0..nq {
-                jac[(JOINT_OFFSET + i, sc)] = col[nb + i];
+            let layout = &self.layout;
+            let sc = layout.joints().start + jj;
+            for (i, row) in layout.joints().enumerate() {
+                jac[(row, sc)] = col[nb + i];
             }
+            let (pos, ori) = (layout.position(), layout.orientation());
             for (a, &bc) in self.body_free.iter().enumerate() {
                 if bc < 3 {
-                    jac[(bc, sc)] = col[a];
+                    jac[(pos.start + bc, sc)] = col[a];
                 } else {
                     let ek = Vector3::ith(bc - 3, 1.0);
-                    jac[(3, sc)] += -0.5 * ek.dot(&qv) * col[a];
+                    jac[(ori.start, sc)] += -0.5 * ek.dot(&qv) * col[a];
                     let dv = 0.5 * (qw * ek + ek.cross(&qv)) * col[a];
-                    jac[(4, sc)] += dv.x;
-                    jac[(5, sc)] += dv.y;
-                    jac[(6, sc)] += dv.z;
+                    jac[(ori.start + 1, sc)] += dv.x;
+                    jac[(ori.start + 2, sc)] += dv.y;
+                    jac[(ori.start + 3, sc)] += dv.z;
                 }
             }
         }
@@ -993,19 +1038,16 @@ impl Assembly {
         dydt: &mut [f64],
     ) -> std::result::Result<(), Stop> {
         let nb = self.body_free.len();
+        let l = &self.layout;
         let (body_u, body_w) = self.body_twist(u);
-        dydt[0] = body_u.x;
-        dydt[1] = body_u.y;
-        dydt[2] = body_u.z;
-        let (qw, qv) = (y[3], Vector3::new(y[4], y[5], y[6]));
-        dydt[3] = -0.5 * body_w.dot(&qv);
+        dydt[l.position()].copy_from_slice(body_u.as_slice());
+        let quat = &y[l.orientation()];
+        let (qw, qv) = (quat[0], Vector3::new(quat[1], quat[2], quat[3]));
         let dv = 0.5 * (qw * body_w + body_w.cross(&qv));
-        dydt[4] = dv.x;
-        dydt[5] = dv.y;
-        dydt[6] = dv.z;
-        dydt[MOTOR_INDEX] = omega;
-        for j in 0..self.n_joint {
-            dydt[JOINT_OFFSET + j] = u[nb + 1 + j];
+        dydt[l.orientation()].copy_from_slice(&[-0.5 * body_w.dot(&qv), dv.x, dv.y, dv.z]);
+        dydt[l.motor()] = omega;
+        for (j, slot) in l.joints().enumerate() {
+            dydt[slot] = u[nb + 1 + j];
         }
         if !dydt.iter().all(|v| v.is_finite()) {
             return Err(Stop { status: Status::NonFinite, message: format!("non-finite rates at t = {time}") });
@@ -1087,13 +1129,17 @@ impl Assembly {
         };
         let body_force = Vector3::new(body_wrench[0], body_wrench[1], body_wrench[2]);
         let body_torque = Vector3::new(body_wrench[3], body_wrench[4], body_wrench[5]);
-        let hold_f = -(tail_force + body_force + gravity_force);
-        let hold_m = -(tail_torque + body_torque + gravity_torque);
+        let mut hold_f = -(tail_force + body_force + gravity_force);
+        let mut hold_m = -(tail_torque + body_torque + gravity_torque);
+        if let Some(rate) = &solution.inertial {
+            hold_f += Vector3::new(rate[0], rate[1], rate[2]);
+            hold_m += Vector3::new(rate[3], rate[4], rate[5]);
+        }
         let e = wp.body_axis;
         let axial = tail_force.dot(&e);
         let lateral = (tail_force - axial * e).norm();
         Ok(Evaluation {
-            joint_rates: dydt[JOINT_OFFSET..].to_vec(),
+            joint_rates: dydt[self.layout.joints()].to_vec(),
             rates: dydt.to_vec(),
             motor_rate: omega,
             body_velocity: body_u.into(),
@@ -1123,7 +1169,7 @@ impl Assembly {
     /// starts on the body's surface): the distance from the centre to every link segment is at
     /// least the radius, to a relative 1e-9.
     fn check_body_contact(&self, wp: &WorldPose) -> std::result::Result<(), Stop> {
-        let BodySpec::Sphere { radius } = self.model.body else {
+        let BodySpec::Sphere { radius, .. } = self.model.body else {
             return Ok(());
         };
         let limit = radius * (1.0 - 1e-9);
@@ -1162,7 +1208,7 @@ impl Assembly {
 
 impl OdeSystem for Assembly {
     fn dimension(&self) -> usize {
-        JOINT_OFFSET + self.n_joint
+        self.layout.dimension()
     }
     fn rates(&self, time: f64, state: &[f64], dydt: &mut [f64]) -> std::result::Result<(), Stop> {
         self.balance(time, state, None, true, dydt, false, Solver::Recursive).map(|_| ())
@@ -1171,7 +1217,7 @@ impl OdeSystem for Assembly {
         if self.hydrodynamics != Hydrodynamics::Stokeslet || self.resistance_tolerance <= 0.0 {
             return false;
         }
-        let q = &state[JOINT_OFFSET..];
+        let q = &state[self.layout.joints()];
         let stale = {
             let entry = self.cache.entry.lock().unwrap_or_else(|p| p.into_inner());
             entry
@@ -1193,19 +1239,22 @@ impl OdeSystem for Assembly {
     /// exactly.
     fn jacobian_columns(&self) -> Vec<usize> {
         let mut columns = Vec::new();
+        let l = &self.layout;
         if self.method == IntegratorMethod::Rodas4 {
             let bounded = !self.model.walls.is_empty() || self.model.container.is_some();
             if self.model.dof != Dof::Fixed {
                 if bounded {
-                    columns.extend(0..3);
+                    columns.extend(l.position());
                 }
-                columns.extend(3..7);
+                columns.extend(l.orientation());
             }
             if bounded || self.model.gravity.is_some() || self.model.dof == Dof::Free {
-                columns.push(MOTOR_INDEX);
+                columns.push(l.motor());
             }
         }
-        columns.extend(JOINT_OFFSET..JOINT_OFFSET + self.n_joint);
+        columns.extend(l.joints());
+        // with inertia the accelerations depend on the velocities
+        columns.extend(l.velocities());
         columns
     }
     fn jacobian(
@@ -1214,14 +1263,13 @@ impl OdeSystem for Assembly {
         state: &[f64],
         jacobian: &mut DMatrix<f64>,
     ) -> Option<std::result::Result<Vec<usize>, Stop>> {
-        self.joint_jacobian(time, state, jacobian)
-            .map(|r| r.map(|()| (JOINT_OFFSET..JOINT_OFFSET + self.n_joint).collect()))
+        self.joint_jacobian(time, state, jacobian).map(|r| r.map(|()| self.layout.joints().collect()))
     }
     fn is_autonomous_at(&self, time: f64) -> bool {
         self.drive.ramp_time <= 0.0 || time >= self.drive.ramp_time
     }
     fn project(&self, state: &mut [f64]) {
-        let q = &mut state[3..7];
+        let q = &mut state[self.layout.orientation()];
         let norm = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt();
         if norm > 0.0 && norm.is_finite() {
             q.iter_mut().for_each(|x| *x /= norm);
@@ -1287,14 +1335,15 @@ fn max_distance(a: &[f64], b: &[f64]) -> f64 {
 /// The instantaneous balance of `model` at `state` (for the steady solver and diagnostics).
 pub fn evaluate(model: &Model, state: &State) -> Result<Evaluation> {
     let (assembly, _) = Assembly::new(model)?;
-    let y = state.to_vector();
-    if y.len() != assembly.dimension() {
+    let layout = assembly.layout();
+    if state.joint_angles.len() != layout.joint_count() {
         return Err(CoreError::invalid(
             "state.joint_angles",
             format!("{} values", state.joint_angles.len()),
             &format!("{} joint coordinates", assembly.joint_coordinates()),
         ));
     }
+    let y = state.to_vector_in(&layout);
     Ok(assembly.evaluate_vector(state.time, &y)?)
 }
 

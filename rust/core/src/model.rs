@@ -34,12 +34,21 @@ pub enum BodySpec {
     Sphere {
         /// Radius R [m].
         radius: f64,
+        /// Density ρ_b [kg/m³] (with `inertia`: m = (4/3)πR³ρ_b, I = (2/5)mR²); default the
+        /// fluid's (neutrally buoyant).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        density: Option<f64>,
     },
     /// A 6×6 resistance matrix about the body centre, in body axes:
     /// [force; torque] = −R [U; Ω] (N·s/m, N·s, N·m·s blocks).
     Resistance {
         /// Row-major 6×6 matrix, symmetric positive definite.
         matrix: [[f64; 6]; 6],
+        /// With `inertia`: the body's 6×6 inertia about its centre in body axes, row-major,
+        /// [momentum; angular momentum] = M [U; Ω] (kg, kg·m, kg·m² blocks; added mass of the
+        /// fluid included), symmetric positive definite. Required when `inertia = true`.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        inertia: Option<[[f64; 6]; 6]>,
     },
 }
 
@@ -47,7 +56,7 @@ impl BodySpec {
     /// Radius of the sphere, or 0 for a general resistance.
     pub fn radius(&self) -> f64 {
         match self {
-            BodySpec::Sphere { radius } => *radius,
+            BodySpec::Sphere { radius, .. } => *radius,
             BodySpec::Resistance { .. } => 0.0,
         }
     }
@@ -252,7 +261,8 @@ pub struct TailSpec {
     /// Twist between consecutive joint axes [rad] (length N, the last unused); default ξ = τL_i.
     #[serde(default)]
     pub joint_twists: Option<Vec<f64>>,
-    /// Filament density for gravity/buoyancy [kg/m³]; default: neutrally buoyant.
+    /// Filament (and crank) density for gravity/buoyancy and inertia [kg/m³]; default: neutrally
+    /// buoyant (the fluid's).
     #[serde(default)]
     pub density: Option<f64>,
 }
@@ -391,6 +401,15 @@ impl DriveSpec {
             self.omega * (time / self.ramp_time).max(0.0)
         } else {
             self.omega
+        }
+    }
+
+    /// dω/dt at `time` [rad/s²]: ω/ramp_time during the ramp, 0 after (and before).
+    pub fn omega_rate_at(&self, time: f64) -> f64 {
+        if self.ramp_time > 0.0 && time >= 0.0 && time < self.ramp_time {
+            self.omega / self.ramp_time
+        } else {
+            0.0
         }
     }
 }
@@ -584,6 +603,31 @@ pub struct Model {
     /// Solver settings.
     #[serde(default)]
     pub solver: SolverSpec,
+    /// Inertia of the body, crank and links (and, with `added_mass`, of the fluid they carry):
+    /// the generalized velocities become state and the balance a second-order system
+    /// (`docs/simulator.md`, "Inertia"). Default false: the inertialess balance.
+    #[serde(default)]
+    pub inertia: bool,
+    /// With `inertia`: the added mass of the fluid, ρ_f π a² per unit length across each link
+    /// (none along it) and ½ρ_f V on the translation of a spherical body. Default false.
+    #[serde(default)]
+    pub added_mass: bool,
+}
+
+/// A Stokes number (filament ρ_s|ω|a²/μ or fluid ρ_f|ω|a²/μ) above this without `inertia` gives
+/// a validity warning.
+pub const INERTIA_WARNING_LIMIT: f64 = 0.1;
+
+/// Check a row-major 6×6 matrix: finite, symmetric, positive definite.
+fn spd_matrix(name: &str, matrix: &[[f64; 6]; 6]) -> Result<()> {
+    let m = nalgebra::SMatrix::<f64, 6, 6>::from_fn(|i, j| matrix[i][j]);
+    if m.iter().any(|x| !x.is_finite()) {
+        return Err(CoreError::invalid(name, "non-finite entry", "finite numbers"));
+    }
+    if (m - m.transpose()).norm() > 1e-9 * m.norm() || m.cholesky().is_none() {
+        return Err(CoreError::invalid(name, format!("{matrix:?}"), "a symmetric positive definite 6x6 matrix"));
+    }
+    Ok(())
 }
 
 /// The most links a filament may have (the balance costs O(N²) per evaluation).
@@ -780,10 +824,31 @@ impl Model {
         positive("fluid.viscosity", self.fluid.viscosity)?;
         positive("fluid.density", self.fluid.density)?;
         match &self.body {
-            BodySpec::Sphere { radius } => {
+            BodySpec::Sphere { radius, density } => {
                 positive("body.radius", *radius)?;
+                if let Some(d) = density {
+                    non_negative("body.density", *d)?;
+                }
             }
-            BodySpec::Resistance { matrix } => {
+            BodySpec::Resistance { matrix, inertia } => {
+                if let Some(m) = inertia {
+                    spd_matrix("body.inertia", m)?;
+                    let e = nalgebra::SMatrix::<f64, 6, 6>::from_fn(|i, j| m[i][j]).symmetric_eigenvalues();
+                    if e.min() <= 1e-12 * e.max() {
+                        return Err(CoreError::invalid(
+                            "body.inertia",
+                            format!("{m:?} (condition {:.3e})", e.max() / e.min()),
+                            "a symmetric positive definite, non-singular 6x6 matrix",
+                        ));
+                    }
+                } else if self.inertia {
+                    return Err(CoreError::invalid(
+                        "body.inertia",
+                        "missing",
+                        "a symmetric positive definite 6x6 inertia (kg, kg·m, kg·m² blocks) when inertia = true \
+                         with a resistance-matrix body",
+                    ));
+                }
                 let m = nalgebra::SMatrix::<f64, 6, 6>::from_fn(|i, j| matrix[i][j]);
                 if m.iter().any(|x| !x.is_finite()) {
                     return Err(CoreError::invalid("body.matrix", "non-finite entry", "finite numbers"));
@@ -830,7 +895,7 @@ impl Model {
         }
         positive("tail.stiffness_scale", t.stiffness_scale)?;
         if let Some(d) = t.density {
-            positive("tail.density", d)?;
+            non_negative("tail.density", d)?;
         }
         let rc = self.helix().curvature_radius();
         for (i, l) in self.link_lengths().iter().enumerate() {
@@ -1012,7 +1077,76 @@ impl Model {
                 ),
             ));
         }
+        self.validate_inertia(&mut warnings)?;
         Ok(warnings)
+    }
+
+    /// Density of the filament and the crank [kg/m³] (`tail.density`, default the fluid's).
+    pub fn tail_density(&self) -> f64 {
+        self.tail.density.unwrap_or(self.fluid.density)
+    }
+
+    /// Filament Reynolds number Re = ρ_f U d/μ with the speed of a filament section on the
+    /// design helix U = |ω| b α and the filament diameter d = 2a (thesis eqs 4.43–4.47; the
+    /// thesis's limit ω < μ/(2ρbαa) is Re < 1) [-].
+    pub fn reynolds_number(&self) -> f64 {
+        let h = self.helix();
+        2.0 * self.fluid.density * self.drive.omega.abs() * h.amplitude * h.alpha() * h.filament_radius
+            / self.fluid.viscosity
+    }
+
+    /// Stokes number St = ρ_s |ω| a²/μ of the filament (density ρ_s, radius a): the ratio of the
+    /// viscous relaxation time ρ_s a²/μ of a filament section to the drive's time 1/|ω| [-].
+    pub fn stokes_number(&self) -> f64 {
+        let a = self.tail.filament_radius;
+        self.tail_density() * self.drive.omega.abs() * a * a / self.fluid.viscosity
+    }
+
+    /// The inertia settings: a chain with mass, local drag; and the warning when inertia is off
+    /// although a Stokes number is not small.
+    fn validate_inertia(&self, warnings: &mut Vec<String>) -> Result<()> {
+        if self.inertia {
+            if self.hydrodynamics == Hydrodynamics::Stokeslet {
+                return Err(CoreError::invalid(
+                    "inertia",
+                    "true with hydrodynamics = stokeslet",
+                    "false, or hydrodynamics = local (inertia is modelled with local drag only)",
+                ));
+            }
+            let rho = self.tail_density();
+            if rho == 0.0 && !self.added_mass {
+                return Err(CoreError::invalid(
+                    "tail.density",
+                    0,
+                    "a density > 0 kg/m³ when inertia = true without added_mass (a massless chain has no \
+                     acceleration)",
+                ));
+            }
+            if rho == 0.0 && self.tail.joint == JointKind::Spherical {
+                return Err(CoreError::invalid(
+                    "tail.density",
+                    0,
+                    "a density > 0 kg/m³ with spherical joints and inertia = true (the added mass has no inertia \
+                     about the link axis, the twist coordinate)",
+                ));
+            }
+        }
+        if !self.inertia {
+            // the filament's own inertia and the fluid's unsteady (added-mass) inertia, the two
+            // that `inertia` and `added_mass` model; the steady-streaming Reynolds number has its
+            // own limit (Re < 1, eq 4.47, above)
+            let st = self.stokes_number();
+            let a = self.tail.filament_radius;
+            let st_fluid = self.fluid.density * self.drive.omega.abs() * a * a / self.fluid.viscosity;
+            if st.max(st_fluid) > INERTIA_WARNING_LIMIT {
+                warnings.push(format!(
+                    "inertia is off but the filament's Stokes number ρ_s|ω|a²/μ = {st:.3} or the fluid's ρ_f|ω|a²/μ = \
+                     {st_fluid:.3} exceeds {INERTIA_WARNING_LIMIT}: the inertia of the filament and of the fluid it \
+                     carries is no longer negligible (set inertia = true, added_mass = true)"
+                ));
+            }
+        }
+        Ok(())
     }
 
     fn validate_stiffness(&self) -> Result<()> {

@@ -9,11 +9,11 @@ use std::f64::consts::PI;
 /// resistance matrix.
 pub fn body_axial_resistance(model: &Model) -> (f64, f64) {
     match &model.body {
-        BodySpec::Sphere { radius } => {
+        BodySpec::Sphere { radius, .. } => {
             let mu = model.fluid.viscosity;
             (6.0 * PI * mu * radius, 8.0 * PI * mu * radius.powi(3))
         }
-        BodySpec::Resistance { matrix } => (matrix[2][2], matrix[5][5]),
+        BodySpec::Resistance { matrix, .. } => (matrix[2][2], matrix[5][5]),
     }
 }
 

@@ -41,7 +41,7 @@ pub const SILICONE_DENSITY: f64 = 1300.0;
 fn thesis_base(joint: JointKind, stiffness: Option<StiffnessSpec>, omega: f64) -> Model {
     Model {
         fluid: FluidSpec { viscosity: 1.0e-3, density: 1000.0 },
-        body: BodySpec::Sphere { radius: 0.5e-3 },
+        body: BodySpec::Sphere { radius: 0.5e-3, density: None },
         crank: CrankSpec { length: 1.118e-3, tilt: PI / 6.0, attachment: None, radius: None, drag: true },
         tail: TailSpec {
             n_links: 8,
@@ -69,13 +69,15 @@ fn thesis_base(joint: JointKind, stiffness: Option<StiffnessSpec>, omega: f64) -
         drive: DriveSpec { omega, ramp_time: 0.0 },
         dof: Default::default(),
         solver: SolverSpec::default(),
+        inertia: false,
+        added_mass: false,
     }
 }
 
 fn scale_to_bench(model: &mut Model) {
     let s = BENCH_SCALE;
     model.fluid = FluidSpec { viscosity: 0.299, density: 875.0 };
-    model.body = BodySpec::Sphere { radius: 0.5e-3 * s };
+    model.body = BodySpec::Sphere { radius: 0.5e-3 * s, density: None };
     model.crank.length *= s;
     model.tail.wavelength *= s;
     model.tail.amplitude *= s;

@@ -3,7 +3,7 @@
 //! [`simulate`] returns `Err` only for invalid input (and a wall too close at the start); every
 //! failure during the run is data: [`Simulation::status`] and [`Simulation::message`].
 
-use crate::dynamics::{Assembly, Evaluation, JOINT_OFFSET, MOTOR_INDEX};
+use crate::dynamics::{Assembly, Evaluation};
 use crate::error::{CoreError, Result};
 use crate::integrate::{integrate, Options, SolverStats, Status};
 use crate::model::{Dof, JointKind, Model};
@@ -42,6 +42,12 @@ pub struct Summary {
     pub revolutions_to_steady: Option<f64>,
     /// Seconds spent integrating (model set-up excluded).
     pub wall_time: f64,
+    /// Filament Reynolds number 2ρ_f|ω|bαa/μ of the run [-] ([`Model::reynolds_number`]).
+    #[serde(default)]
+    pub reynolds_number: f64,
+    /// Filament Stokes number ρ_s|ω|a²/μ of the run [-] ([`Model::stokes_number`]).
+    #[serde(default)]
+    pub stokes_number: f64,
 }
 
 /// The sampled result of one run.
@@ -131,6 +137,7 @@ fn run(assembly: &Assembly, warnings: Vec<String>) -> Simulation {
     let mut record_failure: Option<String> = None;
     let locked = model.tail.joint == JointKind::Locked;
     let locked_angles = model.locked_angles();
+    let layout = assembly.layout();
     let start = Instant::now();
     let outcome = integrate(assembly, 0.0, &y0, &times, &options, |t, y| {
         let e: Evaluation = match assembly.evaluate_vector(t, y) {
@@ -141,11 +148,12 @@ fn run(assembly: &Assembly, warnings: Vec<String>) -> Simulation {
             }
         };
         sim.time.push(t);
-        sim.motor_angle.push(y[MOTOR_INDEX]);
-        sim.joint_angles.push(if locked { locked_angles.clone() } else { y[JOINT_OFFSET..].to_vec() });
+        sim.motor_angle.push(y[layout.motor()]);
+        sim.joint_angles.push(if locked { locked_angles.clone() } else { y[layout.joints()].to_vec() });
         sim.link_points.push(assembly.link_points(y));
-        sim.body_position.push([y[0], y[1], y[2]]);
-        sim.body_orientation.push([y[3], y[4], y[5], y[6]]);
+        let (p, o) = (&y[layout.position()], &y[layout.orientation()]);
+        sim.body_position.push([p[0], p[1], p[2]]);
+        sim.body_orientation.push([o[0], o[1], o[2], o[3]]);
         sim.propulsive_force.push(e.propulsive_force);
         sim.lateral_force.push(e.lateral_force);
         sim.motor_torque.push(e.motor_torque);
@@ -167,6 +175,8 @@ fn run(assembly: &Assembly, warnings: Vec<String>) -> Simulation {
     }
     sim.summary = summarize(assembly, &sim, period);
     sim.summary.wall_time = wall_time;
+    sim.summary.reynolds_number = model.reynolds_number();
+    sim.summary.stokes_number = model.stokes_number();
     // a rigid tail in a set-up invariant under rotation about the motor axis moves steadily as
     // soon as the drive has ramped up: its summary needs no whole revolution
     let steady_at_once = locked

@@ -5,8 +5,17 @@
 //! state is a fixed point of the joint dynamics in the frame that turns with the tail: the joint
 //! rates q̇(q) = 0. Body velocities, forces and torques then follow from one evaluation of the
 //! inertialess balance at the fixed point. Stability is read off the eigenvalues of ∂q̇/∂q.
+//!
+//! With `inertia = true` every piece moves rigidly with the steady motion, so its inertial load
+//! is its centripetal force and gyroscopic torque (no Coriolis term at the fixed point): for given
+//! q these loads are added to the inertialess balance, and at 2 and 6 DOF the body's own steady
+//! rates, on which they depend, are found by fixed-point iteration
+//! ([`Assembly::steady_velocities`]); the joint rates of that balance are the residual. Stability
+//! is then read off the eigenvalues of the linearized second-order dynamics in first-order form
+//! (joint coordinates, body rates and joint rates: 2n + m) in the frame turning with the motor.
 
-use crate::dynamics::{Assembly, Evaluation, JOINT_OFFSET};
+use crate::dynamics::{Assembly, Evaluation};
+use crate::state::StateLayout;
 use crate::error::{CoreError, Result};
 use crate::integrate::Status;
 use crate::model::{BodySpec, Dof, Model, StartName, StartSpec};
@@ -47,7 +56,8 @@ pub struct SteadyState {
     pub iterations: usize,
     /// Max-norm of the joint rates at the solution [rad/s].
     pub residual: f64,
-    /// Eigenvalues (re, im) of ∂q̇/∂q [1/s], by decreasing real part.
+    /// Eigenvalues (re, im) of ∂q̇/∂q [1/s], by decreasing real part; with inertia of the
+    /// first-order linearization (joint coordinates, body rates, joint rates) in the turning frame.
     pub eigenvalues: Vec<(f64, f64)>,
     /// Seconds spent solving.
     pub wall_time: f64,
@@ -60,6 +70,12 @@ pub struct SteadyState {
     /// design helix) or `transient` (Newton from the end of a 12-revolution transient from the
     /// start position).
     pub started_from: String,
+    /// Filament Reynolds number 2ρ_f|ω|bαa/μ [-] ([`Model::reynolds_number`]).
+    #[serde(default)]
+    pub reynolds_number: f64,
+    /// Filament Stokes number ρ_s|ω|a²/μ [-] ([`Model::stokes_number`]).
+    #[serde(default)]
+    pub stokes_number: f64,
 }
 
 /// Refuse set-ups that are not invariant under rotation about the motor axis.
@@ -80,7 +96,26 @@ pub fn check_invariant(model: &Model) -> Result<()> {
             "a free (6 DOF) body drifts off the axis of a cylindrical container, so there is no fixed point in the rotating frame{use_simulate}"
         )));
     }
-    if let BodySpec::Resistance { matrix } = &model.body {
+    if let BodySpec::Resistance { matrix, inertia } = &model.body {
+        if let (Some(m), true) = (inertia, model.inertia) {
+            if !axisymmetric(m) {
+                return Err(CoreError::ModelValidity(format!(
+                    "the body's inertia matrix is not axisymmetric about the motor axis{use_simulate}"
+                )));
+            }
+        }
+        if !axisymmetric(matrix) {
+            return Err(CoreError::ModelValidity(format!(
+                "the body's resistance matrix is not axisymmetric about the motor axis{use_simulate}"
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Whether a body-axes 6×6 matrix is invariant under a quarter turn about z.
+fn axisymmetric(matrix: &[[f64; 6]; 6]) -> bool {
+    {
         // axisymmetric about z: invariant under a quarter turn about z
         let r = |i: usize, j: usize| matrix[i][j];
         let scale = (0..6).map(|i| r(i, i).abs()).fold(0.0_f64, f64::max).max(f64::MIN_POSITIVE);
@@ -102,14 +137,12 @@ pub fn check_invariant(model: &Model) -> Result<()> {
                     }
                 }
                 if (v - r(i, j)).abs() > 1e-9 * scale {
-                    return Err(CoreError::ModelValidity(format!(
-                        "the body's resistance matrix is not axisymmetric about the motor axis{use_simulate}"
-                    )));
+                    return false;
                 }
             }
         }
     }
-    Ok(())
+    true
 }
 
 /// The joint-rate residual of a model: q ↦ q̇ at the steady drive rate.
@@ -134,47 +167,114 @@ impl Residual {
         Ok(Residual { assembly, base, time, warnings })
     }
 
-    /// State vector for joint coordinates `q` (body at the origin, axis along z, θ = 0).
-    fn state(&self, q: &[f64]) -> Vec<f64> {
+    /// State vector for joint coordinates `q` (body at the origin, axis along z, θ = 0; with
+    /// inertia the steady body rates at `q` and joint rates 0).
+    fn state(&self, q: &[f64]) -> Result<Vec<f64>> {
+        let layout = self.assembly.layout();
         let mut y = self.base.clone();
-        y[..JOINT_OFFSET].copy_from_slice(&[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0]);
-        y[JOINT_OFFSET..].copy_from_slice(q);
-        y
+        y[layout.pose()].copy_from_slice(&StateLayout::identity_pose());
+        y[layout.joints()].copy_from_slice(q);
+        if layout.inertia() {
+            self.steady_body_rates(&mut y)?;
+        }
+        Ok(y)
+    }
+
+    /// With inertia: the body rates of the steady motion at the joint coordinates of `y`, by
+    /// fixed-point iteration of [`Assembly::steady_velocities`] from the inertialess rates, into
+    /// `y`; the joint rates are left 0. Returns the joint rates of the balance.
+    fn steady_body_rates(&self, y: &mut [f64]) -> Result<Vec<f64>> {
+        let layout = self.assembly.layout();
+        let slots = layout.body_rates();
+        y[slots.clone()].iter_mut().for_each(|v| *v = 0.0);
+        y[layout.joint_rates()].iter_mut().for_each(|v| *v = 0.0);
+        for _ in 0..STEADY_BODY_ITERATIONS {
+            let (body, joints) = self.assembly.steady_velocities(self.time, y).map_err(CoreError::from)?;
+            let scale = body.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+            let change = body.iter().zip(&y[slots.clone()]).fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()));
+            y[slots.clone()].copy_from_slice(&body);
+            if change <= 1e-14 * scale || body.is_empty() {
+                return Ok(joints);
+            }
+        }
+        Err(CoreError::Solver(format!(
+            "the steady body rates with inertia did not converge in {STEADY_BODY_ITERATIONS} fixed-point iterations \
+             (the inertial loads are not small against the drag: use `simulate`)"
+        )))
     }
 
     /// Full evaluation of the balance at `q`.
     pub fn evaluate(&self, q: &[f64]) -> Result<Evaluation> {
-        self.assembly.evaluate_vector(self.time, &self.state(q)).map_err(CoreError::from)
+        self.assembly.evaluate_vector(self.time, &self.state(q)?).map_err(CoreError::from)
     }
 
     /// Joint rates at `q` [rad/s].
     pub fn rates(&self, q: &[f64]) -> Result<Vec<f64>> {
-        let y = self.state(q);
+        let layout = self.assembly.layout();
+        if layout.inertia() {
+            let mut y = self.base.clone();
+            y[layout.pose()].copy_from_slice(&StateLayout::identity_pose());
+            y[layout.joints()].copy_from_slice(q);
+            return self.steady_body_rates(&mut y);
+        }
+        let y = self.state(q)?;
         let mut dydt = vec![0.0; y.len()];
         self.assembly.rates_refreshed(self.time, &y, &mut dydt).map_err(CoreError::from)?;
-        dydt.drain(..JOINT_OFFSET);
-        Ok(dydt)
+        Ok(dydt[layout.joints()].to_vec())
+    }
+
+    /// With inertia: the Jacobian of the first-order dynamics in the turning frame at the steady
+    /// state of `q` (joint coordinates, body rates, joint rates), by central differences.
+    pub fn dynamics_jacobian(&self, q: &[f64]) -> Result<nalgebra::DMatrix<f64>> {
+        let layout = self.assembly.layout();
+        let y0 = self.state(q)?;
+        let slots: Vec<usize> = layout.joints().chain(layout.velocities()).collect();
+        let omega = self.assembly.model.drive.omega.abs();
+        let speed = omega * self.assembly.model.tail.amplitude;
+        let n = slots.len();
+        let mut jac = nalgebra::DMatrix::<f64>::zeros(n, n);
+        for (c, &slot) in slots.iter().enumerate() {
+            let scale = if layout.joints().contains(&slot) {
+                1.0
+            } else if layout.body_rates().contains(&slot) {
+                let k = slot - layout.body_rates().start;
+                let direction = self.assembly.body_free_directions()[k];
+                if direction < 3 { speed } else { omega }
+            } else {
+                omega
+            };
+            let h = 1e-6 * y0[slot].abs().max(scale);
+            let (mut yp, mut ym) = (y0.clone(), y0.clone());
+            yp[slot] += h;
+            ym[slot] -= h;
+            let fp = self.assembly.turning_frame_rates(self.time, &yp).map_err(CoreError::from)?;
+            let fm = self.assembly.turning_frame_rates(self.time, &ym).map_err(CoreError::from)?;
+            for r in 0..n {
+                jac[(r, c)] = (fp[r] - fm[r]) / (2.0 * h);
+            }
+        }
+        Ok(jac)
     }
 
     /// The exact Jacobian ∂q̇/∂q of the joint rates where the assembly has it
     /// ([`Assembly::joint_jacobian`]), else `None` (finite differences).
     pub fn jacobian(&self, q: &[f64]) -> Result<Option<nalgebra::DMatrix<f64>>> {
-        let y = self.state(q);
+        let y = self.state(q)?;
         let n = y.len();
         let mut full = nalgebra::DMatrix::<f64>::zeros(n, n);
         match self.assembly.joint_jacobian(self.time, &y, &mut full) {
             None => Ok(None),
             Some(Err(stop)) => Err(stop.into()),
             Some(Ok(())) => {
-                let m = q.len();
-                Ok(Some(full.view((JOINT_OFFSET, JOINT_OFFSET), (m, m)).into_owned()))
+                let (m, j0) = (q.len(), self.assembly.layout().joints().start);
+                Ok(Some(full.view((j0, j0), (m, m)).into_owned()))
             }
         }
     }
 
     /// Start position of the model's joints.
     pub fn start(&self) -> Vec<f64> {
-        self.base[JOINT_OFFSET..].to_vec()
+        self.base[self.assembly.layout().joints()].to_vec()
     }
 
     /// The assembly.
@@ -182,6 +282,9 @@ impl Residual {
         &self.assembly
     }
 }
+
+/// Most fixed-point iterations for the steady body rates with inertia.
+const STEADY_BODY_ITERATIONS: usize = 200;
 
 fn newton_options(model: &Model) -> NewtonOptions {
     // joint rates scale with ω; converge to a tiny fraction of it
@@ -192,7 +295,7 @@ fn newton_options(model: &Model) -> NewtonOptions {
 /// Fill a [`SteadyState`] from the fixed point `q`.
 fn summarise(model: &Model, res: &Residual, q: &[f64], jac: &nalgebra::DMatrix<f64>) -> Result<SteadyState> {
     let e = res.evaluate(q)?;
-    let ev = eigenvalues(jac);
+    let ev = if model.inertia { eigenvalues(&res.dynamics_jacobian(q)?) } else { eigenvalues(jac) };
     let stable = is_stable(&ev);
     let (u, w) = screw_velocities(model, &e);
     let (ab, db) = crate::outputs::body_axial_resistance(model);
@@ -213,6 +316,8 @@ fn summarise(model: &Model, res: &Residual, q: &[f64], jac: &nalgebra::DMatrix<f
         stable,
         eigenvalues: ev,
         warnings: res.warnings.clone(),
+        reynolds_number: model.reynolds_number(),
+        stokes_number: model.stokes_number(),
         ..SteadyState::default()
     })
 }

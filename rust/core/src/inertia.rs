@@ -1,0 +1,524 @@
+//! Inertia of the body, crank and links: the balance as equations of motion (`inertia = true`).
+//!
+//! With inertia the generalized velocities u are state ([`crate::state::StateLayout`]) and the
+//! balance of SPEC §5 gains the rate of change of every piece's momentum:
+//!
+//! ```text
+//! Σ_k J_kᵀ [ M_k (J_k u̇ + J̇_k u) + V_k ×* (M_k V_k) ] = Q_elastic + Q_gravity − Σ_k J_kᵀ R_k V_k + Q_constraint
+//! ```
+//!
+//! with V_k = J_k u the twist of piece k, M_k its 6×6 spatial inertia about the body centre X
+//! (world axes; the fluid's added mass included when `added_mass` is on), R_k its local drag
+//! resistance (walls included) and ×* the spatial cross product of forces,
+//! (v, ω) ×* (f, n) = (ω × f, v × f + ω × n). The motor rate θ̇ = ω(t) stays prescribed (θ̈ from
+//! the drive's ramp); held body directions have u = u̇ = 0.
+//!
+//! Every quantity is taken in the inertial frame whose origin coincides with X at the instant of
+//! evaluation, so that the twists ξ_a of [`super::Assembly`] are Plücker coordinates about a fixed
+//! point and their rates are spatial cross products: a body translation is constant, a body
+//! rotation about X is carried by the translation, ξ̇ = (U, 0) × ξ, and the motor and every joint
+//! coordinate are carried by the coordinates before them, ξ̇_a = (Σ_{b<a} ξ_b u_b) × ξ_a (the
+//! product-of-exponentials order of the chain). The velocity-product (Coriolis and centrifugal)
+//! bias of level ℓ is then M_ℓ Σ_{a: level ≤ ℓ} ξ̇_a u_a + V_ℓ ×* (M_ℓ V_ℓ).
+//!
+//! The accelerations follow from the articulated-body algorithm (Featherstone, "Rigid Body
+//! Dynamics Algorithms", 2008, ch. 7): the recursion of [`crate::multibody`] with the level
+//! inertias in place of the resistances, the drag, elastic, gravity and velocity-product terms as
+//! bias wrenches and generalized forces, and θ̈ as the prescribed motor rate; O(N).
+//!
+//! # Mass properties
+//! - Link i: a cylinder of its drag radius a_i, or, with the `section` stiffness law and a
+//!   rectangular section, the w × h rectangle (tapered at the link centre), of length L_i and
+//!   density ρ_s (`tail.density`, default the fluid's): m = ρ_s A L; about its centre
+//!   I_axial = m a²/2, I_transverse = m (L²/12 + a²/4) (circle), or m (L² + w²)/12 about the
+//!   height axis, m (L² + h²)/12 about the width axis, m (w² + h²)/12 about the link (rectangle).
+//! - The crank: a cylinder of `crank.radius` (default the filament's) and `crank.length`, of the
+//!   filament's density.
+//! - The body: a sphere of `body.density` (default the fluid's), m = (4/3)πR³ρ_b, I = (2/5)mR²;
+//!   a resistance-matrix body has the 6×6 `body.inertia` (body axes, about its centre).
+//! - Added mass (`added_mass = true`): ρ_f A per unit length across a link or the crank, none along
+//!   it (A = πa², for a rectangle its area: the circle of equal area), so ρ_f A L across and
+//!   ρ_f A L³/12 on the transverse rotations; ½ρ_f V on the translation of a spherical body; none
+//!   for a resistance-matrix body (include it in `body.inertia`). The added masses of different
+//!   pieces do not interact (local, like the drag).
+
+use super::*;
+use crate::model::{SectionSpec, StiffnessSpec};
+use crate::multibody::Motion;
+
+/// The mass properties of one rigid piece, in its own frame (x: the first joint axis, y, z: along
+/// the piece) about its centre.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MassPiece {
+    /// Index of the link (None for the crank).
+    pub link: Option<usize>,
+    /// Mass of the piece [kg].
+    pub mass: f64,
+    /// Added mass of the fluid across the piece [kg] (0 without `added_mass`).
+    pub added_mass: f64,
+    /// Linear inertia along the frame axes [kg] (mass plus added mass across).
+    pub linear: [f64; 3],
+    /// Rotary inertia about the frame axes through the centre [kg·m²].
+    pub rotary: [f64; 3],
+}
+
+/// Mass properties of the assembly.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MassModel {
+    /// Crank (if it has a length) and links.
+    pub pieces: Vec<MassPiece>,
+    /// Spatial inertia of the body about its centre in body axes, [momentum; angular momentum]
+    /// = M [U; Ω] [kg, kg·m, kg·m²].
+    pub body: SMatrix<f64, 6, 6>,
+}
+
+/// (mass, rotary about (x, y, z), added mass, added rotary about (x, y, z)) of a straight piece of
+/// length `l`, cross-section area `area` and second moments about its centre.
+fn piece_properties(model: &Model, link: Option<usize>, l: f64, section: Section) -> MassPiece {
+    let rho = model.tail_density();
+    let (area, ix, iy, iz) = match section {
+        Section::Circle { radius: a } => {
+            let area = PI * a * a;
+            (area, l * l / 12.0 + a * a / 4.0, l * l / 12.0 + a * a / 4.0, a * a / 2.0)
+        }
+        Section::Rectangle { width: w, height: h } => {
+            (w * h, (l * l + w * w) / 12.0, (l * l + h * h) / 12.0, (w * w + h * h) / 12.0)
+        }
+    };
+    let mass = rho * area * l;
+    let added = if model.added_mass { model.fluid.density * area * l } else { 0.0 };
+    MassPiece {
+        link,
+        mass,
+        added_mass: added,
+        linear: [mass + added, mass + added, mass],
+        rotary: [mass * ix + added * l * l / 12.0, mass * iy + added * l * l / 12.0, mass * iz],
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+enum Section {
+    Circle { radius: f64 },
+    Rectangle { width: f64, height: f64 },
+}
+
+impl MassModel {
+    /// The mass properties of `model` (see the module docs).
+    pub fn new(model: &Model) -> Result<MassModel> {
+        let mut pieces = Vec::new();
+        if model.crank.length > 0.0 {
+            let a = model.crank.radius.unwrap_or(model.tail.filament_radius);
+            pieces.push(piece_properties(model, None, model.crank.length, Section::Circle { radius: a }));
+        }
+        let radii = model.link_radii();
+        let lengths = model.link_lengths();
+        let (starts, _) = model.arc_positions();
+        let rectangle = match &model.tail.stiffness {
+            Some(StiffnessSpec::Section { section: SectionSpec::Rectangular { width, height }, .. })
+                if model.tail.joint != JointKind::Locked =>
+            {
+                Some((*width, *height))
+            }
+            _ => None,
+        };
+        for i in 0..model.tail.n_links {
+            let section = match rectangle {
+                Some((w, h)) => {
+                    let f = model.taper_factor(starts[i] + 0.5 * lengths[i]);
+                    Section::Rectangle { width: w * f, height: h * f }
+                }
+                None => Section::Circle { radius: radii[i] },
+            };
+            pieces.push(piece_properties(model, Some(i), lengths[i], section));
+        }
+        let body = match &model.body {
+            BodySpec::Sphere { radius, density } => {
+                let volume = 4.0 / 3.0 * PI * radius.powi(3);
+                let m = volume * density.unwrap_or(model.fluid.density);
+                let added = if model.added_mass { 0.5 * model.fluid.density * volume } else { 0.0 };
+                let rot = 0.4 * m * radius * radius;
+                SMatrix::<f64, 6, 6>::from_diagonal(&SMatrix::<f64, 6, 1>::from_column_slice(&[
+                    m + added,
+                    m + added,
+                    m + added,
+                    rot,
+                    rot,
+                    rot,
+                ]))
+            }
+            BodySpec::Resistance { inertia, .. } => match inertia {
+                Some(m) => SMatrix::<f64, 6, 6>::from_fn(|i, j| m[i][j]),
+                None => {
+                    return Err(CoreError::invalid(
+                        "body.inertia",
+                        "missing",
+                        "a symmetric positive definite 6x6 inertia when inertia = true with a resistance-matrix body",
+                    ))
+                }
+            },
+        };
+        let total: f64 = pieces.iter().map(|p| p.mass + p.added_mass).sum();
+        if !(total > 0.0) {
+            return Err(CoreError::invalid(
+                "tail.density",
+                model.tail_density(),
+                "a density > 0 kg/m³ (or added_mass = true) when inertia = true: the chain has no mass",
+            ));
+        }
+        Ok(MassModel { pieces, body })
+    }
+
+    /// Total mass of the crank and links (without added mass) [kg].
+    pub fn chain_mass(&self) -> f64 {
+        self.pieces.iter().map(|p| p.mass).sum()
+    }
+}
+
+/// The spatial inertia about the reference point of a piece with linear inertia `a` and rotary
+/// inertia `b` (world axes, about its centre) at `rel` = c − X: Sᵀ diag(A, B) S with
+/// S(v, ω) = (v + ω × rel, ω).
+pub fn spatial_inertia_about(a: &Matrix3<f64>, b: &Matrix3<f64>, rel: &Vector3<f64>) -> Resistance {
+    let rx = rel.cross_matrix();
+    let mut out = Resistance::zeros();
+    out.fixed_view_mut::<3, 3>(0, 0).copy_from(a);
+    let off = -(a * rx);
+    out.fixed_view_mut::<3, 3>(0, 3).copy_from(&off);
+    out.fixed_view_mut::<3, 3>(3, 0).copy_from(&off.transpose());
+    out.fixed_view_mut::<3, 3>(3, 3).copy_from(&(b - rx * a * rx));
+    out
+}
+
+/// The spatial cross product of a motion with a force: (v, ω) ×* (f, n) = (ω × f, v × f + ω × n).
+pub fn force_cross(m: &Twist, f: &Wrench) -> Wrench {
+    let (v, w) = (Vector3::new(m[0], m[1], m[2]), Vector3::new(m[3], m[4], m[5]));
+    let (ff, n) = (Vector3::new(f[0], f[1], f[2]), Vector3::new(f[3], f[4], f[5]));
+    twist(&w.cross(&ff), &(v.cross(&ff) + w.cross(&n)))
+}
+
+/// The velocity-product terms of one inertial evaluation.
+struct Dynamics {
+    /// Spatial inertia of every level about X.
+    inertia: Vec<Resistance>,
+    /// Twist of every level.
+    twist: Vec<Twist>,
+    /// Bias acceleration of every level, Σ ξ̇_a u_a.
+    bias: Vec<Twist>,
+    /// The body's inertia (world, about X), twist and bias acceleration.
+    body_inertia: Resistance,
+    body_twist: Twist,
+    body_bias: Twist,
+    /// The joints' motion subspaces.
+    joints: Vec<MotionSubspace>,
+}
+
+impl Assembly {
+    /// Mass properties (with `inertia`).
+    pub fn mass_model(&self) -> Option<&MassModel> {
+        self.masses.as_ref()
+    }
+
+    /// The generalized velocities u (body free, θ̇, joints) at (t, y) with `inertia`: from the
+    /// state, θ̇ = ω(t).
+    fn state_velocities(&self, y: &[f64], omega: f64) -> DVector<f64> {
+        let nb = self.body_free.len();
+        let mut u = DVector::<f64>::zeros(nb + 1 + self.n_joint);
+        u.rows_mut(0, nb).copy_from_slice(&y[self.layout.body_rates()]);
+        u[nb] = omega;
+        u.rows_mut(nb + 1, self.n_joint).copy_from_slice(&y[self.layout.joint_rates()]);
+        u
+    }
+
+    /// Level inertias, twists and bias accelerations at the pose of `kin` with velocities `u`.
+    fn dynamics_terms(&self, masses: &MassModel, kin: &Kinematics, u: &DVector<f64>) -> Dynamics {
+        let (wp, cols, xi) = (&kin.wp, &kin.cols, &kin.xi);
+        let nb = self.body_free.len();
+        let levels = self.chain.n_links() + 1;
+        let mut inertia = vec![Resistance::zeros(); levels];
+        let x = wp.body_centre;
+        for p in &masses.pieces {
+            let (centre, frame, level) = match p.link {
+                None => {
+                    let t = (wp.points[0] - wp.crank_base).normalize();
+                    // a circular section: any frame with z along the crank
+                    let e = if t.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
+                    let fx = e.cross(&t).normalize();
+                    let fy = t.cross(&fx);
+                    (0.5 * (wp.crank_base + wp.points[0]), Matrix3::from_columns(&[fx, fy, t]), 0)
+                }
+                Some(i) => (0.5 * (wp.points[i] + wp.points[i + 1]), wp.frames[i], i + 1),
+            };
+            let a = frame * Matrix3::from_diagonal(&Vector3::from(p.linear)) * frame.transpose();
+            let b = frame * Matrix3::from_diagonal(&Vector3::from(p.rotary)) * frame.transpose();
+            inertia[level] += spatial_inertia_about(&a, &b, &(centre - x));
+        }
+        let twist_l = level_twists(cols, xi, u, levels);
+        let (body_u, body_w) = self.body_twist(u);
+        let translation = twist(&body_u, &Vector3::zeros());
+        let mut xidot = Vec::with_capacity(cols.len());
+        let mut prefix = Twist::zeros();
+        for a in 0..cols.len() {
+            let d = if a < nb {
+                if self.body_free[a] < 3 {
+                    Twist::zeros()
+                } else {
+                    motion_cross(&translation, &xi[a])
+                }
+            } else {
+                motion_cross(&prefix, &xi[a])
+            };
+            xidot.push(d);
+            prefix += xi[a] * u[a];
+        }
+        let bias = level_twists(cols, &xidot, u, levels);
+        let body_bias = (0..nb).fold(Twist::zeros(), |s, a| s + xidot[a] * u[a]);
+        let b = wp.body_rotation;
+        let mut rot6 = Resistance::zeros();
+        rot6.fixed_view_mut::<3, 3>(0, 0).copy_from(&b);
+        rot6.fixed_view_mut::<3, 3>(3, 3).copy_from(&b);
+        let body_inertia = rot6 * masses.body * rot6.transpose();
+        let mut joints = Vec::with_capacity(self.chain.n_links());
+        let mut a = nb + 1;
+        for j in 0..self.chain.n_links() {
+            let start = a;
+            while a < cols.len() && cols[a].level == j + 1 {
+                a += 1;
+            }
+            joints.push(MotionSubspace::from_twists(&xi[start..a]));
+        }
+        Dynamics {
+            inertia,
+            twist: twist_l,
+            bias,
+            body_inertia,
+            body_twist: twist(&body_u, &body_w),
+            body_bias,
+            joints,
+        }
+    }
+
+    /// The equations of motion at (t, y): q̇ and u̇ into `dydt`, the read-out when asked.
+    pub(super) fn balance_inertial(
+        &self,
+        time: f64,
+        y: &[f64],
+        dydt: &mut [f64],
+        readout: bool,
+    ) -> std::result::Result<Option<Evaluation>, Stop> {
+        let masses = self.masses.as_ref().expect("inertial balance without mass properties");
+        if !y.iter().all(|v| v.is_finite()) {
+            return Err(Stop { status: Status::NonFinite, message: format!("non-finite state at t = {time}") });
+        }
+        let kin = self.kinematics(y)?;
+        let terms = self.level_terms(&kin);
+        let omega = self.drive.omega_at(time);
+        let omega_dot = self.drive.omega_rate_at(time);
+        let u = self.state_velocities(y, omega);
+        let dy = self.dynamics_terms(masses, &kin, &u);
+        let body_resistance = self.body_world(&kin.wp);
+        let levels = dy.inertia.len();
+        let bias: Vec<Wrench> = (0..levels)
+            .map(|l| {
+                let m = &dy.inertia[l];
+                m * dy.bias[l] + force_cross(&dy.twist[l], &(m * dy.twist[l])) + terms.resistance[l] * dy.twist[l]
+                    - terms.weight[l]
+            })
+            .collect();
+        let mb = &dy.body_inertia;
+        let mut body_wrench = mb * dy.body_bias + force_cross(&dy.body_twist, &(mb * dy.body_twist));
+        if let Some(r) = &body_resistance {
+            body_wrench += r * dy.body_twist;
+        }
+        let body_load: Vec<f64> = self.body_free.iter().map(|&c| -body_wrench[c]).collect();
+        let springs: Vec<f64> =
+            y[self.layout.joints()].iter().zip(&self.springs).map(|(q, law)| law.torque(*q)).collect();
+        let nb = self.body_free.len();
+        let chain = MultibodyChain {
+            levels: &dy.inertia,
+            joints: &dy.joints,
+            body: *mb,
+            body_free: &self.body_free,
+            motor: kin.xi[nb],
+        };
+        let singular = || Stop { status: Status::NonFinite, message: format!("singular inertia matrix at t = {time}") };
+        let factor = Articulated::new(&chain).ok_or_else(singular)?;
+        let loads = Loads { motor_rate: omega_dot, joint: &springs, body: &body_load, bias: Some(&bias) };
+        let Motion { body_rates, joint_rates, motor_torque } = factor.solve(&loads);
+        dydt[self.layout.body_rates()].copy_from_slice(&body_rates);
+        dydt[self.layout.joint_rates()].copy_from_slice(&joint_rates);
+        // the configuration's rates, and every rate checked finite
+        self.state_rates(time, y, &u, omega, dydt)?;
+        if !readout {
+            return Ok(None);
+        }
+        // the rate of change of the assembly's momentum about X: what the holding wrench adds
+        let mut udot = DVector::<f64>::zeros(u.len());
+        udot.rows_mut(0, nb).copy_from_slice(&body_rates);
+        udot[nb] = omega_dot;
+        udot.rows_mut(nb + 1, self.n_joint).copy_from_slice(&joint_rates);
+        let acc = level_twists(&kin.cols, &kin.xi, &udot, levels);
+        let mut momentum_rate = Wrench::zeros();
+        for l in 0..levels {
+            let m = &dy.inertia[l];
+            momentum_rate += m * (dy.bias[l] + acc[l]) + force_cross(&dy.twist[l], &(m * dy.twist[l]));
+        }
+        let body_acc = (0..nb).fold(dy.body_bias, |s, a| s + kin.xi[a] * udot[a]);
+        momentum_rate += mb * body_acc + force_cross(&dy.body_twist, &(mb * dy.body_twist));
+        let solution = Solution { u, motor_torque, coupled: None, factor: FreeFactor::Empty, inertial: Some(momentum_rate) };
+        self.read_out(time, &kin, &solution, omega, dydt).map(Some)
+    }
+
+    /// Kinetic energy of the pieces and the body at state `y` [J] (with `inertia`; None without).
+    pub fn kinetic_energy(&self, time: f64, y: &[f64]) -> Option<f64> {
+        let masses = self.masses.as_ref()?;
+        let kin = self.kinematics(y).ok()?;
+        let u = self.state_velocities(y, self.drive.omega_at(time));
+        let dy = self.dynamics_terms(masses, &kin, &u);
+        let tail: f64 = (0..dy.inertia.len()).map(|l| 0.5 * dy.twist[l].dot(&(dy.inertia[l] * dy.twist[l]))).sum();
+        Some(tail + 0.5 * dy.body_twist.dot(&(dy.body_inertia * dy.body_twist)))
+    }
+
+    /// Linear momentum [kg·m/s] and angular momentum about the world origin [kg·m²/s] of the
+    /// pieces and the body at state `y` (with `inertia`; None without).
+    pub fn momentum(&self, time: f64, y: &[f64]) -> Option<([f64; 3], [f64; 3])> {
+        let masses = self.masses.as_ref()?;
+        let kin = self.kinematics(y).ok()?;
+        let u = self.state_velocities(y, self.drive.omega_at(time));
+        let dy = self.dynamics_terms(masses, &kin, &u);
+        let mut h = dy.body_inertia * dy.body_twist;
+        for l in 0..dy.inertia.len() {
+            h += dy.inertia[l] * dy.twist[l];
+        }
+        let p = Vector3::new(h[0], h[1], h[2]);
+        // about the origin: L_O = L_X + X × p
+        let l = Vector3::new(h[3], h[4], h[5]) + kin.wp.body_centre.cross(&p);
+        Some((p.into(), l.into()))
+    }
+
+    /// The same assembly with the fluid's drag removed and the motor held (θ̇ = 0): the free
+    /// motion of the elastic chain in vacuum, which conserves the mechanical energy and, with a
+    /// free body, the momentum (a check of the equations of motion). Requires `inertia`.
+    pub fn without_fluid(&self) -> Result<Assembly> {
+        if self.masses.is_none() {
+            return Err(CoreError::invalid("inertia", "false", "true (the free motion in vacuum needs the masses)"));
+        }
+        let mut a = self.clone();
+        a.pieces.clear();
+        a.body_resistance = Resistance::zeros();
+        a.drive = DriveSpec { omega: 0.0, ramp_time: 0.0 };
+        a.link_weights = None;
+        a.boundaries.clear();
+        Ok(a)
+    }
+
+    /// Elastic energy of the joints at state `y` [J] (the springs' potential from the straight
+    /// pose, by Gauss–Legendre quadrature of their torques).
+    pub fn elastic_energy(&self, y: &[f64]) -> f64 {
+        const NODES: [f64; 5] = [-0.906_179_845_938_664, -0.538_469_310_105_683, 0.0, 0.538_469_310_105_683, 0.906_179_845_938_664];
+        const WEIGHTS: [f64; 5] = [0.236_926_885_056_189, 0.478_628_670_499_366, 0.568_888_888_888_889, 0.478_628_670_499_366, 0.236_926_885_056_189];
+        let mut e = 0.0;
+        for (q, law) in y[self.layout.joints()].iter().zip(&self.springs) {
+            // E = −∫₀^q T(φ) dφ, in 16 panels of 5-point Gauss–Legendre
+            let panels = 16;
+            let h = q / panels as f64;
+            for p in 0..panels {
+                let mid = (p as f64 + 0.5) * h;
+                for (x, w) in NODES.iter().zip(&WEIGHTS) {
+                    e -= 0.5 * h * w * law.torque(mid + 0.5 * h * x);
+                }
+            }
+        }
+        e
+    }
+
+    /// The steady-state velocity defect with inertia (for [`crate::steady`]): at the pose `y`
+    /// (joint rates zero, body rates from `y`), every piece moving rigidly with the steady motion
+    /// of the frame turning with the motor, whose body rates turn with that frame
+    /// (u̇_b = Ω_t × u_b, Ω_t = Ω + ω e_motor), the inertial wrenches (centripetal, gyroscopic)
+    /// are loads of the inertialess balance; returns the body rates and joint rates that balance
+    /// gives. The fixed point has joint rates 0 and body rates equal to those of `y`.
+    pub fn steady_velocities(&self, time: f64, y: &[f64]) -> std::result::Result<(Vec<f64>, Vec<f64>), Stop> {
+        let masses = self.masses.as_ref().expect("steady velocities without mass properties");
+        let kin = self.kinematics(y)?;
+        let terms = self.level_terms(&kin);
+        let omega = self.drive.omega_at(time);
+        let u = self.state_velocities(y, omega);
+        let dy = self.dynamics_terms(masses, &kin, &u);
+        let nb = self.body_free.len();
+        let udot_body = self.steady_body_acceleration(&kin, &u, omega);
+        let mut body_step = Twist::zeros();
+        for a in 0..nb {
+            body_step += kin.xi[a] * udot_body[a];
+        }
+        let levels = dy.inertia.len();
+        let bias: Vec<Wrench> = (0..levels)
+            .map(|l| {
+                let m = &dy.inertia[l];
+                m * (dy.bias[l] + body_step) + force_cross(&dy.twist[l], &(m * dy.twist[l])) - terms.weight[l]
+            })
+            .collect();
+        let mb = &dy.body_inertia;
+        let body_wrench = mb * (dy.body_bias + body_step) + force_cross(&dy.body_twist, &(mb * dy.body_twist));
+        let body_load: Vec<f64> = self.body_free.iter().map(|&c| -body_wrench[c]).collect();
+        let springs: Vec<f64> =
+            y[self.layout.joints()].iter().zip(&self.springs).map(|(q, law)| law.torque(*q)).collect();
+        let chain = MultibodyChain {
+            levels: &terms.resistance,
+            joints: &dy.joints,
+            body: self.body_world(&kin.wp).unwrap_or_else(Resistance::zeros),
+            body_free: &self.body_free,
+            motor: kin.xi[nb],
+        };
+        let singular =
+            || Stop { status: Status::NonFinite, message: format!("singular resistance matrix at t = {time}") };
+        let factor = Articulated::new(&chain).ok_or_else(singular)?;
+        let loads = Loads { motor_rate: omega, joint: &springs, body: &body_load, bias: Some(&bias) };
+        let motion = factor.solve(&loads);
+        Ok((motion.body_rates, motion.joint_rates))
+    }
+
+    /// u̇_b of the steady motion: the free body rates (U, Ω) turning with the tail frame,
+    /// (Ω_t × U, Ω_t × Ω) with Ω_t = Ω + ω e_motor, in the free directions.
+    fn steady_body_acceleration(&self, kin: &Kinematics, u: &DVector<f64>, omega: f64) -> Vec<f64> {
+        let (body_u, body_w) = self.body_twist(u);
+        let turn = body_w + kin.wp.motor_axis * omega;
+        let (du, dw) = (turn.cross(&body_u), turn.cross(&body_w));
+        self.body_free.iter().map(|&c| if c < 3 { du[c] } else { dw[c - 3] }).collect()
+    }
+
+    /// The rates of the state in the frame turning with the steady motion (for the stability of
+    /// a steady state with inertia): the joint coordinate rates, the body-rate rates less their
+    /// turning with the tail frame, and the joint accelerations.
+    pub fn turning_frame_rates(&self, time: f64, y: &[f64]) -> std::result::Result<Vec<f64>, Stop> {
+        let mut dydt = vec![0.0; y.len()];
+        self.balance_inertial(time, y, &mut dydt, false)?;
+        let kin = self.kinematics(y)?;
+        let u = self.state_velocities(y, self.drive.omega_at(time));
+        let turning = self.steady_body_acceleration(&kin, &u, self.drive.omega_at(time));
+        let l = self.layout;
+        let mut out: Vec<f64> = dydt[l.joints()].to_vec();
+        out.extend(dydt[l.body_rates()].iter().zip(&turning).map(|(a, t)| a - t));
+        out.extend_from_slice(&dydt[l.joint_rates()]);
+        Ok(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spatial_inertia_of_a_point_mass_gives_its_momentum() {
+        // a point mass m at r moving with the rigid twist (v, ω) about X: p = m(v + ω × r),
+        // L_X = r × p
+        let m = 2.5;
+        let a = Matrix3::identity() * m;
+        let rel = Vector3::new(0.3, -0.2, 0.7);
+        let big = spatial_inertia_about(&a, &Matrix3::zeros(), &rel);
+        let (v, w) = (Vector3::new(0.1, 0.4, -0.3), Vector3::new(-0.5, 0.2, 0.9));
+        let h = big * twist(&v, &w);
+        let p = m * (v + w.cross(&rel));
+        let l = rel.cross(&p);
+        assert!((Vector3::new(h[0], h[1], h[2]) - p).norm() < 1e-14);
+        assert!((Vector3::new(h[3], h[4], h[5]) - l).norm() < 1e-14);
+    }
+}
