@@ -43,11 +43,11 @@ use crate::error::{CoreError, Result};
 use crate::geometry::{quaternion_matrix, rot_z, Chain, JointAxis};
 use crate::integrate::{OdeSystem, Status, Stop};
 use crate::model::{Application, BodySpec, Dof, DriveSpec, Hydrodynamics, IntegratorMethod, JointKind, Model};
-use crate::state::StateLayout;
 use crate::multibody::{
     force_wrench, piece_resistance_about, twist, Articulated, Chain as MultibodyChain, Loads, MotionSubspace,
     Resistance, Twist, Wrench,
 };
+use crate::state::StateLayout;
 use crate::stokeslet::{piece_resistance, CoaxialCylinder, RigidPiece, StokesletOptions, Wall as StokesWall};
 use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, Vector3};
 use std::f64::consts::PI;
@@ -120,6 +120,8 @@ pub struct Assembly {
     pub method: IntegratorMethod,
     cache: ResistanceCache,
     layout: StateLayout,
+    /// The velocity slots of the state hold u / this (|ω| of the model) [rad/s].
+    velocity_scale: f64,
     /// Mass properties of the pieces and the body (with `inertia`).
     masses: Option<inertia::MassModel>,
 }
@@ -423,6 +425,7 @@ impl Assembly {
             method: model.solver.method,
             cache: ResistanceCache::default(),
             layout: StateLayout::of_model(model),
+            velocity_scale: model.drive.omega.abs(),
             masses: if model.inertia { Some(inertia::MassModel::new(model)?) } else { None },
         };
         let mut assembly = assembly;
@@ -544,6 +547,12 @@ impl Assembly {
         self.layout
     }
 
+    /// The velocity slots of the state hold the generalized velocities divided by this, |ω| of
+    /// the model [rad/s] ([`StateLayout`]).
+    pub fn velocity_scale(&self) -> f64 {
+        self.velocity_scale
+    }
+
     /// The free body directions, in the order of the body rates (0..6: U_x, U_y, U_z, Ω_x, Ω_y,
     /// Ω_z).
     pub fn body_free_directions(&self) -> &[usize] {
@@ -609,7 +618,9 @@ impl Assembly {
     /// rigidly with its piece (no walls, no container) and no gravity.
     pub fn analytic_jacobian_available(&self) -> bool {
         self.masses.is_none()
-            && self.hydrodynamics == Hydrodynamics::Local && self.boundaries.is_empty() && self.link_weights.is_none()
+            && self.hydrodynamics == Hydrodynamics::Local
+            && self.boundaries.is_empty()
+            && self.link_weights.is_none()
     }
 
     /// The exact Jacobian ∂q̇/∂q of the state rates in the joint columns (every row), written into

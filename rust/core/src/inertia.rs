@@ -131,32 +131,31 @@ impl MassModel {
             };
             pieces.push(piece_properties(model, Some(i), lengths[i], section));
         }
-        let body = match &model.body {
-            BodySpec::Sphere { radius, density } => {
-                let volume = 4.0 / 3.0 * PI * radius.powi(3);
-                let m = volume * density.unwrap_or(model.fluid.density);
-                let added = if model.added_mass { 0.5 * model.fluid.density * volume } else { 0.0 };
-                let rot = 0.4 * m * radius * radius;
-                SMatrix::<f64, 6, 6>::from_diagonal(&SMatrix::<f64, 6, 1>::from_column_slice(&[
-                    m + added,
-                    m + added,
-                    m + added,
-                    rot,
-                    rot,
-                    rot,
-                ]))
-            }
-            BodySpec::Resistance { inertia, .. } => match inertia {
-                Some(m) => SMatrix::<f64, 6, 6>::from_fn(|i, j| m[i][j]),
-                None => {
-                    return Err(CoreError::invalid(
+        let body =
+            match &model.body {
+                BodySpec::Sphere { radius, density } => {
+                    let volume = 4.0 / 3.0 * PI * radius.powi(3);
+                    let m = volume * density.unwrap_or(model.fluid.density);
+                    let added = if model.added_mass { 0.5 * model.fluid.density * volume } else { 0.0 };
+                    let rot = 0.4 * m * radius * radius;
+                    SMatrix::<f64, 6, 6>::from_diagonal(&SMatrix::<f64, 6, 1>::from_column_slice(&[
+                        m + added,
+                        m + added,
+                        m + added,
+                        rot,
+                        rot,
+                        rot,
+                    ]))
+                }
+                BodySpec::Resistance { inertia, .. } => match inertia {
+                    Some(m) => SMatrix::<f64, 6, 6>::from_fn(|i, j| m[i][j]),
+                    None => return Err(CoreError::invalid(
                         "body.inertia",
                         "missing",
                         "a symmetric positive definite 6x6 inertia when inertia = true with a resistance-matrix body",
-                    ))
-                }
-            },
-        };
+                    )),
+                },
+            };
         let total: f64 = pieces.iter().map(|p| p.mass + p.added_mass).sum();
         if !(total > 0.0) {
             return Err(CoreError::invalid(
@@ -218,13 +217,18 @@ impl Assembly {
     }
 
     /// The generalized velocities u (body free, θ̇, joints) at (t, y) with `inertia`: from the
-    /// state, θ̇ = ω(t).
+    /// state (times the velocity scale), θ̇ = ω(t).
     fn state_velocities(&self, y: &[f64], omega: f64) -> DVector<f64> {
         let nb = self.body_free.len();
+        let c = self.velocity_scale;
         let mut u = DVector::<f64>::zeros(nb + 1 + self.n_joint);
-        u.rows_mut(0, nb).copy_from_slice(&y[self.layout.body_rates()]);
+        for (a, v) in y[self.layout.body_rates()].iter().enumerate() {
+            u[a] = c * v;
+        }
         u[nb] = omega;
-        u.rows_mut(nb + 1, self.n_joint).copy_from_slice(&y[self.layout.joint_rates()]);
+        for (j, v) in y[self.layout.joint_rates()].iter().enumerate() {
+            u[nb + 1 + j] = c * v;
+        }
         u
     }
 
@@ -285,15 +289,7 @@ impl Assembly {
             }
             joints.push(MotionSubspace::from_twists(&xi[start..a]));
         }
-        Dynamics {
-            inertia,
-            twist: twist_l,
-            bias,
-            body_inertia,
-            body_twist: twist(&body_u, &body_w),
-            body_bias,
-            joints,
-        }
+        Dynamics { inertia, twist: twist_l, bias, body_inertia, body_twist: twist(&body_u, &body_w), body_bias, joints }
     }
 
     /// The equations of motion at (t, y): q̇ and u̇ into `dydt`, the read-out when asked.
@@ -343,8 +339,13 @@ impl Assembly {
         let factor = Articulated::new(&chain).ok_or_else(singular)?;
         let loads = Loads { motor_rate: omega_dot, joint: &springs, body: &body_load, bias: Some(&bias) };
         let Motion { body_rates, joint_rates, motor_torque } = factor.solve(&loads);
-        dydt[self.layout.body_rates()].copy_from_slice(&body_rates);
-        dydt[self.layout.joint_rates()].copy_from_slice(&joint_rates);
+        let c = self.velocity_scale;
+        for (slot, a) in self.layout.body_rates().zip(&body_rates) {
+            dydt[slot] = a / c;
+        }
+        for (slot, a) in self.layout.joint_rates().zip(&joint_rates) {
+            dydt[slot] = a / c;
+        }
         // the configuration's rates, and every rate checked finite
         self.state_rates(time, y, &u, omega, dydt)?;
         if !readout {
@@ -363,7 +364,8 @@ impl Assembly {
         }
         let body_acc = (0..nb).fold(dy.body_bias, |s, a| s + kin.xi[a] * udot[a]);
         momentum_rate += mb * body_acc + force_cross(&dy.body_twist, &(mb * dy.body_twist));
-        let solution = Solution { u, motor_torque, coupled: None, factor: FreeFactor::Empty, inertial: Some(momentum_rate) };
+        let solution =
+            Solution { u, motor_torque, coupled: None, factor: FreeFactor::Empty, inertial: Some(momentum_rate) };
         self.read_out(time, &kin, &solution, omega, dydt).map(Some)
     }
 
@@ -413,8 +415,15 @@ impl Assembly {
     /// Elastic energy of the joints at state `y` [J] (the springs' potential from the straight
     /// pose, by Gauss–Legendre quadrature of their torques).
     pub fn elastic_energy(&self, y: &[f64]) -> f64 {
-        const NODES: [f64; 5] = [-0.906_179_845_938_664, -0.538_469_310_105_683, 0.0, 0.538_469_310_105_683, 0.906_179_845_938_664];
-        const WEIGHTS: [f64; 5] = [0.236_926_885_056_189, 0.478_628_670_499_366, 0.568_888_888_888_889, 0.478_628_670_499_366, 0.236_926_885_056_189];
+        const NODES: [f64; 5] =
+            [-0.906_179_845_938_664, -0.538_469_310_105_683, 0.0, 0.538_469_310_105_683, 0.906_179_845_938_664];
+        const WEIGHTS: [f64; 5] = [
+            0.236_926_885_056_189,
+            0.478_628_670_499_366,
+            0.568_888_888_888_889,
+            0.478_628_670_499_366,
+            0.236_926_885_056_189,
+        ];
         let mut e = 0.0;
         for (q, law) in y[self.layout.joints()].iter().zip(&self.springs) {
             // E = −∫₀^q T(φ) dφ, in 16 panels of 5-point Gauss–Legendre
@@ -435,7 +444,7 @@ impl Assembly {
     /// of the frame turning with the motor, whose body rates turn with that frame
     /// (u̇_b = Ω_t × u_b, Ω_t = Ω + ω e_motor), the inertial wrenches (centripetal, gyroscopic)
     /// are loads of the inertialess balance; returns the body rates and joint rates that balance
-    /// gives. The fixed point has joint rates 0 and body rates equal to those of `y`.
+    /// gives (physical units, not scaled). The fixed point has joint rates 0 and body rates equal to those of `y`.
     pub fn steady_velocities(&self, time: f64, y: &[f64]) -> std::result::Result<(Vec<f64>, Vec<f64>), Stop> {
         let masses = self.masses.as_ref().expect("steady velocities without mass properties");
         let kin = self.kinematics(y)?;
@@ -487,7 +496,8 @@ impl Assembly {
 
     /// The rates of the state in the frame turning with the steady motion (for the stability of
     /// a steady state with inertia): the joint coordinate rates, the body-rate rates less their
-    /// turning with the tail frame, and the joint accelerations.
+    /// turning with the tail frame, and the joint accelerations (velocity slots in the state's
+    /// units, divided by the velocity scale).
     pub fn turning_frame_rates(&self, time: f64, y: &[f64]) -> std::result::Result<Vec<f64>, Stop> {
         let mut dydt = vec![0.0; y.len()];
         self.balance_inertial(time, y, &mut dydt, false)?;
@@ -495,8 +505,9 @@ impl Assembly {
         let u = self.state_velocities(y, self.drive.omega_at(time));
         let turning = self.steady_body_acceleration(&kin, &u, self.drive.omega_at(time));
         let l = self.layout;
+        let c = self.velocity_scale;
         let mut out: Vec<f64> = dydt[l.joints()].to_vec();
-        out.extend(dydt[l.body_rates()].iter().zip(&turning).map(|(a, t)| a - t));
+        out.extend(dydt[l.body_rates()].iter().zip(&turning).map(|(a, t)| a - t / c));
         out.extend_from_slice(&dydt[l.joint_rates()]);
         Ok(out)
     }

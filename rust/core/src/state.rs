@@ -9,8 +9,10 @@
 //! the whole state: the velocities follow from the configuration (the inertialess balance). With
 //! inertia the generalized velocities are state too: the m free body rates (world axes, in the
 //! order of the free directions: 0 DOF none, 2 DOF U_z and Ω_z, 6 DOF U_x, U_y, U_z, Ω_x, Ω_y,
-//! Ω_z) [m/s, rad/s] and the n joint rates [rad/s]. The motor rate θ̇ = ω(t) is prescribed by the
-//! drive and never part of the state.
+//! Ω_z) and the n joint rates. They are stored in units of the drive rate, u/|ω| (m or rad per
+//! radian of motor turn; [`crate::dynamics::Assembly::velocity_scale`] is |ω|), so that the
+//! integrator's tolerances weigh them like the coordinates. The motor rate θ̇ = ω(t) is prescribed
+//! by the drive and never part of the state.
 //!
 //! Every index into the state vector goes through a [`StateLayout`].
 
@@ -97,13 +99,13 @@ impl StateLayout {
         0..POSE + self.n_joint
     }
 
-    /// Free body rates (empty without inertia).
+    /// Free body rates, divided by the velocity scale |ω| (empty without inertia).
     pub fn body_rates(&self) -> Range<usize> {
         let start = POSE + self.n_joint;
         start..start + self.n_body_rates
     }
 
-    /// Joint rates [rad/s] (empty without inertia).
+    /// Joint rates divided by the velocity scale |ω| [rad per rad] (empty without inertia).
     pub fn joint_rates(&self) -> Range<usize> {
         let start = POSE + self.n_joint + self.n_body_rates;
         start..start + if self.inertia { self.n_joint } else { 0 }

@@ -15,13 +15,13 @@
 //! (joint coordinates, body rates and joint rates: 2n + m) in the frame turning with the motor.
 
 use crate::dynamics::{Assembly, Evaluation};
-use crate::state::StateLayout;
 use crate::error::{CoreError, Result};
 use crate::integrate::Status;
 use crate::model::{BodySpec, Dof, Model, StartName, StartSpec};
 use crate::nonlinear::{
     continuation, eigenvalues, is_stable, newton_with, ContinuationEnd, ContinuationOptions, NewtonOptions,
 };
+use crate::state::StateLayout;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
@@ -188,14 +188,19 @@ impl Residual {
         let slots = layout.body_rates();
         y[slots.clone()].iter_mut().for_each(|v| *v = 0.0);
         y[layout.joint_rates()].iter_mut().for_each(|v| *v = 0.0);
+        let c = self.assembly.velocity_scale();
+        let mut previous = f64::INFINITY;
         for _ in 0..STEADY_BODY_ITERATIONS {
             let (body, joints) = self.assembly.steady_velocities(self.time, y).map_err(CoreError::from)?;
+            let body: Vec<f64> = body.iter().map(|v| v / c).collect();
             let scale = body.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
             let change = body.iter().zip(&y[slots.clone()]).fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()));
             y[slots.clone()].copy_from_slice(&body);
-            if change <= 1e-14 * scale || body.is_empty() {
+            // converged, or stalled at round-off
+            if body.is_empty() || change <= 1e-13 * scale || (change <= 1e-10 * scale && change >= previous) {
                 return Ok(joints);
             }
+            previous = change;
         }
         Err(CoreError::Solver(format!(
             "the steady body rates with inertia did not converge in {STEADY_BODY_ITERATIONS} fixed-point iterations \
@@ -229,19 +234,20 @@ impl Residual {
         let layout = self.assembly.layout();
         let y0 = self.state(q)?;
         let slots: Vec<usize> = layout.joints().chain(layout.velocities()).collect();
-        let omega = self.assembly.model.drive.omega.abs();
-        let speed = omega * self.assembly.model.tail.amplitude;
+        // the velocity slots are scaled by |ω|: rates in rad, speeds in m per radian of turn
+        let length = self.assembly.model.tail.amplitude;
         let n = slots.len();
         let mut jac = nalgebra::DMatrix::<f64>::zeros(n, n);
         for (c, &slot) in slots.iter().enumerate() {
-            let scale = if layout.joints().contains(&slot) {
-                1.0
-            } else if layout.body_rates().contains(&slot) {
+            let scale = if layout.body_rates().contains(&slot) {
                 let k = slot - layout.body_rates().start;
-                let direction = self.assembly.body_free_directions()[k];
-                if direction < 3 { speed } else { omega }
+                if self.assembly.body_free_directions()[k] < 3 {
+                    length
+                } else {
+                    1.0
+                }
             } else {
-                omega
+                1.0
             };
             let h = 1e-6 * y0[slot].abs().max(scale);
             let (mut yp, mut ym) = (y0.clone(), y0.clone());

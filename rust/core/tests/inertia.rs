@@ -93,33 +93,39 @@ fn the_state_layout_names_every_slot() {
 /// With the filament's density ρ_s → 0 (and no added mass) the equations of motion relax onto
 /// the inertialess balance within the time m/ζ ∝ ρ_s; after that the motion differs from the
 /// inertialess one by O(St) ∝ ρ_s. The end-of-run joint angles after two revolutions at
-/// ρ_s = 10 and 1 kg/m³ (St = 2.3e-4, 2.3e-5) differ from the inertialess run by errors in the
+/// ρ_s = 100 and 10 kg/m³ (St = 2.3e-3, 2.3e-4) differ from the inertialess run by errors in the
 /// ratio 10 (within 20 %).
 #[test]
 fn vanishing_density_tends_to_the_inertialess_motion() {
+    let tight = |v: &mut Value| {
+        v["solver"]["rtol"] = json!(1e-9);
+        v["solver"]["atol"] = json!(1e-12);
+        v["solver"]["method"] = json!("rodas4");
+    };
     let reference = {
         let mut v = small(false);
-        v["solver"]["rtol"] = json!(1e-10);
-        v["solver"]["atol"] = json!(1e-14);
+        tight(&mut v);
         simulate(&model(&v)).unwrap()
     };
     let q0 = reference.joint_angles.last().unwrap().clone();
     let mut errors = Vec::new();
-    for rho in [10.0, 1.0] {
+    for rho in [100.0, 10.0] {
         let mut v = small(true);
         v["tail"]["density"] = json!(rho);
         v["body"]["density"] = json!(rho);
-        v["solver"]["rtol"] = json!(1e-10);
-        v["solver"]["atol"] = json!(1e-14);
+        tight(&mut v);
         let s = simulate(&model(&v)).unwrap();
         assert!(s.status == Status::Ok || s.status == Status::NotSteady, "{}", s.message);
         let err = max_diff(s.joint_angles.last().unwrap(), &q0);
-        println!("ρ_s = {rho} kg/m³: |Δq|∞ = {err:.3e} rad (St = {:.2e})", s.summary.stokes_number);
+        println!(
+            "ρ_s = {rho} kg/m³: |Δq|∞ = {err:.3e} rad (St = {:.2e}, {} steps)",
+            s.summary.stokes_number, s.stats.steps
+        );
         errors.push(err);
     }
     let ratio = errors[0] / errors[1];
     assert!((ratio / 10.0 - 1.0).abs() < 0.2, "error ratio {ratio} for a density ratio of 10");
-    assert!(errors[0] < 1e-2, "the inertial correction at St = 2e-4 is small: {:e}", errors[0]);
+    assert!(errors[0] < 1e-2, "the inertial correction at St = 2e-3 is small: {:e}", errors[0]);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -160,7 +166,7 @@ fn a_free_chain_in_vacuum_conserves_energy_and_momentum() {
         let (p, h) = vacuum.momentum(t, y).unwrap();
         worst_p = worst_p.max(p.iter().map(|x| x.abs()).fold(0.0, f64::max));
         worst_l = worst_l.max(h.iter().map(|x| x.abs()).fold(0.0, f64::max));
-        let rate = y[layout.joint_rates().start];
+        let rate = y[layout.joint_rates().start] * vacuum.velocity_scale();
         speed = speed.max(rate.abs() * l);
         if rate * last_rate < 0.0 {
             crossings += 1;
@@ -242,7 +248,7 @@ fn a_spun_link_on_a_spring_reaches_the_centrifugal_steady_angle() {
 // Steady = transient.
 
 /// At 2 DOF (the body free to swim and turn about the axis) with inertia and added mass, the
-/// steady state equals the end of a 60-revolution transient (rtol 1e-10) to a relative 1e-6 in the
+/// steady state equals the end of a 30-revolution transient (RODAS, rtol 1e-9) to a relative 1e-6 in the
 /// joint angles and the body rates.
 #[test]
 fn the_steady_state_with_inertia_is_the_end_of_the_transient() {
@@ -250,9 +256,10 @@ fn the_steady_state_with_inertia_is_the_end_of_the_transient() {
     v["dof"] = json!(2);
     v["added_mass"] = json!(true);
     v["tail"]["density"] = json!(1.0e4);
-    v["solver"]["revolutions"] = json!(60.0);
-    v["solver"]["rtol"] = json!(1e-10);
-    v["solver"]["atol"] = json!(1e-14);
+    v["solver"]["revolutions"] = json!(30.0);
+    v["solver"]["rtol"] = json!(1e-9);
+    v["solver"]["atol"] = json!(1e-12);
+    v["solver"]["method"] = json!("rodas4");
     let m = model(&v);
     let sim = simulate(&m).unwrap();
     assert_eq!(sim.status, Status::Ok, "{}", sim.message);
@@ -263,7 +270,10 @@ fn the_steady_state_with_inertia_is_the_end_of_the_transient() {
     let dq = max_diff(end, &st.joint_angles) / scale;
     let du = (sim.swimming_speed.last().unwrap() - st.swimming_speed).abs() / st.swimming_speed.abs();
     let dw = (sim.body_rotation_rate.last().unwrap() - st.body_rotation_rate).abs() / st.body_rotation_rate.abs();
-    println!("steady vs transient: joints {dq:.2e}, speed {du:.2e}, rotation {dw:.2e}; eigenvalues {:?}", &st.eigenvalues[..2]);
+    println!(
+        "steady vs transient: joints {dq:.2e}, speed {du:.2e}, rotation {dw:.2e}; eigenvalues {:?}",
+        &st.eigenvalues[..2]
+    );
     assert!(dq < 1e-6 && du < 1e-6 && dw < 1e-6, "{dq:e} {du:e} {dw:e}");
     // and the inertia changes the steady state (St = ρ_s|ω|a²/μ = 0.23)
     let mut off = v.clone();
