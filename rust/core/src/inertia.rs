@@ -157,7 +157,7 @@ impl MassModel {
                 },
             };
         let total: f64 = pieces.iter().map(|p| p.mass + p.added_mass).sum();
-        if !(total > 0.0) {
+        if total.is_nan() || total <= 0.0 {
             return Err(CoreError::invalid(
                 "tail.density",
                 model.tail_density(),
