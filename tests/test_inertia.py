@@ -12,17 +12,18 @@ import flagellum
 from flagellum import InvalidParameterError
 
 SMALL = {
-    "tail__n_links": 3,
-    "tail__stiffness": {"kind": "linear", "k": [2e-9, 1e-9, 1e-9]},
-    "tail__start": "design",
+    "tail.n_links": 3,
+    "tail.stiffness": {"kind": "linear", "k": [2e-9, 1e-9, 1e-9]},
+    "tail.start": "design",
 }
+SMALL_OVERRIDES = {k.replace(".", "__"): v for k, v in SMALL.items()}
 
 
 def test_inertia_is_off_by_default_and_explicit_off_is_the_same() -> None:
     model = flagellum.Model.preset("thesis-flex")
     assert model["inertia"] is False and model["added_mass"] is False
     a = flagellum.simulate(model, revolutions=0.5)
-    b = flagellum.simulate(model.replace(inertia=False, added_mass=False), revolutions=0.5)
+    b = flagellum.simulate(model.replace({"inertia": False, "added_mass": False}), revolutions=0.5)
     assert a.summary.joint_angles == b.summary.joint_angles
     assert a.summary.motor_torque == b.summary.motor_torque
 
@@ -35,10 +36,10 @@ def test_reynolds_and_stokes_numbers_are_in_the_summaries() -> None:
     re = 2 * rho * omega * b * alpha * a / mu
     st = rho * omega * a * a / mu
     sim = flagellum.simulate(model, revolutions=0.25)
-    assert sim.summary.extra["reynolds_number"] == pytest.approx(re, rel=1e-12)
-    assert sim.summary.extra["stokes_number"] == pytest.approx(st, rel=1e-12)
-    state = flagellum.steady(model.replace(**SMALL))
-    assert state.extra["stokes_number"] == pytest.approx(st, rel=1e-12)
+    assert sim.summary.reynolds_number == pytest.approx(re, rel=1e-12)
+    assert sim.summary.stokes_number == pytest.approx(st, rel=1e-12)
+    state = flagellum.steady(model.replace(SMALL))
+    assert state.stokes_number == pytest.approx(st, rel=1e-12)
 
 
 def test_a_dense_filament_without_inertia_is_warned_about() -> None:
@@ -57,21 +58,22 @@ def test_a_dense_filament_without_inertia_is_warned_about() -> None:
 )
 def test_bad_inertia_input_names_the_field(changes: dict[str, object], field: str) -> None:
     with pytest.raises(InvalidParameterError, match=f"`{field}`"):
-        flagellum.simulate("thesis-flex", revolutions=0.25, inertia=True, **SMALL, **changes)
+        flagellum.simulate(
+            "thesis-flex", revolutions=0.25, inertia=True, **SMALL_OVERRIDES, **changes
+        )
 
 
 def test_a_run_with_inertia_settles_on_the_steady_state_with_inertia() -> None:
     model = flagellum.Model.preset("thesis-flex").replace(
-        inertia=True, added_mass=True, tail__density=1e4, dof=2, **SMALL
+        {**SMALL, "inertia": True, "added_mass": True, "tail.density": 1e4, "dof": 2}
     )
     state = flagellum.steady(model)
     assert state.converged and state.stable
     assert len(state.eigenvalues) == 2 * 3 + 2  # joints, body rates, joint rates
-    sim = flagellum.simulate(
-        model, revolutions=30, solver__rtol=1e-9, solver__atol=1e-13
-    )
+    sim = flagellum.simulate(model, revolutions=30, solver__rtol=1e-9, solver__atol=1e-13)
     assert sim.status == "ok", sim.message
     assert sim.summary.joint_angles == pytest.approx(state.joint_angles, rel=1e-5)
     assert sim.summary.swimming_speed == pytest.approx(state.swimming_speed, rel=1e-4)
-    off = flagellum.steady(model.replace(inertia=False, added_mass=False))
+    with pytest.warns(flagellum.ValidityWarning, match="Stokes number"):  # St = 0.23
+        off = flagellum.steady(model.replace({"inertia": False, "added_mass": False}))
     assert max(abs(x - y) for x, y in zip(off.joint_angles, state.joint_angles)) > 1e-4

@@ -225,6 +225,8 @@ class Summary:
         Revolutions until every joint angle stays within the steady tolerance; None if never.
     wall_time : float
         Seconds spent solving (model set-up excluded).
+    reynolds_number, stokes_number : float
+        Filament Reynolds number 2ρ_f|ω|bαa/μ and Stokes number ρ_s|ω|a²/μ of the run [-].
     """
 
     propulsive_force: float
@@ -240,6 +242,8 @@ class Summary:
     body_drag_force: float = 0.0
     body_drag_torque: float = 0.0
     travel_direction: list[float] | None = None
+    reynolds_number: float = 0.0
+    stokes_number: float = 0.0
     extra: dict[str, Any] = field(default_factory=dict)
     """Outputs of the core that this version has no field for (kept, not dropped)."""
 

@@ -63,6 +63,8 @@ class SteadyState:
         (re, im) of ∂q̇/∂q [1/s], by decreasing real part.
     wall_time : float
         Seconds spent solving.
+    reynolds_number, stokes_number : float
+        Filament Reynolds number 2ρ_f|ω|bαa/μ and Stokes number ρ_s|ω|a²/μ [-].
     """
 
     joint_angles: list[float]
@@ -85,6 +87,8 @@ class SteadyState:
     warnings: list[str] = field(default_factory=list)
     started_from: str = ""
     """Where Newton started: ``guess``, ``design`` (the design helix) or ``start``."""
+    reynolds_number: float = 0.0
+    stokes_number: float = 0.0
     extra: dict[str, Any] = field(default_factory=dict)
     """Outputs of the core that this version has no field for (kept, not dropped)."""
 
