@@ -239,10 +239,51 @@ pub static FIELDS: &[Field] = &[
         "body.kind",
         "resistance",
     ),
+    of(
+        opt(f(
+            "body.density",
+            Float,
+            "kg/m^3",
+            Some("fluid density"),
+            NONNEG,
+            "with `inertia`: density ρ_b of the sphere (m = (4/3)πR³ρ_b, I = (2/5)mR²)",
+        )),
+        "body.kind",
+        "sphere",
+    ),
+    of(
+        opt(f(
+            "body.inertia",
+            Matrix,
+            "kg, kg*m, kg*m^2",
+            Some("none"),
+            None,
+            "with `inertia` (then required): row-major 6×6 symmetric positive definite spatial inertia about the \
+             body centre in body axes, [p; L] = M [U; Ω], added mass included",
+        )),
+        "body.kind",
+        "resistance",
+    ),
     Field {
         choices: &["0", "2", "6"],
         ..f("dof", Int, "", Some("0"), None, "body freedom: 0 held, 2 along and about the motor axis, 6 free")
     },
+    f(
+        "inertia",
+        Bool,
+        "",
+        Some("false"),
+        None,
+        "mass and rotary inertia of body, crank and links: the velocities become state (docs/simulator.md, Inertia)",
+    ),
+    f(
+        "added_mass",
+        Bool,
+        "",
+        Some("false"),
+        None,
+        "with `inertia`: the fluid's added mass, ρ_f π a² per length across each link and ½ρ_f V for a sphere",
+    ),
     // crank
     f(
         "crank.length",
@@ -474,7 +515,14 @@ pub static FIELDS: &[Field] = &[
         None,
         "twist between consecutive joint axes (N values)",
     )),
-    opt(f("tail.density", Float, "kg/m^3", Some("fluid density"), POS, "filament density for gravity and buoyancy")),
+    opt(f(
+        "tail.density",
+        Float,
+        "kg/m^3",
+        Some("fluid density"),
+        NONNEG,
+        "filament and crank density for gravity, buoyancy and inertia",
+    )),
     Field {
         derived: true,
         ..f(
@@ -1031,10 +1079,15 @@ mod tests {
         for (i, row) in matrix.iter_mut().enumerate() {
             row[i] = 1e-5;
         }
-        m["body"] = json!({"kind": "resistance", "matrix": matrix});
+        m["body"] = json!({"kind": "resistance", "matrix": matrix, "inertia": matrix});
         m["container"] = json!({"radius": 5e-3});
         m["tail"]["start"] = json!({"angles": vec![0.1; n]});
         out.push(("resistance-container-angles".into(), m));
+        let mut m = flex.clone();
+        m["body"]["density"] = json!(1200.0);
+        m["inertia"] = json!(true);
+        m["added_mass"] = json!(true);
+        out.push(("sphere-inertia".into(), m));
         // every model parses (the variants are real models); its paths are those of its
         // serialized form, defaults filled in
         for (name, v) in out.iter_mut() {

@@ -408,7 +408,7 @@ mod tests {
 
     #[test]
     fn the_period_of_a_sampled_sine() {
-        let times: Vec<f64> = (0..2000).map(|i| i as f64 * 0.01).collect();
+        let times: Vec<f64> = (0..4000).map(|i| i as f64 * 0.01).collect();
         let states: Vec<Vec<f64>> =
             times.iter().map(|t| vec![0.1 * t.sin(), 0.3 + (2.0 * std::f64::consts::PI * t / 1.7).cos()]).collect();
         let (p, _) = estimate_period(&times, &states).unwrap();
