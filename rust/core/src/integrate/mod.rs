@@ -221,6 +221,114 @@ pub struct Outcome {
     pub state: Vec<f64>,
 }
 
+/// The state of the linear algebra and the work buffers of the steps of one run.
+struct Stepper<'a, S: OdeSystem> {
+    system: &'a S,
+    options: &'a Options,
+    tab: &'static tableau::Tableau,
+    /// The Jacobian's nonzero columns, and membership of each component.
+    columns: Vec<usize>,
+    in_block: Vec<bool>,
+    jac: DMatrix<f64>,
+    jac_age: controller::JacobianAge,
+    /// The factors of W's block and the step they were made for.
+    lu: Option<nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>>,
+    lu_h: f64,
+    bc: DVector<f64>,
+    stages: step::Stages,
+    dfdt: Vec<f64>,
+    scratch: Vec<f64>,
+    f_scratch: Vec<f64>,
+}
+
+impl<'a, S: OdeSystem> Stepper<'a, S> {
+    fn new(system: &'a S, options: &'a Options, tab: &'static tableau::Tableau) -> Self {
+        let n = system.dimension();
+        let columns = system.jacobian_columns();
+        let mut in_block = vec![false; n];
+        for &j in &columns {
+            in_block[j] = true;
+        }
+        Stepper {
+            system,
+            options,
+            tab,
+            bc: DVector::zeros(columns.len()),
+            columns,
+            in_block,
+            jac: DMatrix::zeros(n, n),
+            jac_age: controller::JacobianAge::new(options.jacobian_reuse),
+            lu: None,
+            lu_h: f64::NAN,
+            stages: step::Stages::new(n),
+            dfdt: vec![0.0; n],
+            scratch: vec![0.0; n],
+            f_scratch: vec![0.0; n],
+        }
+    }
+
+    /// One attempt from (t, y), f0 = f(t, y), with step h: the Jacobian when due, T, the factors
+    /// of W, the stages into `self.stages` (y₊ projected), and f(t + h, y₊) into `f_new` for a step
+    /// the controller accepts (zeros otherwise). Returns the error norm, `None` when W is singular.
+    #[allow(clippy::too_many_arguments)]
+    fn attempt(
+        &mut self,
+        control: &controller::StepSize,
+        t: f64,
+        h: f64,
+        y: &[f64],
+        f0: &[f64],
+        f_new: &mut [f64],
+        stats: &mut SolverStats,
+    ) -> Result<Option<f64>, Stop> {
+        let (system, tab) = (self.system, self.tab);
+        if self.jac_age.due() {
+            let (scratch, f_scratch) = (&mut self.scratch, &mut self.f_scratch);
+            let evals = &mut stats.rhs_evals;
+            step::jacobian(system, self.options, t, y, f0, &self.columns, &mut self.jac, scratch, f_scratch, evals)?;
+            stats.jacobian_evals += 1;
+            self.jac_age.evaluated();
+            self.lu = None;
+        }
+        if system.is_autonomous_at(t) {
+            self.dfdt.iter_mut().for_each(|x| *x = 0.0);
+        } else {
+            let dt = f64::EPSILON.sqrt() * t.abs().max(h).max(1e-12);
+            system.rates(t + dt, y, &mut self.f_scratch)?;
+            stats.rhs_evals += 1;
+            for ((d, f1), f0) in self.dfdt.iter_mut().zip(&self.f_scratch).zip(f0) {
+                *d = (f1 - f0) / dt;
+            }
+        }
+        if (self.lu.is_none() || self.lu_h != h) && !self.columns.is_empty() {
+            self.lu = Some(step::factor(&self.jac, &self.columns, h * tab.gamma));
+            self.lu_h = h;
+        }
+        let block = step::BlockSolve {
+            lu: self.lu.as_ref(),
+            columns: &self.columns,
+            in_block: &self.in_block,
+            jac: &self.jac,
+            hg: h * tab.gamma,
+        };
+        let bc = &mut self.bc;
+        let solve = |rhs: &[f64], out: &mut [f64]| block.solve(rhs, out, bc);
+        let st = &mut self.stages;
+        if !step::rosenbrock_step(tab, system, t, h, y, f0, &self.dfdt, solve, st, &mut stats.rhs_evals)? {
+            return Ok(None);
+        }
+        let err = controller::error_norm(self.options, y, &st.y_new, &st.error);
+        system.project(&mut st.y_new);
+        if control.accepts(err) {
+            system.rates(t + h, &st.y_new, f_new)?;
+            stats.rhs_evals += 1;
+        } else {
+            f_new.iter_mut().for_each(|x| *x = 0.0);
+        }
+        Ok(Some(err))
+    }
+}
+
 fn all_finite(v: &[f64]) -> bool {
     v.iter().all(|x| x.is_finite())
 }
@@ -268,18 +376,8 @@ pub fn integrate<S: OdeSystem, F: FnMut(f64, &[f64])>(
     }
     let mut control = controller::StepSize::new(options, tab.estimate_order);
     let mut h = control.initial(options, &y, &f0, t_end - t0);
-    let columns = system.jacobian_columns();
-    let mut in_block = vec![false; n];
-    for &j in &columns {
-        in_block[j] = true;
-    }
-    let mut jac = DMatrix::<f64>::zeros(n, n);
-    let mut jac_age = controller::JacobianAge::new(options.jacobian_reuse);
-    let mut lu: Option<nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>> = None;
-    let mut lu_h = f64::NAN;
-    let mut bc = DVector::<f64>::zeros(columns.len());
-    let mut stages = step::Stages::new(n);
-    let (mut dfdt, mut scratch, mut f_scratch, mut sample) = (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    let mut stepper = Stepper::new(system, options, tab);
+    let mut sample = vec![0.0; n];
     let mut consecutive_bad = 0usize;
     loop {
         if crate::cancel::interrupted() {
@@ -301,57 +399,11 @@ pub fn integrate<S: OdeSystem, F: FnMut(f64, &[f64])>(
         if h <= 16.0 * f64::EPSILON * t.abs().max(1e-300) {
             return finish(Status::StepUnderflow, format!("step size {h:.3e} underflows at t = {t:.9e}"), stats, t, y);
         }
-        if jac_age.due() {
-            let evals = &mut stats.rhs_evals;
-            if let Err(stop) =
-                step::jacobian(system, options, t, &y, &f0, &columns, &mut jac, &mut scratch, &mut f_scratch, evals)
-            {
-                return finish(stop.status, stop.message, stats, t, y);
-            }
-            stats.jacobian_evals += 1;
-            jac_age.evaluated();
-            lu = None;
-        }
-        if system.is_autonomous_at(t) {
-            dfdt.iter_mut().for_each(|x| *x = 0.0);
-        } else {
-            let dt = f64::EPSILON.sqrt() * t.abs().max(h).max(1e-12);
-            if let Err(stop) = system.rates(t + dt, &y, &mut f_scratch) {
-                return finish(stop.status, stop.message, stats, t, y);
-            }
-            stats.rhs_evals += 1;
-            for i in 0..n {
-                dfdt[i] = (f_scratch[i] - f0[i]) / dt;
-            }
-        }
-        if (lu.is_none() || lu_h != h) && !columns.is_empty() {
-            lu = Some(step::factor(&jac, &columns, h * tab.gamma));
-            lu_h = h;
-        }
-        let block =
-            step::BlockSolve { lu: lu.as_ref(), columns: &columns, in_block: &in_block, jac: &jac, hg: h * tab.gamma };
-        let solve = |rhs: &[f64], out: &mut [f64]| block.solve(rhs, out, &mut bc);
-        let attempt =
-            step::rosenbrock_step(tab, system, t, h, &y, &f0, &dfdt, solve, &mut stages, &mut stats.rhs_evals);
-        // the error norm (None: W singular); f at the new point of a step to be accepted (the
-        // next step's f₀ and the dense output's end slope)
-        let err = match attempt {
+        let err = match stepper.attempt(&control, t, h, &y, &f0, &mut f_new, &mut stats) {
             Err(stop) => return finish(stop.status, stop.message, stats, t, y),
-            Ok(false) => None,
-            Ok(true) => {
-                let err = controller::error_norm(options, &y, &stages.y_new, &stages.error);
-                system.project(&mut stages.y_new);
-                if control.accepts(err) {
-                    if let Err(stop) = system.rates(t + h, &stages.y_new, &mut f_new) {
-                        return finish(stop.status, stop.message, stats, t, y);
-                    }
-                    stats.rhs_evals += 1;
-                } else {
-                    f_new.iter_mut().for_each(|x| *x = 0.0);
-                }
-                Some(err)
-            }
+            Ok(err) => err,
         };
+        let stages = &mut stepper.stages;
         let err = match err {
             Some(e) if e.is_finite() && all_finite(&stages.y_new) && all_finite(&f_new) => e,
             _ => {
@@ -362,14 +414,14 @@ pub fn integrate<S: OdeSystem, F: FnMut(f64, &[f64])>(
                     return finish(Status::NonFinite, message, stats, t, y);
                 }
                 h = control.non_finite(h);
-                jac_age.failed();
+                stepper.jac_age.failed();
                 continue;
             }
         };
         consecutive_bad = 0;
         if !control.accepts(err) {
             stats.rejected += 1;
-            jac_age.failed();
+            stepper.jac_age.failed();
             h = control.rejected(h, err);
             continue;
         }
@@ -391,7 +443,7 @@ pub fn integrate<S: OdeSystem, F: FnMut(f64, &[f64])>(
         t = t_new;
         std::mem::swap(&mut y, &mut stages.y_new);
         std::mem::swap(&mut f0, &mut f_new);
-        jac_age.accepted();
+        stepper.jac_age.accepted();
         if hit_output {
             observer(t, &y);
             out_index += 1;
