@@ -1,10 +1,17 @@
 //! Many design points of any mode in parallel, each reduced to one row of summary outputs (the
 //! unit of work of a sweep).
 //!
-//! Rows are JSON objects with `status`, `message`, `wall_time` and the outputs of the mode. A
-//! point that fails (invalid model, no convergence, a panic) is a row with its status, never an
-//! error for the batch. The pool is local to the call and runs are serial and deterministic, so
-//! the rows are identical for any thread count.
+//! A batch comes back as columns ([`run_point_columns`]: one typed column per output of the
+//! mode's schema, [`output_columns`], plus `status`, `message`, `within_validity` and
+//! `wall_time`), the points given as typed columns of dotted-path overrides of one base model
+//! ([`Override`]); or, the same evaluation, as one JSON row per point ([`run_point_overrides`],
+//! overrides as JSON texts). A point that fails (invalid model, no convergence, a panic) is a row
+//! with its status, never an error for the batch. The pool is local to the call and runs are
+//! serial and deterministic, so the rows are identical for any thread count.
+//!
+//! Nulls: an output the point did not compute (a failed point, an output the mode has not at that
+//! DOF) is null, and so is every non-finite float and an output that is undefined for the model:
+//! the efficiency, swimming speed and body rotation rate of a held body (`dof = 0`).
 
 use crate::analytic::lighthill::{LighthillModel, THESIS_REFERENCE_CHI};
 use crate::analytic::rft::{Motion, RftModel};
@@ -119,8 +126,82 @@ fn status_of(err: &CoreError) -> &'static str {
     }
 }
 
-fn row_error(err: CoreError, wall_time: f64) -> Value {
-    json!({"status": status_of(&err), "message": err.to_string(), "wall_time": wall_time})
+/// One output of a point, typed as its column.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Cell {
+    /// Undefined (or a non-finite float).
+    Null,
+    /// A finite float.
+    Float(f64),
+    /// A boolean.
+    Bool(bool),
+    /// An integer.
+    Int(i64),
+    /// A list of floats (joint coordinates, rad).
+    FloatList(Vec<f64>),
+}
+
+impl Cell {
+    fn float(x: f64) -> Cell {
+        if x.is_finite() {
+            Cell::Float(x)
+        } else {
+            Cell::Null
+        }
+    }
+
+    fn maybe(x: Option<f64>) -> Cell {
+        x.map_or(Cell::Null, Cell::float)
+    }
+
+    fn int(x: usize) -> Cell {
+        i64::try_from(x).map_or(Cell::Null, Cell::Int)
+    }
+
+    fn to_json(&self) -> Value {
+        match self {
+            Cell::Null => Value::Null,
+            Cell::Float(x) => json!(x),
+            Cell::Bool(b) => json!(b),
+            Cell::Int(i) => json!(i),
+            Cell::FloatList(v) => json!(v),
+        }
+    }
+}
+
+/// The result of one point, before it becomes a JSON row or a slot of each column.
+#[derive(Debug, Clone, PartialEq)]
+struct PointRow {
+    /// The outputs of the row schema of the point's mode and DOF, in its order; `None` when the
+    /// point computed no outputs (an error, a rejected or cancelled point).
+    cells: Option<Vec<(&'static str, Cell)>>,
+    status: &'static str,
+    message: String,
+    /// Null when the point was not evaluated.
+    within_validity: Option<bool>,
+    wall_time: f64,
+}
+
+impl PointRow {
+    fn failed(status: &'static str, message: String, wall_time: f64) -> PointRow {
+        PointRow { cells: None, status, message, within_validity: None, wall_time }
+    }
+
+    /// The JSON row: the outputs (when computed), `status`, `message`, `within_validity` (when
+    /// evaluated) and `wall_time`.
+    fn to_json(&self) -> Value {
+        let mut row = Map::new();
+        for (name, cell) in self.cells.iter().flatten() {
+            row.insert((*name).to_string(), cell.to_json());
+        }
+        row.insert("status".into(), json!(self.status));
+        row.insert("message".into(), json!(self.message));
+        if let Some(valid) = self.within_validity {
+            row.insert("within_validity".into(), json!(valid));
+        }
+        row.insert("wall_time".into(), json!(self.wall_time));
+        Value::Object(row)
+    }
 }
 
 fn analytic_inputs(model: &Model) -> Result<(Helix, Fluid, f64)> {
@@ -164,6 +245,13 @@ fn set_path(root: &mut Value, path: &str, value: Value) -> Result<()> {
 fn model_of(base: &Value, overrides: &str) -> Result<Model> {
     let changes: Map<String, Value> = serde_json::from_str(overrides)
         .map_err(|e| CoreError::invalid("overrides", e, "a JSON object of dotted paths and values"))?;
+    model_with(base, changes.into_iter().collect())
+}
+
+/// `base` with the dotted-path `changes` applied, in the order of their paths (as a JSON
+/// object's keys), variants first.
+fn model_with(base: &Value, mut changes: Vec<(String, Value)>) -> Result<Model> {
+    changes.sort_by(|a, b| a.0.cmp(&b.0));
     let mut value = base.clone();
     // variants first, so that the fields given for a new variant land in its fresh table
     let (mut kinds, fields): (Vec<_>, Vec<_>) = changes.into_iter().partition(|(p, _)| p.ends_with(".kind"));
@@ -175,45 +263,179 @@ fn model_of(base: &Value, overrides: &str) -> Result<Model> {
     Model::from_value(&value)
 }
 
+/// The values one dotted path takes, one per point of a batch.
+#[derive(Debug, Clone, PartialEq)]
+pub enum OverrideValues {
+    /// Floats (a field of type float, or an integer field given a whole float is refused as the
+    /// model file would refuse it).
+    Float(Vec<f64>),
+    /// Integers.
+    Int(Vec<i64>),
+    /// Booleans.
+    Bool(Vec<bool>),
+    /// Names (`drag.law`, `tail.joint`, ...).
+    Text(Vec<String>),
+    /// Any scalar per point (a column of mixed types, kept value by value).
+    Json(Vec<Value>),
+}
+
+impl OverrideValues {
+    fn len(&self) -> usize {
+        match self {
+            OverrideValues::Float(v) => v.len(),
+            OverrideValues::Int(v) => v.len(),
+            OverrideValues::Bool(v) => v.len(),
+            OverrideValues::Text(v) => v.len(),
+            OverrideValues::Json(v) => v.len(),
+        }
+    }
+
+    fn value(&self, i: usize) -> Value {
+        match self {
+            OverrideValues::Float(v) => json!(v[i]),
+            OverrideValues::Int(v) => json!(v[i]),
+            OverrideValues::Bool(v) => json!(v[i]),
+            OverrideValues::Text(v) => json!(v[i]),
+            OverrideValues::Json(v) => v[i].clone(),
+        }
+    }
+}
+
+/// A dotted path of the model (`drive.omega`, `tail.stiffness.kind`, `dof`) and its value at
+/// every point of a batch: the typed form of the per-point overrides.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Override {
+    /// Dotted path.
+    pub path: String,
+    /// One value per point.
+    pub values: OverrideValues,
+}
+
+/// A field the batch sets on the parsed model directly (no JSON per point): plain numbers
+/// without a serde transformation, so that setting one gives the model that
+/// [`Model::from_value`] makes of the JSON with the field set (the test
+/// `typed_fields_equal_the_json_path` checks each).
+#[derive(Debug, Clone, Copy)]
+enum TypedField {
+    Float(fn(&mut Model) -> &mut f64),
+    Count(fn(&mut Model) -> &mut usize),
+    Dof,
+}
+
+fn typed_field(path: &str) -> Option<TypedField> {
+    use TypedField::{Count, Float};
+    Some(match path {
+        "drive.omega" => Float(|m| &mut m.drive.omega),
+        "drive.ramp_time" => Float(|m| &mut m.drive.ramp_time),
+        "fluid.viscosity" => Float(|m| &mut m.fluid.viscosity),
+        "fluid.density" => Float(|m| &mut m.fluid.density),
+        "tail.wavelength" => Float(|m| &mut m.tail.wavelength),
+        "tail.amplitude" => Float(|m| &mut m.tail.amplitude),
+        "tail.filament_radius" => Float(|m| &mut m.tail.filament_radius),
+        "tail.taper" => Float(|m| &mut m.tail.taper),
+        "tail.stiffness_scale" => Float(|m| &mut m.tail.stiffness_scale),
+        "tail.n_links" => Count(|m| &mut m.tail.n_links),
+        "crank.length" => Float(|m| &mut m.crank.length),
+        "crank.tilt" => Float(|m| &mut m.crank.tilt),
+        "drag.scale" => Float(|m| &mut m.drag.scale),
+        "solver.atol" => Float(|m| &mut m.solver.atol),
+        "solver.revolutions" => Float(|m| &mut m.solver.revolutions),
+        "solver.steady_tolerance" => Float(|m| &mut m.solver.steady_tolerance),
+        "solver.resistance_tolerance" => Float(|m| &mut m.solver.resistance_tolerance),
+        "solver.max_steps" => Count(|m| &mut m.solver.max_steps),
+        "solver.output_per_revolution" => Count(|m| &mut m.solver.output_per_revolution),
+        "dof" => TypedField::Dof,
+        _ => return None,
+    })
+}
+
+/// Set `field` of `model` to `value` when the value is one the JSON path would take without a
+/// word (a finite number for a float, an integer >= 0 for a count, 0, 2 or 6 for `dof`); false
+/// otherwise (the JSON path then makes the point, and its error).
+fn set_typed(model: &mut Model, field: TypedField, value: &Value) -> bool {
+    match (field, value) {
+        (TypedField::Float(get), Value::Number(x)) => match x.as_f64() {
+            Some(x) if x.is_finite() => {
+                *get(model) = x;
+                true
+            }
+            _ => false,
+        },
+        (TypedField::Count(get), Value::Number(x)) => match x.as_u64().and_then(|x| usize::try_from(x).ok()) {
+            Some(x) => {
+                *get(model) = x;
+                true
+            }
+            None => false,
+        },
+        (TypedField::Dof, Value::Number(x)) => {
+            match x.as_u64().and_then(|x| u8::try_from(x).ok()).and_then(|x| Dof::try_from(x).ok()) {
+                Some(d) => {
+                    model.dof = d;
+                    true
+                }
+                None => false,
+            }
+        }
+        _ => false,
+    }
+}
+
+/// The model of point `i` of a batch: on the parsed `typed_base` through [`set_typed`] when every
+/// override is a typed field and its value fits, else on the JSON of `base` ([`model_with`]).
+fn point_model(
+    base: &Value,
+    typed_base: Option<&(Model, Vec<TypedField>)>,
+    overrides: &[Override],
+    i: usize,
+) -> Result<Model> {
+    let values: Vec<(String, Value)> = overrides.iter().map(|o| (o.path.clone(), o.values.value(i))).collect();
+    if let Some((model, fields)) = typed_base {
+        let mut model = model.clone();
+        if fields.iter().zip(&values).all(|(field, (_, value))| set_typed(&mut model, *field, value)) {
+            return Ok(model);
+        }
+    }
+    model_with(base, values)
+}
+
 /// Every output a mode computed, by name; [`output_columns`] picks the row from it.
-type Outputs = Vec<(&'static str, Value)>;
+type Outputs = Vec<(&'static str, Cell)>;
 
 /// A mode's outputs, status, message and validation warnings.
 type Evaluated = (Outputs, &'static str, String, Vec<String>);
 
+/// The swimming speed and body rotation rate of a body that is free to move; null for a held
+/// body (`dof = 0`: there is no motion to report, only the constraint's zero).
+fn body_motion(model: &Model, speed: f64, rotation: f64) -> (Cell, Cell) {
+    if model.dof == Dof::Fixed {
+        (Cell::Null, Cell::Null)
+    } else {
+        (Cell::float(speed), Cell::float(rotation))
+    }
+}
+
 fn simulate_outputs(model: &Model) -> Result<Evaluated> {
     let s = simulate(model)?;
     let m = &s.summary;
+    let (speed, rotation) = body_motion(model, m.swimming_speed, m.body_rotation_rate);
     let outputs = vec![
-        ("propulsive_force", json!(m.propulsive_force)),
-        ("motor_torque", json!(m.motor_torque)),
-        ("lateral_force", json!(m.lateral_force)),
-        ("swimming_speed", json!(m.swimming_speed)),
-        ("body_rotation_rate", json!(m.body_rotation_rate)),
-        ("efficiency", json!(m.efficiency)),
-        ("helix_error", json!(m.helix_error)),
-        ("joint_angles", json!(m.joint_angles)),
-        ("revolutions_to_steady", json!(m.revolutions_to_steady)),
+        ("propulsive_force", Cell::float(m.propulsive_force)),
+        ("motor_torque", Cell::float(m.motor_torque)),
+        ("lateral_force", Cell::float(m.lateral_force)),
+        ("swimming_speed", speed),
+        ("body_rotation_rate", rotation),
+        ("efficiency", Cell::maybe(m.efficiency)),
+        ("helix_error", Cell::float(m.helix_error)),
+        ("joint_angles", Cell::FloatList(m.joint_angles.clone())),
+        ("revolutions_to_steady", Cell::maybe(m.revolutions_to_steady)),
     ];
     Ok((outputs, s.status.name(), s.message, s.warnings))
 }
 
 fn steady_outputs(model: &Model) -> Result<Evaluated> {
     let s = steady(model, None)?;
-    let outputs = vec![
-        ("propulsive_force", json!(s.propulsive_force)),
-        ("motor_torque", json!(s.motor_torque)),
-        ("lateral_force", json!(s.lateral_force)),
-        ("swimming_speed", json!(s.swimming_speed)),
-        ("body_rotation_rate", json!(s.body_rotation_rate)),
-        ("efficiency", json!(s.efficiency)),
-        ("helix_error", json!(s.helix_error)),
-        ("residual", json!(s.residual)),
-        ("joint_angles", json!(s.joint_angles)),
-        ("converged", json!(s.converged)),
-        ("stable", json!(s.stable)),
-        ("iterations", json!(s.iterations)),
-    ];
+    let (speed, rotation) = body_motion(model, s.swimming_speed, s.body_rotation_rate);
     let (status, message) = if !s.converged {
         (
             "not_converged",
@@ -229,6 +451,20 @@ fn steady_outputs(model: &Model) -> Result<Evaluated> {
     } else {
         ("ok", String::new())
     };
+    let outputs = vec![
+        ("propulsive_force", Cell::float(s.propulsive_force)),
+        ("motor_torque", Cell::float(s.motor_torque)),
+        ("lateral_force", Cell::float(s.lateral_force)),
+        ("swimming_speed", speed),
+        ("body_rotation_rate", rotation),
+        ("efficiency", Cell::maybe(s.efficiency)),
+        ("helix_error", Cell::float(s.helix_error)),
+        ("residual", Cell::float(s.residual)),
+        ("joint_angles", Cell::FloatList(s.joint_angles)),
+        ("converged", Cell::Bool(s.converged)),
+        ("stable", Cell::Bool(s.stable)),
+        ("iterations", Cell::int(s.iterations)),
+    ];
     Ok((outputs, status, message, s.warnings))
 }
 
@@ -248,16 +484,16 @@ fn rft_outputs(model: &Model) -> Result<Evaluated> {
     let outputs = match model.dof {
         Dof::Fixed => {
             let r = rft.fixed(omega)?;
-            vec![("propulsive_force", json!(r.propulsive_force)), ("motor_torque", json!(r.motor_torque))]
+            vec![("propulsive_force", Cell::float(r.propulsive_force)), ("motor_torque", Cell::float(r.motor_torque))]
         }
         Dof::Axial => {
             let r = rft.free(omega)?;
             vec![
-                ("propulsive_force", json!(r.propulsive_force)),
-                ("motor_torque", json!(r.motor_torque)),
-                ("swimming_speed", json!(r.swimming_speed)),
-                ("body_rotation_rate", json!(r.body_rotation_rate)),
-                ("efficiency", json!(r.efficiency)),
+                ("propulsive_force", Cell::float(r.propulsive_force)),
+                ("motor_torque", Cell::float(r.motor_torque)),
+                ("swimming_speed", Cell::float(r.swimming_speed)),
+                ("body_rotation_rate", Cell::float(r.body_rotation_rate)),
+                ("efficiency", Cell::float(r.efficiency)),
             ]
         }
         Dof::Free => return Err(CoreError::invalid("dof", 6, "0 or 2 for mode rft")),
@@ -283,24 +519,25 @@ fn lighthill_outputs(model: &Model) -> Result<Evaluated> {
     };
     let r = l.free(model.drive.omega)?;
     let outputs = vec![
-        ("swimming_speed", json!(r.swimming_speed)),
-        ("body_rotation_rate", json!(r.body_rotation_rate)),
-        ("propulsive_force", json!(r.propulsive_force)),
-        ("motor_torque", json!(r.motor_torque)),
-        ("efficiency", json!(r.efficiency)),
-        ("chi", json!(r.chi)),
-        ("a1", json!(r.a1)),
+        ("swimming_speed", Cell::float(r.swimming_speed)),
+        ("body_rotation_rate", Cell::float(r.body_rotation_rate)),
+        ("propulsive_force", Cell::float(r.propulsive_force)),
+        ("motor_torque", Cell::float(r.motor_torque)),
+        ("efficiency", Cell::float(r.efficiency)),
+        ("chi", Cell::float(r.chi)),
+        ("a1", Cell::float(r.a1)),
     ];
     Ok((outputs, "ok", String::new(), warnings))
 }
 
-fn evaluate_point(mode: &str, base: &Value, overrides: &str) -> Value {
+/// Evaluate one point in `mode`, its model made by `model` (any error there is the point's).
+fn evaluate_point(mode: &str, model: impl FnOnce() -> Result<Model>) -> PointRow {
     let clock = Instant::now();
-    let outcome = catch_unwind(AssertUnwindSafe(|| -> Result<Value> {
-        let model = model_of(base, overrides)?;
+    let outcome = catch_unwind(AssertUnwindSafe(|| -> Result<PointRow> {
+        let model = model()?;
         // simulate and steady validate while assembling and return the warnings with the
         // result; the analytic modes validate here
-        let (outputs, status, message, warnings) = match mode {
+        let (mut outputs, status, message, warnings) = match mode {
             "simulate" => simulate_outputs(&model)?,
             "steady" => steady_outputs(&model)?,
             "rft" => rft_outputs(&model)?,
@@ -309,41 +546,79 @@ fn evaluate_point(mode: &str, base: &Value, overrides: &str) -> Value {
                 return Err(check_mode(other).err().unwrap_or_else(|| CoreError::invalid("mode", other, "a mode")))
             }
         };
-        let mut row = Map::new();
-        for column in output_columns(mode, model.dof.into())? {
-            let value = outputs.iter().find(|(k, _)| *k == column.name).map_or(Value::Null, |(_, v)| v.clone());
-            row.insert(column.name.to_string(), value);
-        }
+        let cells = output_columns(mode, model.dof.into())?
+            .into_iter()
+            .map(|column| {
+                let cell = outputs
+                    .iter_mut()
+                    .find(|(k, _)| *k == column.name)
+                    .map_or(Cell::Null, |(_, v)| std::mem::replace(v, Cell::Null));
+                (column.name, cell)
+            })
+            .collect();
         // every validation warning is about the model's validity: the row says so twice
         let message = match (message.is_empty(), warnings.is_empty()) {
             (_, true) => message,
             (true, false) => warnings.join("; "),
             (false, false) => format!("{message}; {}", warnings.join("; ")),
         };
-        row.insert("status".into(), json!(status));
-        row.insert("message".into(), json!(message));
-        row.insert("within_validity".into(), json!(warnings.is_empty()));
-        Ok(Value::Object(row))
+        Ok(PointRow { cells: Some(cells), status, message, within_validity: Some(warnings.is_empty()), wall_time: 0.0 })
     }));
     let wall_time = clock.elapsed().as_secs_f64();
-    let mut row = match outcome {
-        Ok(Ok(row)) => row,
-        Ok(Err(err)) => row_error(err, wall_time),
+    match outcome {
+        Ok(Ok(row)) => PointRow { wall_time, ..row },
+        Ok(Err(err)) => PointRow::failed(status_of(&err), err.to_string(), wall_time),
         Err(panic) => {
             let what = crate::error::panic_message(&*panic);
-            json!({"status": "internal_error", "message": format!("internal error (panic): {what}")})
+            PointRow::failed("internal_error", format!("internal error (panic): {what}"), wall_time)
         }
-    };
-    if let Value::Object(map) = &mut row {
-        map.insert("wall_time".into(), json!(wall_time));
     }
-    row
+}
+
+fn pool(threads: usize) -> Result<rayon::ThreadPool> {
+    check_threads(threads)?;
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| CoreError::Solver(format!("cannot start a thread pool: {e}")))
+}
+
+/// Run `point(i)` for every `i < n` on `pool`, in order, honouring `cancel` (points not started
+/// come back `cancelled`) and counting finished points in `progress`.
+fn run_points(
+    pool: &rayon::ThreadPool,
+    n: usize,
+    cancel: &Arc<AtomicBool>,
+    progress: &AtomicUsize,
+    point: impl Fn(usize) -> PointRow + Sync,
+) -> Vec<PointRow> {
+    pool.install(|| {
+        (0..n)
+            .into_par_iter()
+            .map(|i| {
+                let row = if cancel.load(Ordering::Relaxed) {
+                    PointRow::failed("cancelled", "cancelled before it started".into(), 0.0)
+                } else {
+                    crate::cancel::with_flag(cancel, || point(i))
+                };
+                progress.fetch_add(1, Ordering::Relaxed);
+                row
+            })
+            .collect()
+    })
+}
+
+fn parse_base(base: &str) -> Result<Value> {
+    serde_json::from_str(base).map_err(|e| CoreError::invalid("model", e, "a JSON object"))
 }
 
 /// Evaluate every point — the `base` model (JSON) with the dotted-path `overrides` of that point
 /// (one JSON object per point) — in `mode` on a local pool of `threads` threads; order is
 /// preserved. `cancel` stops the points (those not started get status `cancelled`; a running one
-/// stops at its next check, [`crate::cancel`]); `progress` counts finished points.
+/// stops at its next check, [`crate::cancel`]); `progress` counts finished points. Each row is a
+/// JSON object with the outputs of the mode at the point's DOF (when computed), `status`,
+/// `message`, `within_validity` (when evaluated) and `wall_time`: the same evaluation as
+/// [`run_point_columns`], row by row.
 pub fn run_point_overrides(
     mode: &str,
     base: &str,
@@ -352,28 +627,179 @@ pub fn run_point_overrides(
     cancel: &Arc<AtomicBool>,
     progress: &AtomicUsize,
 ) -> Result<Vec<String>> {
-    let base: Value = serde_json::from_str(base).map_err(|e| CoreError::invalid("model", e, "a JSON object"))?;
+    let base = parse_base(base)?;
     check_mode(mode)?;
-    check_threads(threads)?;
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .map_err(|e| CoreError::Solver(format!("cannot start a thread pool: {e}")))?;
-    let rows = pool.install(|| {
-        overrides
-            .par_iter()
-            .map(|point| {
-                let row = if cancel.load(Ordering::Relaxed) {
-                    json!({"status": "cancelled", "message": "cancelled before it started", "wall_time": 0.0})
-                } else {
-                    crate::cancel::with_flag(cancel, || evaluate_point(mode, &base, point))
-                };
-                progress.fetch_add(1, Ordering::Relaxed);
-                row.to_string()
-            })
-            .collect()
+    let pool = pool(threads)?;
+    let rows = run_points(&pool, overrides.len(), cancel, progress, |i| {
+        evaluate_point(mode, || model_of(&base, &overrides[i]))
     });
-    Ok(rows)
+    Ok(rows.iter().map(|row| row.to_json().to_string()).collect())
+}
+
+/// One output column of a batch: a value or a null per point.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ColumnData {
+    /// Floats; null where undefined or not finite.
+    Float(Vec<Option<f64>>),
+    /// Booleans.
+    Bool(Vec<Option<bool>>),
+    /// Integers.
+    Int(Vec<Option<i64>>),
+    /// Lists of floats (joint coordinates [rad]; an element that is not finite is NaN).
+    FloatList(Vec<Option<Vec<f64>>>),
+}
+
+impl ColumnData {
+    fn with_capacity(kind: ColumnKind, n: usize) -> ColumnData {
+        match kind {
+            ColumnKind::Float => ColumnData::Float(Vec::with_capacity(n)),
+            ColumnKind::Bool => ColumnData::Bool(Vec::with_capacity(n)),
+            ColumnKind::Int => ColumnData::Int(Vec::with_capacity(n)),
+            ColumnKind::FloatList => ColumnData::FloatList(Vec::with_capacity(n)),
+        }
+    }
+
+    /// Append `cell` (a cell of another type, which the schema rules out, is a null).
+    fn push(&mut self, cell: Cell) {
+        match (self, cell) {
+            (ColumnData::Float(v), Cell::Float(x)) => v.push(Some(x)),
+            (ColumnData::Float(v), _) => v.push(None),
+            (ColumnData::Bool(v), Cell::Bool(x)) => v.push(Some(x)),
+            (ColumnData::Bool(v), _) => v.push(None),
+            (ColumnData::Int(v), Cell::Int(x)) => v.push(Some(x)),
+            (ColumnData::Int(v), _) => v.push(None),
+            (ColumnData::FloatList(v), Cell::FloatList(x)) => {
+                v.push(Some(x.into_iter().map(|a| if a.is_finite() { a } else { f64::NAN }).collect()))
+            }
+            (ColumnData::FloatList(v), _) => v.push(None),
+        }
+    }
+
+    /// Points in the column.
+    pub fn len(&self) -> usize {
+        match self {
+            ColumnData::Float(v) => v.len(),
+            ColumnData::Bool(v) => v.len(),
+            ColumnData::Int(v) => v.len(),
+            ColumnData::FloatList(v) => v.len(),
+        }
+    }
+
+    /// No points.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+/// A batch as columns, in point order: the outputs of the schema asked for
+/// ([`output_columns`]), then `status`, `message`, `within_validity` (null when the point was not
+/// evaluated) and `wall_time` [s].
+#[derive(Debug, Clone, PartialEq)]
+pub struct PointColumns {
+    /// One column per output of the schema, in its order.
+    pub outputs: Vec<(OutputColumn, ColumnData)>,
+    /// Status of each point (`ok`, `invalid`, `not_converged`, ...).
+    pub status: Vec<&'static str>,
+    /// The reason in words and the validity warnings ("" when there is nothing to say).
+    pub message: Vec<String>,
+    /// False when the model gave validity warnings; null when the point was not evaluated.
+    pub within_validity: Vec<Option<bool>>,
+    /// Seconds spent on each point.
+    pub wall_time: Vec<f64>,
+}
+
+impl PointColumns {
+    fn from_rows(columns: Vec<OutputColumn>, rows: Vec<PointRow>) -> PointColumns {
+        let n = rows.len();
+        let mut outputs: Vec<(OutputColumn, ColumnData)> =
+            columns.into_iter().map(|c| (c.clone(), ColumnData::with_capacity(c.kind, n))).collect();
+        let mut out = PointColumns {
+            outputs: Vec::new(),
+            status: Vec::with_capacity(n),
+            message: Vec::with_capacity(n),
+            within_validity: Vec::with_capacity(n),
+            wall_time: Vec::with_capacity(n),
+        };
+        for row in rows {
+            let mut cells = row.cells.unwrap_or_default();
+            for (column, data) in &mut outputs {
+                let cell = cells
+                    .iter_mut()
+                    .find(|(k, _)| *k == column.name)
+                    .map_or(Cell::Null, |(_, v)| std::mem::replace(v, Cell::Null));
+                data.push(cell);
+            }
+            out.status.push(row.status);
+            out.message.push(row.message);
+            out.within_validity.push(row.within_validity);
+            out.wall_time.push(row.wall_time);
+        }
+        out.outputs = outputs;
+        out
+    }
+
+    /// Points in the batch.
+    pub fn len(&self) -> usize {
+        self.status.len()
+    }
+
+    /// No points.
+    pub fn is_empty(&self) -> bool {
+        self.status.is_empty()
+    }
+}
+
+/// Evaluate `points` design points in `mode` on a local pool of `threads` threads and return
+/// them as columns, the outputs those of [`output_columns`]`(mode, dof)` (a point whose model has
+/// another DOF fills the columns it shares). Point `i` is the `base` model (JSON) with every
+/// `overrides[k].path` set to `overrides[k].values[i]` (on the JSON of the model by its dotted
+/// path, a new `kind` replacing its table; plain number fields such as `drive.omega` and
+/// `tail.n_links` directly on the parsed base model, the same model without JSON per point);
+/// each `(i, message)` of `rejected` is a point refused before the batch: status `invalid` with
+/// that message, not evaluated. `cancel` and `progress` as in
+/// [`run_point_overrides`]; the rows are those of [`run_point_overrides`] with the same changes.
+#[allow(clippy::too_many_arguments)]
+pub fn run_point_columns(
+    mode: &str,
+    dof: u8,
+    base: &str,
+    points: usize,
+    overrides: &[Override],
+    rejected: &[(usize, String)],
+    threads: usize,
+    cancel: &Arc<AtomicBool>,
+    progress: &AtomicUsize,
+) -> Result<PointColumns> {
+    let columns = output_columns(mode, dof)?;
+    let base = parse_base(base)?;
+    for o in overrides {
+        if o.values.len() != points {
+            return Err(CoreError::invalid(
+                &format!("overrides[{}]", o.path),
+                format!("{} values", o.values.len()),
+                &format!("one value per point ({points})"),
+            ));
+        }
+    }
+    let mut refused: Vec<Option<&str>> = vec![None; points];
+    for (i, message) in rejected {
+        let slot = refused
+            .get_mut(*i)
+            .ok_or_else(|| CoreError::invalid("rejected", i, &format!("a point index below {points}")))?;
+        *slot = Some(message.as_str());
+    }
+    // the parsed base and the typed setter of every override, when there is one for each
+    let fields: Option<Vec<TypedField>> = overrides.iter().map(|o| typed_field(&o.path)).collect();
+    let typed_base = match (fields, Model::from_value(&base)) {
+        (Some(fields), Ok(model)) => Some((model, fields)),
+        _ => None,
+    };
+    let pool = pool(threads)?;
+    let rows = run_points(&pool, points, cancel, progress, |i| match refused[i] {
+        Some(message) => PointRow::failed("invalid", message.to_string(), 0.0),
+        None => evaluate_point(mode, || point_model(&base, typed_base.as_ref(), overrides, i)),
+    });
+    Ok(PointColumns::from_rows(columns, rows))
 }
 
 /// The most threads a batch may ask for.
@@ -384,4 +810,216 @@ fn check_threads(threads: usize) -> Result<()> {
         return Err(CoreError::invalid("threads", threads, &format!("an integer in 1..={MAX_THREADS}")));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn base(name: &str) -> Model {
+        let mut m = crate::presets::preset(name).unwrap();
+        m.solver.revolutions = 2.0;
+        m
+    }
+
+    #[test]
+    fn typed_fields_equal_the_json_path() {
+        let base = serde_json::to_value(base("thesis-flex")).unwrap();
+        let parsed = Model::from_value(&base).unwrap();
+        let paths = [
+            "drive.omega",
+            "drive.ramp_time",
+            "fluid.viscosity",
+            "fluid.density",
+            "tail.wavelength",
+            "tail.amplitude",
+            "tail.filament_radius",
+            "tail.taper",
+            "tail.stiffness_scale",
+            "tail.n_links",
+            "crank.length",
+            "crank.tilt",
+            "drag.scale",
+            "solver.atol",
+            "solver.revolutions",
+            "solver.steady_tolerance",
+            "solver.resistance_tolerance",
+            "solver.max_steps",
+            "solver.output_per_revolution",
+            "dof",
+        ];
+        let values =
+            [json!(2), json!(6), json!(0), json!(12), json!(2.5), json!(-1), json!(-0.25), json!("x"), json!(true)];
+        let mut typed = 0;
+        for path in paths {
+            let field = typed_field(path).unwrap_or_else(|| panic!("{path} has no typed setter"));
+            for value in &values {
+                let mut model = parsed.clone();
+                let by_json = model_with(&base, vec![(path.to_string(), value.clone())]);
+                if set_typed(&mut model, field, value) {
+                    typed += 1;
+                    assert_eq!(by_json.as_ref().ok(), Some(&model), "{path} = {value}");
+                } else {
+                    // what the typed setter leaves to the JSON path is a value the JSON path refuses
+                    // or reads in its own way; either way the point is made there
+                    assert!(
+                        by_json.is_err() || !matches!(value, Value::Number(_)) || path == "dof",
+                        "{path} = {value}"
+                    );
+                }
+            }
+        }
+        assert!(typed > 60, "{typed} typed settings");
+        assert!(typed_field("tail.joint").is_none() && typed_field("tail.stiffness.kind").is_none());
+    }
+
+    fn json_rows(mode: &str, base: &str, points: &[Value], threads: usize) -> Vec<Value> {
+        let texts: Vec<String> = points.iter().map(Value::to_string).collect();
+        let cancel = Arc::new(AtomicBool::new(false));
+        run_point_overrides(mode, base, &texts, threads, &cancel, &AtomicUsize::new(0))
+            .unwrap()
+            .iter()
+            .map(|r| serde_json::from_str(r).unwrap())
+            .collect()
+    }
+
+    /// The columns as JSON rows of the columns' schema (null for a column a row has not).
+    fn column_rows(c: &PointColumns) -> Vec<Value> {
+        (0..c.len())
+            .map(|i| {
+                let mut row = Map::new();
+                for (column, data) in &c.outputs {
+                    let v = match data {
+                        ColumnData::Float(v) => json!(v[i]),
+                        ColumnData::Bool(v) => json!(v[i]),
+                        ColumnData::Int(v) => json!(v[i]),
+                        ColumnData::FloatList(v) => json!(v[i]),
+                    };
+                    row.insert(column.name.into(), v);
+                }
+                row.insert("status".into(), json!(c.status[i]));
+                row.insert("message".into(), json!(c.message[i]));
+                row.insert("within_validity".into(), json!(c.within_validity[i]));
+                Value::Object(row)
+            })
+            .collect()
+    }
+
+    /// A JSON row seen through a schema: its outputs (null when absent), status, message, validity.
+    fn through(schema: &[OutputColumn], row: &Value) -> Value {
+        let mut out = Map::new();
+        for column in schema {
+            out.insert(column.name.into(), row.get(column.name).cloned().unwrap_or(Value::Null));
+        }
+        for key in ["status", "message", "within_validity"] {
+            out.insert(key.into(), row.get(key).cloned().unwrap_or(Value::Null));
+        }
+        Value::Object(out)
+    }
+
+    #[test]
+    fn columns_hold_exactly_the_rows_of_the_json_path() {
+        let cancel = Arc::new(AtomicBool::new(false));
+        for (mode, dofs) in MODES {
+            let model = base(if matches!(*mode, "rft" | "lighthill") { "thesis-rigid" } else { "thesis-flex" });
+            let base_json = model.to_json();
+            for &dof in *dofs {
+                // ω typed, a negative viscosity (invalid in the core), a joint name (JSON path), a
+                // point refused beforehand, an ω as an integer
+                let omega = [3.0, 6.0, 4.0, 5.0, 7.0];
+                let viscosity = [json!(1e-3), json!(1e-3), json!(-1e-3), json!(1e-3), json!(2e-3)];
+                let points = omega.len();
+                let overrides = vec![
+                    Override { path: "drive.omega".into(), values: OverrideValues::Float(omega.to_vec()) },
+                    Override { path: "fluid.viscosity".into(), values: OverrideValues::Json(viscosity.to_vec()) },
+                    Override { path: "dof".into(), values: OverrideValues::Int(vec![i64::from(dof); points]) },
+                ];
+                let rejected = vec![(3, "invalid parameter `axes.x` = -1: expected more".to_string())];
+                for threads in [1, 2] {
+                    let c = run_point_columns(
+                        mode,
+                        dof,
+                        &base_json,
+                        points,
+                        &overrides,
+                        &rejected,
+                        threads,
+                        &cancel,
+                        &AtomicUsize::new(0),
+                    )
+                    .unwrap();
+                    let schema = output_columns(mode, dof).unwrap();
+                    assert_eq!(c.outputs.iter().map(|(o, _)| o.clone()).collect::<Vec<_>>(), schema);
+                    let changes: Vec<Value> = (0..points)
+                        .map(|i| json!({"drive.omega": omega[i], "fluid.viscosity": viscosity[i], "dof": dof}))
+                        .collect();
+                    let rows = json_rows(mode, &base_json, &changes, threads);
+                    let got = column_rows(&c);
+                    for i in 0..points {
+                        if i == 3 {
+                            assert_eq!(c.status[i], "invalid");
+                            assert_eq!(c.message[i], rejected[0].1);
+                            assert_eq!(c.within_validity[i], None);
+                            assert_eq!(c.wall_time[i], 0.0);
+                            continue;
+                        }
+                        assert_eq!(got[i], through(&schema, &rows[i]), "{mode} dof {dof} point {i}");
+                    }
+                    assert_eq!(c.status[2], "invalid", "{mode} dof {dof}: {}", c.message[2]);
+                    assert!(c.message[2].contains("fluid.viscosity"), "{}", c.message[2]);
+                    assert!(c.outputs.iter().all(|(_, d)| d.len() == points));
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn undefined_outputs_of_a_held_body_are_null() {
+        let cancel = Arc::new(AtomicBool::new(false));
+        for mode in ["steady", "simulate"] {
+            for dof in [0u8, 2] {
+                let c = run_point_columns(
+                    mode,
+                    dof,
+                    &base("thesis-flex").to_json(),
+                    1,
+                    &[Override { path: "dof".into(), values: OverrideValues::Int(vec![i64::from(dof)]) }],
+                    &[],
+                    1,
+                    &cancel,
+                    &AtomicUsize::new(0),
+                )
+                .unwrap();
+                let get = |name: &str| match &c.outputs.iter().find(|(o, _)| o.name == name).unwrap().1 {
+                    ColumnData::Float(v) => v[0],
+                    other => panic!("{name}: {other:?}"),
+                };
+                assert!(c.within_validity[0].is_some(), "{mode} {dof}: {}", c.message[0]);
+                for name in ["swimming_speed", "body_rotation_rate", "efficiency"] {
+                    assert_eq!(get(name).is_none(), dof == 0, "{mode} dof {dof}: {name} = {:?}", get(name));
+                }
+                assert!(get("propulsive_force").is_some_and(|f| f > 0.0));
+            }
+        }
+    }
+
+    #[test]
+    fn bad_batches_are_refused_naming_the_argument() {
+        let cancel = Arc::new(AtomicBool::new(false));
+        let base = base("thesis-rigid").to_json();
+        let run = |overrides: &[Override], rejected: &[(usize, String)], mode: &str, dof: u8| {
+            run_point_columns(mode, dof, &base, 2, overrides, rejected, 1, &cancel, &AtomicUsize::new(0))
+        };
+        let name = |e: CoreError| match e {
+            CoreError::InvalidParameter { name, .. } => name,
+            other => panic!("{other:?}"),
+        };
+        let short = [Override { path: "drive.omega".into(), values: OverrideValues::Float(vec![1.0]) }];
+        assert_eq!(name(run(&short, &[], "rft", 2).unwrap_err()), "overrides[drive.omega]");
+        assert_eq!(name(run(&[], &[(2, "x".into())], "rft", 2).unwrap_err()), "rejected");
+        assert_eq!(name(run(&[], &[], "fast", 2).unwrap_err()), "mode");
+        assert_eq!(name(run(&[], &[], "lighthill", 0).unwrap_err()), "dof");
+        let c = run(&[], &[], "rft", 2).unwrap();
+        assert_eq!(c.status, ["ok", "ok"]);
+    }
 }

@@ -2,12 +2,14 @@
 
 use crate::errors::{run, to_py};
 use flagellum_core::model::Model;
+use flagellum_core::points::{ColumnData, Override, OverrideValues, PointColumns};
 use flagellum_core::simulate::{simulate as core_simulate, Simulation};
 use flagellum_core::{presets, CoreError};
 use numpy::ndarray::{Array2, Array3};
 use numpy::IntoPyArray;
+use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList};
+use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc;
 use std::sync::Arc;
@@ -93,14 +95,15 @@ fn simulate<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyDict>> {
 }
 
 /// Run a batch on a worker thread while this thread polls for Ctrl-C (which cancels the points
-/// not yet started and re-raises KeyboardInterrupt); rows come back as Python dicts.
-fn run_batch<'py, F>(py: Python<'py>, work: F) -> PyResult<Bound<'py, PyList>>
+/// not yet started and re-raises KeyboardInterrupt).
+fn run_batch<T, F>(py: Python<'_>, work: F) -> PyResult<T>
 where
-    F: FnOnce(&Arc<AtomicBool>, &AtomicUsize) -> flagellum_core::Result<Vec<String>> + Send,
+    T: Send,
+    F: FnOnce(&Arc<AtomicBool>, &AtomicUsize) -> flagellum_core::Result<T> + Send,
 {
     let cancel = Arc::new(AtomicBool::new(false));
     let progress = AtomicUsize::new(0);
-    let rows = std::thread::scope(|scope| -> PyResult<Vec<String>> {
+    std::thread::scope(|scope| -> PyResult<T> {
         let (tx, rx) = mpsc::channel();
         let rx = std::sync::Mutex::new(rx);
         let cancel_ref = &cancel;
@@ -115,7 +118,7 @@ where
                 Err(_) => Err(mpsc::RecvTimeoutError::Disconnected),
             });
             match received {
-                Ok(Ok(Ok(rows))) => return Ok(rows),
+                Ok(Ok(Ok(out))) => return Ok(out),
                 Ok(Ok(Err(e))) => return Err(to_py(e)),
                 Ok(Err(panic)) => return Err(crate::errors::panic_error(&*panic)),
                 Err(mpsc::RecvTimeoutError::Timeout) => {
@@ -135,21 +138,15 @@ where
                 }
             }
         }
-    })?;
-    let json = py.import("json")?;
-    let loads = json.getattr("loads")?;
-    let list = PyList::empty(py);
-    for row in rows {
-        list.append(loads.call1((row,))?)?;
-    }
-    Ok(list)
+    })
 }
 
 /// Evaluate many design points (`mode` = simulate | steady | rft | lighthill) on `threads`
 /// threads, every point given as dotted-path overrides (a JSON object each) of one base model
 /// (JSON), applied in parallel in the core; returns one dict of summary outputs per point (with
 /// `status`, `message`, `within_validity`, `wall_time`). Ctrl-C stops the points (running ones at
-/// their next check) and raises KeyboardInterrupt.
+/// their next check) and raises KeyboardInterrupt. `run_point_columns` is the same evaluation as
+/// columns.
 #[pyfunction]
 fn run_point_overrides<'py>(
     py: Python<'py>,
@@ -160,9 +157,155 @@ fn run_point_overrides<'py>(
 ) -> PyResult<Bound<'py, PyList>> {
     let mode = mode.to_string();
     let base = base.to_string();
-    run_batch(py, move |cancel, progress| {
+    let rows = run_batch(py, move |cancel, progress| {
         flagellum_core::points::run_point_overrides(&mode, &base, &overrides, threads, cancel, progress)
-    })
+    })?;
+    let json = py.import("json")?;
+    let loads = json.getattr("loads")?;
+    let list = PyList::empty(py);
+    for row in rows {
+        list.append(loads.call1((row,))?)?;
+    }
+    Ok(list)
+}
+
+fn bad_override(path: &str, value: &Bound<'_, PyAny>) -> PyErr {
+    let shown = value.repr().map(|r| r.to_string()).unwrap_or_else(|_| "?".into());
+    to_py(CoreError::invalid(
+        &format!("overrides[{path}]"),
+        shown,
+        "a number, a boolean or a string (one per point), or a 1-D float64, int64 or bool array",
+    ))
+}
+
+/// The values of one override column: a 1-D float64, int64 or bool numpy array (taken as is),
+/// or any sequence of Python scalars (bool, int, float, str; kept value by value).
+fn override_values(path: &str, values: &Bound<'_, PyAny>) -> PyResult<OverrideValues> {
+    if let Ok(a) = values.cast::<PyArray1<f64>>() {
+        return Ok(OverrideValues::Float(a.readonly().as_array().iter().copied().collect()));
+    }
+    if let Ok(a) = values.cast::<PyArray1<i64>>() {
+        return Ok(OverrideValues::Int(a.readonly().as_array().iter().copied().collect()));
+    }
+    if let Ok(a) = values.cast::<PyArray1<bool>>() {
+        return Ok(OverrideValues::Bool(a.readonly().as_array().iter().copied().collect()));
+    }
+    if values.is_instance_of::<PyString>() || values.is_instance_of::<PyDict>() {
+        return Err(bad_override(path, values));
+    }
+    let items = values.try_iter().map_err(|_| bad_override(path, values))?;
+    let mut out = Vec::new();
+    for item in items {
+        let item = item?;
+        let value = if let Ok(b) = item.cast::<PyBool>() {
+            serde_json::Value::Bool(b.is_true())
+        } else if item.is_instance_of::<PyInt>() {
+            serde_json::Value::from(item.extract::<i64>().map_err(|_| bad_override(path, &item))?)
+        } else if item.is_instance_of::<PyFloat>() {
+            let x: f64 = item.extract()?;
+            serde_json::Number::from_f64(x).map(serde_json::Value::Number).ok_or_else(|| bad_override(path, &item))?
+        } else if let Ok(s) = item.cast::<PyString>() {
+            serde_json::Value::String(s.to_str()?.to_string())
+        } else if let Ok(x) = item.extract::<f64>() {
+            // numpy scalars and other real numbers
+            serde_json::Number::from_f64(x).map(serde_json::Value::Number).ok_or_else(|| bad_override(path, &item))?
+        } else {
+            return Err(bad_override(path, &item));
+        };
+        out.push(value);
+    }
+    Ok(OverrideValues::Json(out))
+}
+
+/// Strings as Arrow's utf8 layout: (int32 offsets, bytes).
+fn utf8<'py, S: AsRef<str>>(py: Python<'py>, what: &str, strings: &[S]) -> PyResult<Bound<'py, PyTuple>> {
+    let mut offsets = Vec::with_capacity(strings.len() + 1);
+    let mut data = Vec::new();
+    offsets.push(0i32);
+    for s in strings {
+        data.extend_from_slice(s.as_ref().as_bytes());
+        let end = i32::try_from(data.len()).map_err(|_| {
+            to_py(CoreError::Solver(format!("the {what} column of a batch is over 2 GiB: run smaller chunks")))
+        })?;
+        offsets.push(end);
+    }
+    (offsets.into_pyarray(py), data.into_pyarray(py)).into_pyobject(py)
+}
+
+/// (values, valid) of a column of optional scalars (`fill` where null).
+fn masked<'py, T: numpy::Element + Copy>(
+    py: Python<'py>,
+    column: &[Option<T>],
+    fill: T,
+) -> PyResult<Bound<'py, PyTuple>> {
+    let values: Vec<T> = column.iter().map(|v| v.unwrap_or(fill)).collect();
+    let valid: Vec<bool> = column.iter().map(Option::is_some).collect();
+    (values.into_pyarray(py), valid.into_pyarray(py)).into_pyobject(py)
+}
+
+fn columns_dict(py: Python<'_>, c: PointColumns) -> PyResult<Bound<'_, PyDict>> {
+    let out = PyDict::new(py);
+    for (column, data) in c.outputs {
+        let value = match data {
+            ColumnData::Float(v) => masked(py, &v, f64::NAN)?,
+            ColumnData::Int(v) => masked(py, &v, 0)?,
+            ColumnData::Bool(v) => masked(py, &v, false)?,
+            ColumnData::FloatList(v) => {
+                // a null list takes no values: its end is the start of the next
+                let mut offsets = Vec::with_capacity(v.len() + 1);
+                let mut values = Vec::new();
+                offsets.push(0i32);
+                for list in &v {
+                    values.extend_from_slice(list.as_deref().unwrap_or_default());
+                    let end = i32::try_from(values.len()).map_err(|_| {
+                        to_py(CoreError::Solver("a list column of a batch is too long: run smaller chunks".into()))
+                    })?;
+                    offsets.push(end);
+                }
+                let valid: Vec<bool> = v.iter().map(Option::is_some).collect();
+                (offsets.into_pyarray(py), values.into_pyarray(py), valid.into_pyarray(py)).into_pyobject(py)?
+            }
+        };
+        out.set_item(column.name, value)?;
+    }
+    out.set_item("status", utf8(py, "status", &c.status)?)?;
+    out.set_item("message", utf8(py, "message", &c.message)?)?;
+    out.set_item("within_validity", masked(py, &c.within_validity, false)?)?;
+    out.set_item("wall_time", c.wall_time.into_pyarray(py))?;
+    Ok(out)
+}
+
+/// Evaluate `points` design points in `mode` as columns: point `i` is the base model (JSON) with
+/// each `(path, values)` of `overrides` set to `values[i]` (a 1-D float64/int64/bool array or a
+/// sequence of scalars); each `(i, message)` of `rejected` is a point refused beforehand (status
+/// `invalid`). Returns {column: arrays} for the outputs of `output_columns(mode, dof)` — float,
+/// int and bool as (values, valid), float_list as (int32 offsets, values, valid) — and `status`
+/// and `message` as (int32 offsets, utf-8 bytes), `within_validity` as (values, valid),
+/// `wall_time` as an array. Ctrl-C as for `run_point_overrides`.
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+fn run_point_columns<'py>(
+    py: Python<'py>,
+    mode: &str,
+    dof: u8,
+    base: &str,
+    points: usize,
+    overrides: Vec<(String, Bound<'py, PyAny>)>,
+    rejected: Vec<(usize, String)>,
+    threads: usize,
+) -> PyResult<Bound<'py, PyDict>> {
+    let overrides = overrides
+        .iter()
+        .map(|(path, values)| Ok(Override { path: path.clone(), values: override_values(path, values)? }))
+        .collect::<PyResult<Vec<_>>>()?;
+    let mode = mode.to_string();
+    let base = base.to_string();
+    let columns = run_batch(py, move |cancel, progress| {
+        flagellum_core::points::run_point_columns(
+            &mode, dof, &base, points, &overrides, &rejected, threads, cancel, progress,
+        )
+    })?;
+    columns_dict(py, columns)
 }
 
 /// The output columns of `mode` at `dof`: (name, kind, unit) with kind one of float, bool, int,
@@ -200,5 +343,6 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(point_modes, m)?)?;
     m.add_function(wrap_pyfunction!(units, m)?)?;
     m.add_function(wrap_pyfunction!(run_point_overrides, m)?)?;
+    m.add_function(wrap_pyfunction!(run_point_columns, m)?)?;
     Ok(())
 }
