@@ -5,8 +5,13 @@ Each figure is reported next to a baseline measured in the same process, as a ra
 * steady state vs the 10-revolution transient that reaches the same answer (thesis-flex, 0 DOF);
 * sweep throughput with 2 threads vs 1 thread (parallel efficiency): the steady thesis-flex grid
   (ω = 3…12 rad/s) and a mixed grid (ω = 3…20 × stiffness ×0.5…4, some points need fallbacks);
+* the analytic grids (rft and lighthill, thesis-rigid, ω × amplitude) on 1 and 2 threads;
+* the chunk path (overrides in and results out as columns, ``run_chunk``) vs the per-point path
+  (one JSON text of overrides in and one dict out per point, the table built row by row), on the
+  same grids in the same run;
 * Parquet write rate of the sweep shards vs the compute rate;
-* peak memory of grid expansion for 1e4 and 1e6 points (lazy: independent of grid size).
+* peak memory of grid expansion for 1e4 and 1e6 points (lazy: independent of grid size), and the
+  peak RSS of whole rft sweeps of 1e4 and 1e5 points, each in a fresh process (flat in grid size).
 
 Run: ``python benches/end_to_end.py`` (add ``--quick`` for a short run). Results are printed as
 one JSON object and a readable table; record them in benches/RESULTS.md.
@@ -18,6 +23,7 @@ import argparse
 import json
 import math
 import resource
+import subprocess
 import sys
 import tempfile
 import time
@@ -33,6 +39,67 @@ def best_of(fn, repeat: int) -> float:
         fn()
         times.append(time.perf_counter() - t0)
     return min(times)
+
+
+def per_point_chunk(grid, chunk: int, threads: int):
+    """A chunk by the per-point path: JSON overrides in, one dict per point out, rows to table."""
+    from flagellum import _core
+    from flagellum.errors import InvalidParameterError
+    from flagellum.sweep import _schema, rows_table
+
+    start = chunk * grid.chunk_size
+    stop = min(len(grid), start + grid.chunk_size)
+    points = list(grid.points(start, stop))
+    dof = grid.dof if grid.dof is not None else int(grid.base["dof"])
+    changes, invalid = [], {}
+    for i, point in enumerate(points):
+        try:
+            changes.append(grid.overrides_for(point))
+        except InvalidParameterError as err:
+            invalid[i] = str(err)
+            changes.append({})
+    texts = [json.dumps(c) for c in changes]
+    results = list(_core.run_point_overrides(grid.mode, grid.base.to_json(), texts, threads))
+    for i, message in invalid.items():
+        results[i] = {"status": "invalid", "message": message, "wall_time": 0.0}
+    return rows_table(grid, _schema(grid, dof), dof, start, points, changes, invalid, results)
+
+
+def chunk_rates(grid, threads: int, repeat: int) -> tuple[float, float]:
+    """Points per second of every chunk of ``grid`` (no Parquet): columns, per point."""
+    from flagellum.sweep import run_chunk
+
+    chunks = range(grid.n_chunks)
+    t_columns = best_of(lambda: [run_chunk(grid, c, threads) for c in chunks], repeat)
+    t_rows = best_of(lambda: [per_point_chunk(grid, c, threads) for c in chunks], repeat)
+    return len(grid) / t_columns, len(grid) / t_rows
+
+
+def analytic_grid(mode: str, n_omega: int, n_amplitude: int = 100):
+    return flagellum.Grid.from_toml_text(f"""
+base = "thesis-rigid"
+mode = "{mode}"
+dof = 2
+[axes]
+"drive.omega" = {{ start = 1.0, stop = 20.0, num = {n_omega} }}
+"tail.amplitude" = {{ start = 4e-4, stop = 6e-4, num = {n_amplitude} }}
+""")
+
+
+SWEEP_RSS = """
+import resource, sys, tempfile
+from pathlib import Path
+import flagellum
+n = int(sys.argv[1])
+g = flagellum.Grid.from_toml_text(
+    'base = "thesis-rigid"\nmode = "rft"\ndof = 2\n[axes]\n'
+    f'"drive.omega" = {{ start = 1, stop = 20, num = {n // 100} }}\n'
+    '"tail.amplitude" = { start = 4e-4, stop = 6e-4, num = 100 }\n'
+)
+with tempfile.TemporaryDirectory() as tmp:
+    flagellum.sweep(g, Path(tmp) / "out", threads=2, progress=False)
+print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
+"""
 
 
 def main() -> None:
@@ -89,6 +156,38 @@ chunk_size = 256
             rates[threads] = max(rates[threads], r.points_per_second)
     out.update(mixed_sweep_points=len(grid), sweep_pps_1_thread=rates[1], sweep_pps_2_threads=rates[2],
                parallel_efficiency=rates[2] / (2 * rates[1]))
+
+    # the chunk path vs the per-point path on the same grids (compute and table, no Parquet)
+    for label, g in (("steady", steady_grid), ("mixed", grid)):
+        for threads in (1, 2):
+            columns, rows = chunk_rates(g, threads, 1 if args.quick else 2)
+            out[f"{label}_chunks_pps_{threads}_threads_columns"] = columns
+            out[f"{label}_chunks_pps_{threads}_threads_per_point"] = rows
+            out[f"{label}_chunks_{threads}_threads_columns_over_per_point"] = columns / rows
+
+    # the analytic grids: rft and lighthill, ω × amplitude, default shards (4096 points)
+    n_analytic = 40 if args.quick else 200
+    for mode in ("rft", "lighthill"):
+        g = analytic_grid(mode, n_analytic)
+        pps: dict[int, float] = {1: 0.0, 2: 0.0}
+        for threads in (2, 1, 2, 1, 2, 1):
+            with tempfile.TemporaryDirectory() as tmp:
+                r = flagellum.sweep(g, Path(tmp) / "out", threads=threads, progress=False)
+                pps[threads] = max(pps[threads], r.points_per_second)
+        out.update({f"{mode}_sweep_points": len(g), f"{mode}_sweep_pps_1_thread": pps[1],
+                    f"{mode}_sweep_pps_2_threads": pps[2],
+                    f"{mode}_sweep_efficiency": pps[2] / (2 * pps[1])})
+        for threads in (1, 2):
+            columns, rows = chunk_rates(g, threads, 1 if args.quick else 3)
+            out[f"{mode}_chunks_pps_{threads}_threads_columns"] = columns
+            out[f"{mode}_chunks_pps_{threads}_threads_per_point"] = rows
+            out[f"{mode}_chunks_{threads}_threads_columns_over_per_point"] = columns / rows
+
+    # peak memory of whole sweeps, each in a fresh process: flat in grid size
+    for n in (10_000, 100_000):
+        rss = subprocess.run([sys.executable, "-c", SWEEP_RSS, str(n)], capture_output=True,
+                             text=True, check=True).stdout.split()[-1]
+        out[f"rft_sweep_{n}_peak_rss_mb"] = float(rss)
 
     # Parquet write rate on an already computed chunk
     from flagellum.sweep import _write_shard, run_chunk

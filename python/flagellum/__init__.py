@@ -41,6 +41,7 @@ from flagellum.resistance import HelixResistance, resistance
 from flagellum.similitude import Similitude, motor_speed_to_omega, pi_groups, similitude
 from flagellum.simulation import Simulation, Summary, simulate
 from flagellum.steady import Branch, SteadyState, continuation, steady
+from flagellum._tables import units
 from flagellum.sweep import SweepResult, read, sweep
 
 __all__ = [
@@ -60,6 +61,7 @@ __all__ = [
     "simulate",
     "steady",
     "sweep",
+    "units",
     "DesignQuantities",
     "Fluid",
     "Helix",

@@ -36,6 +36,7 @@ __all__ = [
     "point_modes",
     "units",
     "run_point_overrides",
+    "run_point_columns",
     "continuation_parameters",
     "rotating_frame_rates",
     "steady",
@@ -152,6 +153,15 @@ def rotating_frame_rates(text: str, joint_angles: list[float]) -> list[float]: .
 def run_point_overrides(
     mode: str, base: str, overrides: list[str], threads: int
 ) -> list[dict[str, Any]]: ...
+def run_point_columns(
+    mode: str,
+    dof: int,
+    base: str,
+    points: int,
+    overrides: list[tuple[str, Any]],
+    rejected: list[tuple[int, str]],
+    threads: int,
+) -> dict[str, Any]: ...
 def output_columns(mode: str, dof: int) -> list[tuple[str, str, str]]: ...
 def point_modes() -> list[tuple[str, list[int]]]: ...
 def units() -> list[tuple[str, str]]: ...

@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import json
 from collections.abc import Mapping
+from os import PathLike
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pyarrow as pa
 
 from flagellum import _core
+from flagellum.errors import InvalidParameterError
 
 UNITS: dict[str, str] = dict(_core.units())
 """Units of the columns that results and datasets carry (SI; angles in rad; "1" dimensionless):
@@ -30,6 +33,63 @@ def unit_of(name: str) -> str:
     if name.startswith("joint_angle"):
         return "rad"
     return ""
+
+
+def units(data: pa.Table | pa.Schema | pa.RecordBatch | str | PathLike[str]) -> dict[str, str]:
+    """The unit of every column of a table, {column: unit} in column order (SI; angles in rad;
+    ``"1"`` dimensionless; ``""`` for a column without one, such as ``status``).
+
+    ``data`` is an Arrow table, schema or record batch, or the path of a Parquet file or of a
+    sweep dataset (a directory: its ``_manifest.json`` ``units`` when present, else the schema of
+    its first shard). The unit comes from each field's ``unit`` metadata, which flagellum writes
+    into every table and shard; a field without that key (a table made elsewhere, or changed by a
+    library that drops field metadata) falls back to the core's table by column name
+    (``flagellum._core.units()``)."""
+    if isinstance(data, (str, PathLike)):
+        schema = _schema_at(Path(data))
+        if isinstance(schema, dict):
+            return schema
+    elif isinstance(data, pa.Schema):
+        schema = data
+    elif isinstance(data, (pa.Table, pa.RecordBatch)):
+        schema = data.schema
+    else:
+        raise InvalidParameterError(
+            f"invalid parameter `data` = {type(data).__name__}: expected a pyarrow Table, Schema or "
+            "RecordBatch, or the path of a Parquet file or sweep dataset"
+        )
+    out: dict[str, str] = {}
+    for f in schema:
+        meta = f.metadata or {}
+        out[f.name] = meta[b"unit"].decode() if b"unit" in meta else unit_of(f.name)
+    return out
+
+
+def _schema_at(path: Path) -> pa.Schema | dict[str, str]:
+    import pyarrow.parquet as pq
+
+    if path.is_dir():
+        manifest = path / "_manifest.json"
+        try:
+            recorded = json.loads(manifest.read_text()).get("units")
+        except (OSError, ValueError, AttributeError):
+            recorded = None
+        if isinstance(recorded, dict) and all(isinstance(v, str) for v in recorded.values()):
+            return {str(k): v for k, v in recorded.items()}
+        shards = sorted(path.glob("part-*.parquet"))
+        if not shards:
+            raise InvalidParameterError(
+                f"invalid parameter `data` = {str(path)!r}: a directory without part-*.parquet "
+                "shards or a _manifest.json with units"
+            )
+        path = shards[0]
+    try:
+        return pq.read_schema(path)
+    except (OSError, pa.ArrowInvalid) as err:
+        raise InvalidParameterError(
+            f"invalid parameter `data` = {str(path)!r}: not a readable Parquet file "
+            f"({str(err).splitlines()[0]})"
+        ) from None
 
 
 def arrow_table(columns: Mapping[str, Any], metadata: Mapping[str, Any] | None = None) -> pa.Table:

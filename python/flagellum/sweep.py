@@ -41,6 +41,7 @@ import subprocess
 import sys
 import time
 import warnings
+import weakref
 from collections import Counter
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from contextlib import contextmanager
@@ -50,11 +51,12 @@ from typing import Any
 
 import numpy as np
 import pyarrow as pa
+import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
-from flagellum._tables import unit_of
+from flagellum._tables import unit_of, units
 from flagellum.errors import DatasetWarning, InvalidParameterError
-from flagellum.grid import MAX_THREADS, Grid, column_name
+from flagellum.grid import DERIVED_AXES, MAX_THREADS, Grid, column_name
 
 __all__ = [
     "ANSWER_STATUSES",
@@ -208,9 +210,7 @@ def _schema(grid: Grid, dof: int) -> pa.Schema:
         fields.append(
             pa.field(column_name(path), t, metadata={"unit": _unit_of_path(path), "path": path})
         )
-    for path, col in RESOLVED_INPUTS.items():
-        if col in {column_name(p) for p in grid.varied}:
-            continue
+    for path, col in _resolved_inputs(grid).items():
         v = grid.base.get(path)
         t = (
             pa.string()
@@ -267,20 +267,175 @@ def _finite_or_none(value: Any) -> Any:
     return value
 
 
+def _typed(values: list[Any]) -> np.ndarray:
+    """Axis values as the array the core takes whole: float64, int64 or bool when every value
+    has that type, else an object array (mixed types kept value by value, e.g. ``[1, 2.5]``
+    stays an int and a float, as in the model file)."""
+    if values and all(isinstance(v, bool) for v in values):
+        return np.array(values, dtype=bool)
+    if values and all(isinstance(v, int) and not isinstance(v, bool) for v in values):
+        if all(-(2**63) <= v < 2**63 for v in values):
+            return np.array(values, dtype=np.int64)
+    elif values and all(isinstance(v, float) for v in values):
+        return np.array(values, dtype=np.float64)
+    out = np.empty(len(values), dtype=object)
+    out[:] = values
+    return out
+
+
+_TYPED_AXES: dict[int, tuple[weakref.ref[Grid], dict[str, np.ndarray]]] = {}
+
+
+def _typed_axes(grid: Grid) -> dict[str, np.ndarray]:
+    """:func:`_typed` of every axis and zip list of ``grid``, made once per grid object."""
+    hit = _TYPED_AXES.get(id(grid))
+    if hit is not None and hit[0]() is grid:
+        return hit[1]
+    arrays = {p: _typed(v) for group in [grid.axes, *grid.zips] for p, v in group.items()}
+    _TYPED_AXES[id(grid)] = (weakref.ref(grid), arrays)
+    weakref.finalize(grid, _TYPED_AXES.pop, id(grid), None)
+    return arrays
+
+
+def _axis_columns(grid: Grid, start: int, stop: int) -> dict[str, np.ndarray]:
+    """The value of every varied path at points ``start`` … ``stop − 1``, one array per path,
+    by index arithmetic over the grid's factors (the axes in order, then each zip group; the last
+    fastest, as :meth:`Grid.points`): no Python work per point."""
+    factors: list[tuple[list[str], dict[str, list[Any]]]] = [
+        ([p], {p: v}) for p, v in grid.axes.items()
+    ]
+    factors += [(list(z), dict(z)) for z in grid.zips]
+    typed = _typed_axes(grid)
+    index = np.arange(start, stop, dtype=np.int64)
+    out: dict[str, np.ndarray] = {}
+    stride = 1
+    for paths, values in reversed(factors):
+        size = len(values[paths[0]])
+        which = (index // stride) % size
+        for path in paths:
+            out[path] = typed[path][which]
+        stride *= size
+    return {p: out[p] for p in grid.varied}
+
+
+def _changes(
+    grid: Grid, start: int, stop: int
+) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], list[tuple[int, str]]]:
+    """The axis columns, the override columns (dotted path → one value per point) and the
+    points refused by :meth:`Grid.overrides_for` (index in the chunk, message) of a chunk."""
+    axes = _axis_columns(grid, start, stop)
+    n = stop - start
+    if not any(p in DERIVED_AXES for p in grid.varied):
+        # the changes are the axis values and the grid's dof (Grid.overrides_for), as columns
+        changes = dict(axes)
+        if grid.dof is not None:
+            changes["dof"] = np.full(n, int(grid.dof), dtype=np.int64)
+        return axes, changes, []
+    # a derived axis sets fields by a design rule: the grid's own overrides, point by point
+    rows: list[dict[str, Any] | None] = []
+    rejected: list[tuple[int, str]] = []
+    for i, point in enumerate(grid.points(start, stop)):
+        try:
+            rows.append(grid.overrides_for(point))
+        except InvalidParameterError as err:
+            rejected.append((i, str(err)))
+            rows.append(None)
+    valid = [r for r in rows if r is not None]
+    paths = list(valid[0]) if valid else []
+    changes = {}
+    for path in paths:
+        filler = valid[0][path]  # a refused point is not evaluated: any value of the type
+        changes[path] = _typed([r[path] if r is not None else filler for r in rows])
+    return axes, changes, rejected
+
+
+def _strings(length: int, buffers: tuple[np.ndarray, np.ndarray]) -> pa.Array:
+    offsets, data = buffers
+    return pa.StringArray.from_buffers(length, pa.py_buffer(offsets), pa.py_buffer(data))
+
+
+def _column(kind: str, payload: Any, keep: np.ndarray) -> pa.Array:
+    """An output column from the core's arrays, null where the core says so or where the
+    point's status keeps no outputs (``keep`` false)."""
+    if kind == "float_list":
+        offsets, values, valid = payload
+        return pa.ListArray.from_arrays(
+            pa.array(offsets, type=pa.int32()),
+            pa.array(values, type=pa.float64(), from_pandas=True),
+            mask=pa.array(~(valid & keep)),
+        )
+    values, valid = payload
+    return pa.array(values, type=_ARROW_TYPES[kind], mask=~(valid & keep))
+
+
 def run_chunk(
     grid: Grid, chunk: int, threads: int = 1, evaluator: Evaluator | None = None
 ) -> pa.Table:
     """Compute one chunk of the grid as an Arrow table (the unit of work, local or on Dask).
 
-    By default the points go to the core as overrides of the base model and are evaluated in
-    parallel there; ``evaluator(mode, models, threads)`` replaces that with a function of the
+    By default the points go to the core as columns of overrides of the base model (one array
+    per varied path), are evaluated in parallel there and come back as columns
+    (``_core.run_point_columns``); the table is built from those arrays whole, with no Python
+    work per point. ``evaluator(mode, models, threads)`` replaces that with a function of the
     full model dicts (each result a dict with ``status``, ``message``, ``wall_time`` and the
     mode's outputs)."""
     start = chunk * grid.chunk_size
     stop = min(len(grid), start + grid.chunk_size)
-    points = list(grid.points(start, stop))
     dof = grid.dof if grid.dof is not None else int(grid.base["dof"])
     schema = _schema(grid, dof)
+    if evaluator is not None:
+        return _rows_table(grid, schema, dof, start, stop, threads, evaluator)
+    from flagellum import _core
+
+    n = stop - start
+    axes, changes, rejected = _changes(grid, start, stop)
+    out = _core.run_point_columns(
+        grid.mode,
+        int(dof),
+        grid.base.to_json(),
+        n,
+        list(changes.items()),
+        rejected,
+        int(threads),
+    )
+    status = _strings(n, out["status"])
+    keep = pc.is_in(status, value_set=pa.array(OUTPUT_STATUSES)).to_numpy(zero_copy_only=False)
+    kinds = {name: kind for name, kind, _unit in _core.output_columns(grid.mode, int(dof))}
+    columns: dict[str, pa.Array] = {"point": pa.array(np.arange(start, stop, dtype=np.int64))}
+    for path in grid.varied:
+        name = column_name(path)
+        columns[name] = pa.array(axes[path], type=schema.field(name).type)
+    for path, col in _resolved_inputs(grid).items():
+        t = schema.field(col).type
+        if path in changes:
+            # a refused point has no resolved inputs beyond its axis values
+            mask = np.zeros(n, dtype=bool)
+            mask[[i for i, _ in rejected]] = True
+            columns[col] = pa.array(changes[path], type=t, mask=mask)
+        else:
+            columns[col] = pa.repeat(pa.scalar(grid.base.get(path), type=t), n)
+    everything = np.ones(n, dtype=bool)
+    for name, kind in kinds.items():
+        columns[name] = _column(kind, out[name], keep)
+    columns["status"] = status
+    columns["message"] = _strings(n, out["message"])
+    columns["within_validity"] = _column("bool", out["within_validity"], everything)
+    columns["wall_time"] = pa.array(out["wall_time"], type=pa.float64())
+    return pa.Table.from_arrays([columns[f.name] for f in schema], schema=schema)
+
+
+def _rows_table(
+    grid: Grid,
+    schema: pa.Schema,
+    dof: int,
+    start: int,
+    stop: int,
+    threads: int,
+    evaluator: Evaluator,
+) -> pa.Table:
+    """A chunk from an evaluator's result dicts, one per point (the table :func:`run_chunk`
+    builds from the core's columns, made row by row)."""
+    points = list(grid.points(start, stop))
     changes: list[dict[str, Any]] = []
     invalid: dict[int, str] = {}
     for i, point in enumerate(points):
@@ -289,27 +444,38 @@ def run_chunk(
         except InvalidParameterError as err:
             invalid[i] = str(err)
             changes.append({})
-    if evaluator is None:
-        from flagellum import _core
-
-        texts = [json.dumps(c) for c in changes]
-        results = list(
-            _core.run_point_overrides(grid.mode, grid.base.to_json(), texts, int(threads))
-        )
-    else:
-        results = list(evaluator(grid.mode, [grid.model_for(p) for p in points], threads))
-    outputs = output_columns(grid.mode, dof)
+    results = list(evaluator(grid.mode, [grid.model_for(p) for p in points], threads))
     for i, message in invalid.items():
         results[i] = {"status": "invalid", "message": message, "wall_time": 0.0}
-    # column by column (list comprehensions: a few µs per point for the whole row)
+    return rows_table(grid, schema, dof, start, points, changes, invalid, results)
+
+
+def rows_table(
+    grid: Grid,
+    schema: pa.Schema,
+    dof: int,
+    start: int,
+    points: list[dict[str, Any]],
+    changes: list[dict[str, Any]],
+    invalid: Mapping[int, str],
+    results: list[dict[str, Any]],
+) -> pa.Table:
+    """The table of a chunk from one result dict per point (``status``, ``message``,
+    ``within_validity``, ``wall_time`` and the mode's outputs, as ``_core.run_point_overrides``
+    returns them) and the changes of each point (:meth:`Grid.overrides_for`; the points of
+    ``invalid`` were refused there)."""
+    outputs = output_columns(grid.mode, dof)
     columns: dict[str, list[Any]] = {"point": list(range(start, start + len(points)))}
-    axis_columns = {column_name(p) for p in grid.varied}
     for path in grid.varied:
         columns[column_name(path)] = [point[path] for point in points]
-    for path, col in RESOLVED_INPUTS.items():
-        if col in schema.names and col not in axis_columns:
-            base_value = grid.base.get(path)
-            columns[col] = [change.get(path, base_value) for change in changes]
+    changed = {p for c in changes for p in c}
+    for path, col in _resolved_inputs(grid).items():
+        base_value = grid.base.get(path)
+        # a refused point has no resolved inputs beyond its axis values
+        columns[col] = [
+            None if i in invalid and path in changed else change.get(path, base_value)
+            for i, change in enumerate(changes)
+        ]
     statuses = [str(r.get("status", "error")) for r in results]
     keep = [s in OUTPUT_STATUSES for s in statuses]
     for name in outputs:
@@ -321,6 +487,18 @@ def run_chunk(
     columns["wall_time"] = [float(r.get("wall_time", 0.0)) for r in results]
     arrays = [pa.array(columns[f.name], type=f.type) for f in schema]
     return pa.Table.from_arrays(arrays, schema=schema)
+
+
+def _resolved_inputs(grid: Grid) -> dict[str, str]:
+    """The resolved scalar inputs of the grid's rows (path → column): every one of
+    :data:`RESOLVED_INPUTS` whose path is not varied (a varied field is its axis column, once)."""
+    varied = set(grid.varied)
+    axis_columns = {column_name(p) for p in grid.varied}
+    return {
+        path: col
+        for path, col in RESOLVED_INPUTS.items()
+        if path not in varied and col not in axis_columns
+    }
 
 
 @dataclass(frozen=True)
@@ -977,6 +1155,8 @@ def _sweep_locked(
         "complete": True,
         "answer_statuses": list(ANSWER_STATUSES),
         "shards": [_shard(out, c).name for c in range(grid.n_chunks)],
+        # {column: unit} of every shard (the field metadata too), for readers without flagellum
+        "units": units(_schema(grid, dof)),
     }
     _write_json(out / MANIFEST, manifest, token)
     return result
