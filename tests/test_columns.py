@@ -184,7 +184,9 @@ def test_units_of_tables_and_datasets(tmp_path: Path) -> None:
 def test_core_column_batches_refuse_bad_input() -> None:
     base = flagellum.Model.load("thesis-rigid").to_json()
     omega = np.array([1.0, 2.0])
-    with pytest.raises(InvalidParameterError, match=r"overrides\[drive.omega\].*one value per point"):
+    with pytest.raises(
+        InvalidParameterError, match=r"overrides\[drive.omega\].*one value per point"
+    ):
         _core.run_point_columns("rft", 2, base, 3, [("drive.omega", omega)], [], 1)
     with pytest.raises(InvalidParameterError, match=r"overrides\[drive.omega\]"):
         _core.run_point_columns("rft", 2, base, 1, [("drive.omega", [[1.0]])], [], 1)
@@ -198,5 +200,7 @@ def test_core_column_batches_refuse_bad_input() -> None:
         _core.run_point_columns("lighthill", 0, base, 1, [], [], 1)
     # a value of the wrong type is the point's error, naming the field
     out = _core.run_point_columns("rft", 2, base, 2, [("tail.n_links", [8, 2.5])], [], 1)
-    status = pa.StringArray.from_buffers(2, pa.py_buffer(out["status"][0]), pa.py_buffer(out["status"][1]))
+    status = pa.StringArray.from_buffers(
+        2, pa.py_buffer(out["status"][0]), pa.py_buffer(out["status"][1])
+    )
     assert status.to_pylist() == ["ok", "invalid"]

@@ -700,6 +700,22 @@ def fake(mode, base, overrides, threads):
     return [{"status": status, "message": "", "wall_time": 0.0, "propulsive_force": 1.0}
             for _ in overrides]
 core.run_point_overrides = fake
+import numpy as np
+def fake_columns(mode, dof, base, n, overrides, rejected, threads):
+    out = {}
+    for name, kind, _unit in core.output_columns(mode, dof):
+        valid = np.full(n, name == "propulsive_force")
+        if kind == "float_list":
+            out[name] = (np.zeros(n + 1, np.int32), np.zeros(0), valid)
+        else:
+            out[name] = (np.full(n, 1.0).astype({"float": float, "int": np.int64, "bool": bool}[kind]), valid)
+    text = status.encode()
+    out["status"] = (np.arange(n + 1, dtype=np.int32) * len(text), np.frombuffer(text * n, np.uint8))
+    out["message"] = (np.zeros(n + 1, np.int32), np.zeros(0, np.uint8))
+    out["within_validity"] = (np.ones(n, bool), np.ones(n, bool))
+    out["wall_time"] = np.zeros(n)
+    return out
+core.run_point_columns = fake_columns
 from flagellum_cli.main import main
 main()
 """

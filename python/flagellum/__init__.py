@@ -11,6 +11,7 @@ design sense; the propulsive force is positive when the tail pushes the body for
 from __future__ import annotations
 
 from flagellum._core import __version__
+from flagellum._tables import units
 from flagellum.analytic import (
     RftResult,
     lighthill,
@@ -41,7 +42,6 @@ from flagellum.resistance import HelixResistance, resistance
 from flagellum.similitude import Similitude, motor_speed_to_omega, pi_groups, similitude
 from flagellum.simulation import Simulation, Summary, simulate
 from flagellum.steady import Branch, SteadyState, continuation, steady
-from flagellum._tables import units
 from flagellum.sweep import SweepResult, read, sweep
 
 __all__ = [
