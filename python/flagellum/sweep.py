@@ -189,6 +189,16 @@ def _fingerprint(grid: Grid) -> str:
 
 
 def _schema(grid: Grid, dof: int) -> pa.Schema:
+    """The schema of every shard of ``grid`` (made once per grid object and dof)."""
+    store = _per_grid(grid)
+    key = ("schema", int(dof))
+    if key not in store:
+        store[key] = _make_schema(grid, int(dof))
+    schema: pa.Schema = store[key]
+    return schema
+
+
+def _make_schema(grid: Grid, dof: int) -> pa.Schema:
     fields = [pa.field("point", pa.int64(), metadata={"unit": ""})]
     base_values = {p: grid.base.get(p) for p in grid.varied}
     for path in grid.varied:
@@ -283,17 +293,29 @@ def _typed(values: list[Any]) -> np.ndarray:
     return out
 
 
-_TYPED_AXES: dict[int, tuple[weakref.ref[Grid], dict[str, np.ndarray]]] = {}
+_PER_GRID: dict[int, tuple[weakref.ref[Grid], dict[Any, Any]]] = {}
+
+
+def _per_grid(grid: Grid) -> dict[Any, Any]:
+    """A store of what is made once per grid object (a grid is immutable): its typed axes and
+    its shard schema, which every chunk needs; dropped with the grid."""
+    hit = _PER_GRID.get(id(grid))
+    if hit is not None and hit[0]() is grid:
+        return hit[1]
+    store: dict[Any, Any] = {}
+    _PER_GRID[id(grid)] = (weakref.ref(grid), store)
+    weakref.finalize(grid, _PER_GRID.pop, id(grid), None)
+    return store
 
 
 def _typed_axes(grid: Grid) -> dict[str, np.ndarray]:
     """:func:`_typed` of every axis and zip list of ``grid``, made once per grid object."""
-    hit = _TYPED_AXES.get(id(grid))
-    if hit is not None and hit[0]() is grid:
-        return hit[1]
-    arrays = {p: _typed(v) for group in [grid.axes, *grid.zips] for p, v in group.items()}
-    _TYPED_AXES[id(grid)] = (weakref.ref(grid), arrays)
-    weakref.finalize(grid, _TYPED_AXES.pop, id(grid), None)
+    store = _per_grid(grid)
+    if "axes" not in store:
+        store["axes"] = {
+            p: _typed(v) for group in [grid.axes, *grid.zips] for p, v in group.items()
+        }
+    arrays: dict[str, np.ndarray] = store["axes"]
     return arrays
 
 
