@@ -86,16 +86,16 @@ dof = 2
 """)
 
 
-SWEEP_RSS = """
+SWEEP_RSS = r"""
 import resource, sys, tempfile
 from pathlib import Path
 import flagellum
 n = int(sys.argv[1])
-g = flagellum.Grid.from_toml_text(
-    'base = "thesis-rigid"\nmode = "rft"\ndof = 2\n[axes]\n'
-    f'"drive.omega" = {{ start = 1, stop = 20, num = {n // 100} }}\n'
-    '"tail.amplitude" = { start = 4e-4, stop = 6e-4, num = 100 }\n'
-)
+g = flagellum.Grid.from_dict({
+    "base": "thesis-rigid", "mode": "rft", "dof": 2,
+    "axes": {"drive.omega": {"start": 1.0, "stop": 20.0, "num": n // 100},
+             "tail.amplitude": {"start": 4e-4, "stop": 6e-4, "num": 100}},
+})
 with tempfile.TemporaryDirectory() as tmp:
     flagellum.sweep(g, Path(tmp) / "out", threads=2, progress=False)
 print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
