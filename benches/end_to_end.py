@@ -87,7 +87,7 @@ dof = 2
 
 
 SWEEP_RSS = r"""
-import resource, sys, tempfile
+import sys, tempfile
 from pathlib import Path
 import flagellum
 n = int(sys.argv[1])
@@ -98,7 +98,8 @@ g = flagellum.Grid.from_dict({
 })
 with tempfile.TemporaryDirectory() as tmp:
     flagellum.sweep(g, Path(tmp) / "out", threads=2, progress=False)
-print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
+# VmHWM: this process's peak (ru_maxrss would carry the parent's over exec)
+print(next(int(l.split()[1]) for l in open("/proc/self/status") if l.startswith("VmHWM")) / 1024)
 """
 
 
