@@ -509,14 +509,17 @@ def _reference_function(
     else:
         table = results_table(reference)
         name = str(reference) if isinstance(reference, (str, Path)) else "dataset"
+        # a sweep that varies ω has it once, as its axis column `drive_omega`
+        names = table.column_names
+        omega = "drive_omega" if "omega" not in names and "drive_omega" in names else "omega"
         _checked_columns(
             table,
             name if name != "dataset" else "the reference dataset",
             quantity,
-            "omega",
+            omega,
             "reference",
         )
-        w_ref = _column(table, "omega")
+        w_ref = _column(table, omega)
         y_ref = _column(table, quantity)
     keep = np.isfinite(w_ref) & np.isfinite(y_ref)
     w_ref, y_ref = w_ref[keep], y_ref[keep]
