@@ -50,7 +50,7 @@ def test_sweep_rows_carry_the_warning_and_a_validity_column(tmp_path: object) ->
     flagellum.sweep(grid, f"{tmp_path}/out", threads=1, progress=False)
     table = flagellum.read(f"{tmp_path}/out")
     assert table.schema.field("within_validity").type == "bool"
-    rows = table.sort_by("omega").to_pylist()
+    rows = table.sort_by("drive_omega").to_pylist()
     assert [r["within_validity"] for r in rows] == [True, False]
     assert rows[0]["message"] == ""
     assert "low-Reynolds-number limit" in rows[1]["message"]
