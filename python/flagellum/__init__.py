@@ -11,6 +11,7 @@ design sense; the propulsive force is positive when the tail pushes the body for
 from __future__ import annotations
 
 from flagellum._core import __version__
+from flagellum._tables import units
 from flagellum.analytic import (
     RftResult,
     lighthill,
@@ -60,6 +61,7 @@ __all__ = [
     "simulate",
     "steady",
     "sweep",
+    "units",
     "DesignQuantities",
     "Fluid",
     "Helix",
