@@ -162,7 +162,7 @@ def sweep(
       "fluid.density"   = [1000, 875]
 
     \b
-    Statuses: ok and unstable are answers; every other status (not_steady,
+    Statuses: ok, periodic and unstable are answers; every other status (not_steady,
     not_converged, invalid, ...) counts as failed. The summary gives the points
     per status.
 

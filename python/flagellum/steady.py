@@ -66,6 +66,18 @@ class SteadyState:
         Seconds spent solving.
     reynolds_number, stokes_number : float
         Filament Reynolds number 2ρ_f|ω|bαa/μ and Stokes number ρ_s|ω|a²/μ [-].
+    periodic : bool
+        No stable fixed point attracts and the tail settles on a stable cycle in the frame
+        turning with the motor: the outputs are then averages over one cycle, ``joint_angles``
+        the cycle-averaged joint coordinates, ``stable`` the cycle's Floquet stability and
+        ``eigenvalues`` empty (docs/simulator.md, "Periodic states").
+    period : float or None
+        Period of the cycle in the frame turning with the motor [s] (periodic states only).
+    floquet_multipliers : list of (float, float)
+        (re, im) of the cycle's monodromy matrix, by decreasing modulus, the trivial one (≈ 1)
+        included (periodic states only).
+    joint_ranges : list of float or None
+        Peak-to-peak range of each joint coordinate over the cycle [rad] (periodic states only).
     """
 
     joint_angles: list[float]
@@ -90,6 +102,10 @@ class SteadyState:
     """Where Newton started: ``guess``, ``design`` (the design helix) or ``start``."""
     reynolds_number: float = 0.0
     stokes_number: float = 0.0
+    periodic: bool = False
+    period: float | None = None
+    floquet_multipliers: list[tuple[float, float]] = field(default_factory=list)
+    joint_ranges: list[float] | None = None
     extra: dict[str, Any] = field(default_factory=dict)
     """Outputs of the core that this version has no field for (kept, not dropped)."""
 
@@ -100,8 +116,9 @@ class SteadyState:
     @classmethod
     def _from_core(cls, d: Mapping[str, Any]) -> SteadyState:
         d = dict(d)
-        if isinstance(d.get("eigenvalues"), list):
-            d["eigenvalues"] = [tuple(e) for e in d["eigenvalues"]]
+        for key in ("eigenvalues", "floquet_multipliers"):
+            if isinstance(d.get(key), list):
+                d[key] = [tuple(e) for e in d[key]]
         kwargs = fields_from_core(cls, d, "steady state")
         # every field is given and the class has no __post_init__: its generated __init__ would
         # only set them one by one through the frozen dataclass's guard (a few µs per result)
@@ -190,7 +207,10 @@ class Branch:
 
     ``parameter`` is the dotted path, ``values`` the parameter values [its unit], ``states`` the
     steady states, ``folds`` the parameter values where dp/ds changed sign (turning points), and
-    ``fold`` marks the point just past each fold. ``end`` is ``reached``, ``max_points`` or
+    ``fold`` marks the point just past each fold. ``hopf`` marks the points just past a Hopf
+    bifurcation (a complex pair of eigenvalues crossed the imaginary axis: beyond it a transient
+    leaves the fixed point for a cycle, which :func:`steady` reports as a periodic state) and
+    ``hopf_points`` their parameter values. ``end`` is ``reached``, ``max_points`` or
     ``step_too_small``.
     """
 
@@ -202,6 +222,8 @@ class Branch:
     end: str
     wall_time: float
     model: Model
+    hopf: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    hopf_points: list[float] = field(default_factory=list)
     extra: dict[str, Any] = field(default_factory=dict)
     """Outputs of the core that this version has no field for (kept, not dropped)."""
 
@@ -226,10 +248,12 @@ class Branch:
         )
         cols["stable"] = np.array([s.stable for s in self.states])
         cols["fold"] = self.fold
+        cols["hopf"] = self.hopf
         meta = {
             "kind": "branch",
             "parameter": self.parameter,
             "folds": self.folds,
+            "hopf_points": self.hopf_points,
             "end": self.end,
             "model": self.model.to_dict(),
         }
@@ -304,8 +328,8 @@ def continuation(
     for found in kinds.values():
         more = f" (and at {len(found) - 1} more points of the branch)" if len(found) > 1 else ""
         warnings.warn(found[0] + more, ValidityWarning, stacklevel=2)
-    known_top = {"parameter", "points", "folds", "end", "wall_time"}
-    known_point = {"parameter", "state", "fold"}
+    known_top = {"parameter", "points", "folds", "hopf_points", "end", "wall_time"}
+    known_point = {"parameter", "state", "fold", "hopf"}
     extra: dict[str, Any] = {k: v for k, v in d.items() if k not in known_top}
     point_extra = sorted({k for p in d["points"] for k in p if k not in known_point})
     if point_extra:
@@ -316,6 +340,8 @@ def continuation(
         states=states,
         fold=np.array([p["fold"] for p in d["points"]], dtype=bool),
         folds=list(d["folds"]),
+        hopf=np.array([p["hopf"] for p in d["points"]], dtype=bool),
+        hopf_points=list(d["hopf_points"]),
         end=d["end"],
         wall_time=d["wall_time"],
         model=m,

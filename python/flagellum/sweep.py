@@ -21,7 +21,7 @@ A sweep loses nothing it did not write:
 * :func:`read` says (a warning, and ``expected_points``/``present_points``/``complete`` in the
   ``flagellum`` schema metadata) when points of the grid are missing.
 
-Statuses: the rows whose ``status`` is in :data:`ANSWER_STATUSES` (``ok``, ``unstable``) answer
+Statuses: the rows whose ``status`` is in :data:`ANSWER_STATUSES` (``ok``, ``periodic``, ``unstable``) answer
 the question; every other status, including ``not_steady``, counts as failed.
 """
 
@@ -82,7 +82,7 @@ _TOKEN = re.compile(r"[0-9a-f]{12}")
 #: Seconds to wait for a Dask scheduler (``address`` or ``scheduler_file``) to answer.
 DASK_CONNECT_TIMEOUT = 10.0
 
-ANSWER_STATUSES = ("ok", "unstable")
+ANSWER_STATUSES = ("ok", "periodic", "unstable")
 """Statuses whose row answers the question (an unstable steady state is still a steady state).
 Every other status counts as failed: the sweep's ``failed`` count and the CLI's exit code 3."""
 OUTPUT_STATUSES = (*ANSWER_STATUSES, "not_steady")

@@ -817,13 +817,7 @@ impl Assembly {
         SCRATCH.with(|s| *s.borrow_mut() = scratch);
         let (factor, motor_torque) = (factor.ok_or_else(singular)?, motor_torque.unwrap_or_default());
         u[nb] = omega;
-        Ok(Solution {
-            u,
-            motor_torque,
-            coupled: None,
-            factor: FreeFactor::Recursive(Box::new(factor)),
-            inertial: None,
-        })
+        Ok(Solution { u, motor_torque, coupled: None, factor: FreeFactor::Recursive(Box::new(factor)), inertial: None })
     }
 
     /// The dense solve: the composite resistance M (O(N²)) and its Cholesky factor (O(N³)); the

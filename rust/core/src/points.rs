@@ -109,7 +109,13 @@ pub fn output_columns(mode: &str, dof: u8) -> Result<Vec<OutputColumn>> {
             if mode == "simulate" {
                 v.push(("revolutions_to_steady", Float));
             } else {
-                v.extend([("converged", Bool), ("stable", Bool), ("iterations", Int), ("residual", Float)]);
+                v.extend([
+                    ("converged", Bool),
+                    ("stable", Bool),
+                    ("iterations", Int),
+                    ("residual", Float),
+                    ("period", Float),
+                ]);
             }
             v
         }
@@ -446,6 +452,15 @@ fn steady_outputs(model: &Model) -> Result<Evaluated> {
                 s.residual
             ),
         )
+    } else if s.periodic {
+        (
+            "periodic",
+            format!(
+                "no stable fixed point: the tail settles on a cycle of period {:.4e} s in the frame turning with \
+                 the motor; the outputs are its cycle averages",
+                s.period.unwrap_or(f64::NAN)
+            ),
+        )
     } else if !s.stable {
         ("unstable", "the fixed point is linearly unstable".to_string())
     } else {
@@ -464,6 +479,7 @@ fn steady_outputs(model: &Model) -> Result<Evaluated> {
         ("converged", Cell::Bool(s.converged)),
         ("stable", Cell::Bool(s.stable)),
         ("iterations", Cell::int(s.iterations)),
+        ("period", Cell::maybe(s.period)),
     ];
     Ok((outputs, status, message, s.warnings))
 }

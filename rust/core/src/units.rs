@@ -27,6 +27,7 @@ pub const UNITS: &[(&str, &str)] = &[
     ("helix_error", "1"),
     ("revolutions_to_steady", "rev"),
     ("residual", "rad/s"),
+    ("period", "s"),
     ("iterations", "1"),
     // design quantities of a helical tail (`design`)
     ("centreline_wavelength", "m"),
