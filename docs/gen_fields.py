@@ -37,6 +37,13 @@ SECTIONS: list[tuple[str, tuple[str, ...], str]] = [
         "Regularized Stokeslets are described in [stokeslet.md](stokeslet.md); `walls = []` and "
         "`container = {}` remove a base's walls and container, `gravity = [0, 0, 0]` its gravity.",
     ),
+    (
+        "Inertia",
+        ("inertia", "added_mass"),
+        "Off by default (the inertialess balance); the masses come from `tail.density`, "
+        "`body.density` and `body.inertia`, and the Reynolds and Stokes numbers of a run say when "
+        'inertia matters ([simulator.md](simulator.md), "Inertia").',
+    ),
     ("Drive", ("drive.",), ""),
     ("Solver", ("solver.",), ""),
 ]

@@ -650,8 +650,8 @@ def test_thread_count_out_of_range_api(threads: object, tmp_path: Path) -> None:
 
 
 # --- statuses ------------------------------------------------------------------------------------
-def test_answer_statuses_are_ok_and_unstable() -> None:
-    assert ANSWER_STATUSES == ("ok", "unstable")
+def test_answer_statuses_are_ok_periodic_and_unstable() -> None:
+    assert ANSWER_STATUSES == ("ok", "periodic", "unstable")
 
 
 def test_not_steady_is_counted_as_failed_and_keeps_its_outputs(tmp_path: Path) -> None:
@@ -751,5 +751,5 @@ def test_exit_code_counts_statuses_that_are_not_answers(
 
 def test_help_names_the_answer_statuses() -> None:
     text = " ".join(cli("sweep", "--help").stdout.split())
-    assert "ok and unstable are answers" in text and "not_steady" in text
+    assert "ok, periodic and unstable are answers" in text and "not_steady" in text
     assert "1 to 1024" in text and "_lock.json" in text
