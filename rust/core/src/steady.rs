@@ -317,8 +317,18 @@ fn newton_options(model: &Model) -> NewtonOptions {
 
 /// Fill a [`SteadyState`] from the fixed point `q`.
 fn summarise(model: &Model, res: &Residual, q: &[f64], jac: &nalgebra::DMatrix<f64>) -> Result<SteadyState> {
+    summarise_with(model, res, q, spectrum(model, res, q, jac)?)
+}
+
+/// The eigenvalues that decide the stability of the fixed point `q` (with inertia those of the
+/// second-order system's first-order form, else of ∂q̇/∂q = `jac`).
+fn spectrum(model: &Model, res: &Residual, q: &[f64], jac: &nalgebra::DMatrix<f64>) -> Result<Vec<(f64, f64)>> {
+    Ok(if model.inertia { eigenvalues(&res.dynamics_jacobian(q)?) } else { eigenvalues(jac) })
+}
+
+/// [`summarise`] with the spectrum already computed.
+fn summarise_with(model: &Model, res: &Residual, q: &[f64], ev: Vec<(f64, f64)>) -> Result<SteadyState> {
     let e = res.evaluate(q)?;
-    let ev = if model.inertia { eigenvalues(&res.dynamics_jacobian(q)?) } else { eigenvalues(jac) };
     let stable = is_stable(&ev);
     let (u, w) = screw_velocities(model, &e);
     let (ab, db) = crate::outputs::body_axial_resistance(model);
@@ -379,6 +389,8 @@ fn summarise_cycle(model: &Model, res: &Residual, orbit: &PeriodicOrbit) -> Stea
         period: Some(orbit.period),
         floquet_multipliers: orbit.multipliers.clone(),
         joint_ranges: Some(orbit.joint_ranges.clone()),
+        reynolds_number: model.reynolds_number(),
+        stokes_number: model.stokes_number(),
         ..SteadyState::default()
     }
 }
@@ -519,9 +531,13 @@ pub fn steady(model: &Model, guess: Option<&[f64]>) -> Result<SteadyState> {
     // attracting state a transient run reaches, however slowly it settles
     // a fixed point that is unstable is not what a transient reaches: look on, for a stable
     // fixed point or a cycle
-    let settled = |b: &crate::nonlinear::NewtonResult| b.converged && is_stable(&eigenvalues(&b.jacobian));
+    // the spectrum of the best candidate when it converged (computed once per candidate)
+    let mut best_spectrum = match &best {
+        Some((_, b)) if b.converged => Some(spectrum(model, &res, &b.x, &b.jacobian)?),
+        _ => None,
+    };
     let mut cycle: Option<PeriodicOrbit> = None;
-    if !best.as_ref().is_some_and(|(_, b)| settled(b)) && guess.is_none() {
+    if !best_spectrum.as_ref().is_some_and(|ev| is_stable(ev)) && guess.is_none() {
         let mut transient = model.clone();
         transient.solver.rtol = Some(transient.solver.rtol.unwrap_or(1e-5).max(1e-5));
         // fine enough to read the period of a cycle off the segment
@@ -539,19 +555,23 @@ pub fn steady(model: &Model, guess: Option<&[f64]>) -> Result<SteadyState> {
             let Some(end) = sim.joint_angles.last().cloned() else { break };
             let r = newton_auto(|q: &[f64]| res.rates(q), |q: &[f64]| res.jacobian(q), &end, &options)?;
             evaluations += r.evaluations;
-            let converged = settled(&r);
+            let r_spectrum = if r.converged { Some(spectrum(model, &res, &r.x, &r.jacobian)?) } else { None };
+            let converged = r_spectrum.as_ref().is_some_and(|ev| is_stable(ev));
             let keep = match &best {
                 None => true,
                 Some((_, b)) => converged || (!b.converged && (r.converged || r.residual < b.residual)),
             };
             if keep {
                 best = Some(("transient", r));
+                best_spectrum = r_spectrum;
             }
             if converged || !matches!(sim.status, Status::Ok | Status::NotSteady) {
                 break;
             }
-            // not settled on a stable fixed point: does the segment repeat?
-            if let Some((period, at)) = estimate_period(&sim.time, &sim.joint_angles) {
+            // not settled on a stable fixed point: does the segment repeat? (a cycle of the
+            // first-order joint dynamics; with inertia the dynamics are second order: not sought)
+            let repeats = if model.inertia { None } else { estimate_period(&sim.time, &sim.joint_angles) };
+            if let Some((period, at)) = repeats {
                 match periodic_orbit(&res, &sim.joint_angles[at], period) {
                     Ok(orbit) if orbit.stable => {
                         evaluations += orbit.evaluations;
@@ -577,7 +597,11 @@ pub fn steady(model: &Model, guess: Option<&[f64]>) -> Result<SteadyState> {
         return Ok(out);
     }
     let (name, r) = best.ok_or_else(|| CoreError::Solver("no starting point".into()))?;
-    let mut out = summarise(model, &res, &r.x, &r.jacobian)?;
+    let ev = match best_spectrum {
+        Some(ev) => ev,
+        None => spectrum(model, &res, &r.x, &r.jacobian)?,
+    };
+    let mut out = summarise_with(model, &res, &r.x, ev)?;
     out.converged = r.converged;
     out.iterations = r.iterations;
     out.residual = r.residual;
