@@ -117,6 +117,56 @@ where
     newton_with(f, |_: &[f64]| Ok(None), x0, options)
 }
 
+/// The Jacobian from `jacobian(x)` where it gives one (one evaluation), else by forward
+/// differences of `f`.
+fn supplied_or_forward<F, J>(
+    jacobian: &mut J,
+    f: &mut F,
+    x: &[f64],
+    fx: &[f64],
+    fd_step: f64,
+    evaluations: &mut usize,
+) -> Result<DMatrix<f64>>
+where
+    F: FnMut(&[f64]) -> Result<Vec<f64>>,
+    J: FnMut(&[f64]) -> Result<Option<DMatrix<f64>>>,
+{
+    match jacobian(x)? {
+        Some(j) => {
+            *evaluations += 1;
+            Ok(j)
+        }
+        None => jacobian_forward(f, x, fx, fd_step, evaluations),
+    }
+}
+
+/// Where a Newton iteration starts: solved already (no unknowns, e.g. a tail with every joint
+/// locked), or at `x0` with its finite residual.
+enum Start {
+    Solved(NewtonResult),
+    At(Vec<f64>, Vec<f64>),
+}
+
+fn start<F>(f: &mut F, x0: &[f64]) -> Result<Start>
+where
+    F: FnMut(&[f64]) -> Result<Vec<f64>>,
+{
+    let x = x0.to_vec();
+    let fx = f(&x)?;
+    if x.is_empty() {
+        return Ok(Start::Solved(NewtonResult {
+            residual: max_norm(&fx),
+            x,
+            iterations: 0,
+            converged: true,
+            jacobian: DMatrix::zeros(fx.len(), 0),
+            evaluations: 1,
+        }));
+    }
+    check_finite_vec("the residual at the initial guess", &fx)?;
+    Ok(Start::At(x, fx))
+}
+
 /// [`newton`] with a Jacobian supplied by `jacobian(x)` where it returns `Some` (counted as one
 /// evaluation), by forward differences where it returns `None`.
 pub fn newton_with<F, J>(mut f: F, mut jacobian: J, x0: &[f64], options: &NewtonOptions) -> Result<NewtonResult>
@@ -124,30 +174,14 @@ where
     F: FnMut(&[f64]) -> Result<Vec<f64>>,
     J: FnMut(&[f64]) -> Result<Option<DMatrix<f64>>>,
 {
-    let mut jacobian_at = |f: &mut F, x: &[f64], fx: &[f64], evaluations: &mut usize| -> Result<DMatrix<f64>> {
-        match jacobian(x)? {
-            Some(j) => {
-                *evaluations += 1;
-                Ok(j)
-            }
-            None => jacobian_forward(f, x, fx, options.fd_step, evaluations),
-        }
+    let mut jacobian_at = |f: &mut F, x: &[f64], fx: &[f64], evaluations: &mut usize| {
+        supplied_or_forward(&mut jacobian, f, x, fx, options.fd_step, evaluations)
     };
-    let mut x = x0.to_vec();
+    let (mut x, mut fx) = match start(&mut f, x0)? {
+        Start::Solved(done) => return Ok(done),
+        Start::At(x, fx) => (x, fx),
+    };
     let mut evaluations = 1;
-    let mut fx = f(&x)?;
-    if x.is_empty() {
-        // nothing to solve (e.g. a tail with every joint locked)
-        return Ok(NewtonResult {
-            residual: max_norm(&fx),
-            x,
-            iterations: 0,
-            converged: true,
-            jacobian: DMatrix::zeros(fx.len(), 0),
-            evaluations,
-        });
-    }
-    check_finite_vec("the residual at the initial guess", &fx)?;
     let mut iterations = 0;
     let mut converged = max_norm(&fx) < options.residual_tolerance;
     // quasi-Newton steps: the Jacobian is updated by Broyden's formula while the residual falls
@@ -410,29 +444,14 @@ where
     F: FnMut(&[f64]) -> Result<Vec<f64>>,
     J: FnMut(&[f64]) -> Result<Option<DMatrix<f64>>>,
 {
-    let mut jacobian_at = |f: &mut F, x: &[f64], fx: &[f64], evaluations: &mut usize| -> Result<DMatrix<f64>> {
-        match jacobian(x)? {
-            Some(j) => {
-                *evaluations += 1;
-                Ok(j)
-            }
-            None => jacobian_forward(f, x, fx, options.fd_step, evaluations),
-        }
+    let mut jacobian_at = |f: &mut F, x: &[f64], fx: &[f64], evaluations: &mut usize| {
+        supplied_or_forward(&mut jacobian, f, x, fx, options.fd_step, evaluations)
     };
-    let mut x = x0.to_vec();
+    let (mut x, mut fx) = match start(&mut f, x0)? {
+        Start::Solved(done) => return Ok(done),
+        Start::At(x, fx) => (x, fx),
+    };
     let mut evaluations = 1;
-    let mut fx = f(&x)?;
-    if x.is_empty() {
-        return Ok(NewtonResult {
-            residual: max_norm(&fx),
-            x,
-            iterations: 0,
-            converged: true,
-            jacobian: DMatrix::zeros(fx.len(), 0),
-            evaluations,
-        });
-    }
-    check_finite_vec("the residual at the initial guess", &fx)?;
     let n = x.len();
     let mut iterations = 0;
     let mut converged = max_norm(&fx) < options.residual_tolerance;
