@@ -41,33 +41,9 @@ def best_of(fn, repeat: int) -> float:
     return min(times)
 
 
-def per_point_chunk(grid, chunk: int, threads: int):
-    """A chunk by the per-point path: JSON overrides in, one dict per point out, rows to table."""
-    from flagellum import _core
-    from flagellum.errors import InvalidParameterError
-    from flagellum.sweep import _schema, rows_table
-
-    start = chunk * grid.chunk_size
-    stop = min(len(grid), start + grid.chunk_size)
-    points = list(grid.points(start, stop))
-    dof = grid.dof if grid.dof is not None else int(grid.base["dof"])
-    changes, invalid = [], {}
-    for i, point in enumerate(points):
-        try:
-            changes.append(grid.overrides_for(point))
-        except InvalidParameterError as err:
-            invalid[i] = str(err)
-            changes.append({})
-    texts = [json.dumps(c) for c in changes]
-    results = list(_core.run_point_overrides(grid.mode, grid.base.to_json(), texts, threads))
-    for i, message in invalid.items():
-        results[i] = {"status": "invalid", "message": message, "wall_time": 0.0}
-    return rows_table(grid, _schema(grid, dof), dof, start, points, changes, invalid, results)
-
-
 def chunk_rates(grid, threads: int, repeat: int) -> tuple[float, float]:
     """Points per second of every chunk of ``grid`` (no Parquet): columns, per point."""
-    from flagellum.sweep import run_chunk
+    from flagellum.sweep import per_point_chunk, run_chunk
 
     chunks = range(grid.n_chunks)
     t_columns = best_of(lambda: [run_chunk(grid, c, threads) for c in chunks], repeat)

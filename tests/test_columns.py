@@ -14,29 +14,8 @@ import pytest
 import flagellum
 from flagellum import _core
 from flagellum.errors import InvalidParameterError
-from flagellum.sweep import _schema, output_columns, rows_table, run_chunk
-
-
-def reference_chunk(grid: flagellum.Grid, chunk: int, threads: int = 1) -> pa.Table:
-    """The chunk by the per-point path: one JSON text of overrides per point in, one dict per
-    point out (``_core.run_point_overrides``), the table built row by row."""
-    start = chunk * grid.chunk_size
-    stop = min(len(grid), start + grid.chunk_size)
-    points = list(grid.points(start, stop))
-    dof = grid.dof if grid.dof is not None else int(grid.base["dof"])
-    changes: list[dict[str, Any]] = []
-    invalid: dict[int, str] = {}
-    for i, point in enumerate(points):
-        try:
-            changes.append(grid.overrides_for(point))
-        except InvalidParameterError as err:
-            invalid[i] = str(err)
-            changes.append({})
-    texts = [json.dumps(c) for c in changes]
-    results = list(_core.run_point_overrides(grid.mode, grid.base.to_json(), texts, threads))
-    for i, message in invalid.items():
-        results[i] = {"status": "invalid", "message": message, "wall_time": 0.0}
-    return rows_table(grid, _schema(grid, dof), dof, start, points, changes, invalid, results)
+from flagellum.sweep import output_columns, run_chunk
+from flagellum.sweep import per_point_chunk as reference_chunk
 
 
 def _rows(table: pa.Table) -> list[dict[str, Any]]:

@@ -458,6 +458,18 @@ def _rows_table(
     """A chunk from an evaluator's result dicts, one per point (the table :func:`run_chunk`
     builds from the core's columns, made row by row)."""
     points = list(grid.points(start, stop))
+    changes, invalid = _point_changes(grid, points)
+    results = list(evaluator(grid.mode, [grid.model_for(p) for p in points], threads))
+    for i, message in invalid.items():
+        results[i] = {"status": "invalid", "message": message, "wall_time": 0.0}
+    return rows_table(grid, schema, dof, start, points, changes, invalid, results)
+
+
+def _point_changes(
+    grid: Grid, points: list[dict[str, Any]]
+) -> tuple[list[dict[str, Any]], dict[int, str]]:
+    """Each point's overrides of the base model, and the refusals (point index → message) of
+    the points whose values the grid refuses (those get ``{}``)."""
     changes: list[dict[str, Any]] = []
     invalid: dict[int, str] = {}
     for i, point in enumerate(points):
@@ -466,10 +478,24 @@ def _rows_table(
         except InvalidParameterError as err:
             invalid[i] = str(err)
             changes.append({})
-    results = list(evaluator(grid.mode, [grid.model_for(p) for p in points], threads))
+    return changes, invalid
+
+
+def per_point_chunk(grid: Grid, chunk: int, threads: int = 1) -> pa.Table:
+    """Chunk ``chunk`` by the per-point path: one JSON text of overrides per point in, one dict
+    per point out (``_core.run_point_overrides``), the table built row by row. The reference
+    that :func:`run_chunk`'s columns are tested and measured against."""
+    from flagellum import _core
+
+    start, stop = _chunk_rows(grid, chunk)
+    dof = grid.dof if grid.dof is not None else int(grid.base["dof"])
+    points = list(grid.points(start, stop))
+    changes, invalid = _point_changes(grid, points)
+    texts = [json.dumps(c) for c in changes]
+    results = list(_core.run_point_overrides(grid.mode, grid.base.to_json(), texts, int(threads)))
     for i, message in invalid.items():
         results[i] = {"status": "invalid", "message": message, "wall_time": 0.0}
-    return rows_table(grid, schema, dof, start, points, changes, invalid, results)
+    return rows_table(grid, _schema(grid, dof), dof, start, points, changes, invalid, results)
 
 
 def rows_table(
