@@ -128,6 +128,33 @@ def test_joint_angles_as_in_steady() -> None:
         assert row["propulsive_force"] == s.propulsive_force
 
 
+def test_joint_angles_one_shape_in_every_table() -> None:
+    """Sweeps, simulations and branches all carry the angles as one ``list<float64>`` column
+    [rad] whose rows are the solver's arrays, and the plots read them back from it."""
+    from flagellum._tables import joint_angle_matrix
+
+    sweep_type = run_chunk(_grid("steady", 0), 0).schema.field("joint_angles").type
+    sim = flagellum.simulate("thesis-flex", revolutions=2)
+    sim_table = sim.to_arrow()
+    branch = flagellum.continuation("thesis-flex", start=5.0, stop=7.0, max_points=6)
+    branch_table = branch.to_arrow()
+    for table in (sim_table, branch_table):
+        field = table.schema.field("joint_angles")
+        assert field.type == sweep_type == pa.list_(pa.float64())
+        assert field.metadata[b"unit"] == b"rad"
+        assert not any(c.startswith("joint_angle_") for c in table.column_names)
+    assert np.array_equal(joint_angle_matrix(sim_table), sim.joint_angles)
+    assert sim_table.column("joint_angles").to_pylist()[-1] == list(sim.joint_angles[-1])
+    assert branch_table.column("joint_angles").to_pylist() == [
+        list(s.joint_angles) for s in branch.states
+    ]
+    # files of the spread form (flagellum 0.1) read back the same
+    spread = sim_table.drop_columns(["joint_angles"])
+    for j in range(sim.joint_angles.shape[1]):
+        spread = spread.append_column(f"joint_angle_{j + 1}", pa.array(sim.joint_angles[:, j]))
+    assert np.array_equal(joint_angle_matrix(spread), sim.joint_angles)
+
+
 def test_units_of_tables_and_datasets(tmp_path: Path) -> None:
     grid = _grid("rft", 2)
     flagellum.sweep(grid, tmp_path / "out", threads=1, progress=False)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from collections.abc import Mapping
 from os import PathLike
 from pathlib import Path
@@ -33,6 +34,31 @@ def unit_of(name: str) -> str:
     if name.startswith("joint_angle"):
         return "rad"
     return ""
+
+
+def joint_angle_matrix(table: pa.Table) -> np.ndarray:
+    """The joint angles of a results table as a (rows × joint coordinates) float array [rad]:
+    from its ``joint_angles`` list column (simulations, branches and sweeps), or from the
+    ``joint_angle_1..`` columns that files written by flagellum 0.1 spread them over. A null
+    (undefined) angle is NaN; rows with no list (a failed sweep point) are all NaN."""
+    if "joint_angles" in table.column_names:
+        rows = table.column("joint_angles").to_pylist()
+        n = max((len(r) for r in rows if r is not None), default=0)
+        out = np.full((len(rows), n), np.nan)
+        for i, r in enumerate(rows):
+            if r is not None:
+                out[i, : len(r)] = [np.nan if v is None else v for v in r]
+        return out
+    spread = sorted(
+        (c for c in table.column_names if re.fullmatch(r"joint_angle_\d+", c)),
+        key=lambda c: int(c.rsplit("_", 1)[1]),
+    )
+    if not spread:
+        return np.zeros((table.num_rows, 0))
+    return np.stack(
+        [np.asarray(table.column(c).to_numpy(zero_copy_only=False), dtype=float) for c in spread],
+        axis=1,
+    )
 
 
 def units(data: pa.Table | pa.Schema | pa.RecordBatch | str | PathLike[str]) -> dict[str, str]:

@@ -269,6 +269,17 @@ class Summary:
         return d
 
 
+def _angle_lists(angles: np.ndarray) -> pa.Array:
+    """Rows of joint angles [rad] as a ``list<float64>`` column (a NaN is a null element)."""
+    import pyarrow as pa
+
+    flat = np.ascontiguousarray(angles, dtype=float).reshape(-1)
+    values = pa.array(flat, type=pa.float64(), from_pandas=True)
+    width = angles.shape[1] if angles.ndim == 2 else 0
+    offsets = pa.array(np.arange(angles.shape[0] + 1, dtype=np.int32) * width, type=pa.int32())
+    return pa.ListArray.from_arrays(offsets, values)
+
+
 @dataclass(frozen=True)
 class Simulation:
     """Time series and summary of one run.
@@ -318,8 +329,8 @@ class Simulation:
             "time": self.time,
             "motor_angle": self.motor_angle,
         }
-        for j in range(self.joint_angles.shape[1]):
-            cols[f"joint_angle_{j + 1}"] = self.joint_angles[:, j]
+        # one list per row [rad], the same shape as in sweeps and branches
+        cols["joint_angles"] = _angle_lists(self.joint_angles)
         for k, axis in enumerate("xyz"):
             cols[f"body_position_{axis}"] = self.body_position[:, k]
         for k, comp in enumerate("wxyz"):

@@ -133,6 +133,10 @@ class SteadyState:
         return d
 
 
+def _null_if_nan(value: float) -> float | None:
+    return None if math.isnan(value) else value
+
+
 def _finite(name: str, value: Any) -> float:
     if isinstance(value, (bool, np.bool_)) or not isinstance(
         value, (numbers.Real, np.floating, np.integer)
@@ -240,9 +244,11 @@ class Branch:
         for name in scalars:
             # an undefined value (η of a held body) is a null, not a NaN
             cols[name] = pa.array([getattr(s, name) for s in self.states], type=pa.float64())
-        n = len(self.states[0].joint_angles) if self.states else 0
-        for j in range(n):
-            cols[f"joint_angle_{j + 1}"] = np.array([s.joint_angles[j] for s in self.states])
+        # one list per row [rad], the same shape as in sweeps and simulations
+        cols["joint_angles"] = pa.array(
+            [[_null_if_nan(v) for v in s.joint_angles] for s in self.states],
+            type=pa.list_(pa.float64()),
+        )
         cols["max_eigenvalue_real"] = np.array(
             [s.eigenvalues[0][0] if s.eigenvalues else np.nan for s in self.states]
         )

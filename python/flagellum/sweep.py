@@ -43,6 +43,7 @@ import time
 import warnings
 import weakref
 from collections import Counter
+from concurrent.futures import Future, ThreadPoolExecutor
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
@@ -585,11 +586,19 @@ def _temp(final: Path, token: str) -> Path:
     return final.with_name(f".{final.name}.{token}.tmp")
 
 
+def _dictionary_columns(table: pa.Table) -> list[str]:
+    """The columns worth dictionary-encoding in a shard: the strings (status, message, names),
+    which repeat; floats rarely do, and encoding them costs more than it saves."""
+    return [f.name for f in table.schema if pa.types.is_string(f.type)]
+
+
 def _write_shard(out: Path, chunk: int, table: pa.Table, token: str | None = None) -> None:
     final = _shard(out, chunk)
     tmp = _temp(final, token or secrets.token_hex(6))
     try:
-        pq.write_table(table, tmp, compression="zstd")
+        pq.write_table(
+            table, tmp, compression="zstd", use_dictionary=_dictionary_columns(table)
+        )
         if final.exists() or final.is_symlink():
             raise FileExistsError(
                 f"{final}: a file appeared in a shard's place during the sweep; "
@@ -1172,14 +1181,32 @@ def _sweep_locked(
             bar.update(stop - start)
             counts.update(chunk_counts)
         computed_points = 0
+        # shards are written on one background thread while the next chunk is computed
+        # (pyarrow writes without the GIL); at most one write is pending, and its error, if
+        # any, stops the sweep at the next chunk
+        writer = ThreadPoolExecutor(max_workers=1, thread_name_prefix="flagellum-shard-writer")
+        pending: Future[None] | None = None
         try:
             for chunk, table in _run(client, grid, todo, threads, evaluator):
-                _write_shard(out, chunk, table, token)
-                counts.update(table.column("status").to_pylist())
+                if pending is not None:
+                    pending.result()
+                pending = writer.submit(_write_shard, out, chunk, table, token)
+                statuses_here = pc.value_counts(table.column("status"))
+                counts.update(
+                    {
+                        str(v["values"]): int(v["counts"])
+                        for v in statuses_here.to_pylist()
+                    }
+                )
                 computed_points += table.num_rows
                 bar.update(table.num_rows)
                 bar.set_postfix(failed=failed_points(counts), refresh=False)
+            if pending is not None:
+                pending.result()
         finally:
+            # a write in flight finishes (or fails and removes its temporary file) before the
+            # lock is released
+            writer.shutdown(wait=True)
             bar.close()
     elapsed = time.perf_counter() - t0
     statuses = dict(counts.most_common())

@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from flagellum._tables import joint_angle_matrix
 from flagellum.errors import InvalidParameterError
 from flagellum.plots._base import QUANTITIES, Plot, Series, new_figure, pyplot, quantity_label
 
@@ -501,10 +502,8 @@ def bifurcation(
     p = np.asarray(table.column(pcol).to_numpy(zero_copy_only=False), dtype=float)
     stable = np.asarray(table.column("stable").to_pylist(), dtype=bool)
     fold = np.asarray(table.column("fold").to_pylist(), dtype=bool)
-    joints = sorted(
-        (c for c in table.column_names if c.startswith("joint_angle_")),
-        key=lambda c: int(c.rsplit("_", 1)[1]),
-    )
+    angles = joint_angle_matrix(table)
+    joints = [f"joint_angle_{j + 1}" for j in range(angles.shape[1])]
     panels = []
     for q in quantities:
         if q == "joint_angles":
@@ -526,7 +525,7 @@ def bifurcation(
             ys = [
                 (
                     c,
-                    np.degrees(np.asarray(table.column(c).to_numpy(zero_copy_only=False), float)),
+                    np.degrees(angles[:, k]),
                     cmap(k / max(len(joints) - 1, 1)),
                 )
                 for k, c in enumerate(joints)

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from flagellum._tables import joint_angle_matrix
 from flagellum.errors import InvalidParameterError
 from flagellum.plots import thesis as _thesis
 from flagellum.plots._base import Plot, Series, new_figure, pyplot, quantity_label, si_scale
@@ -98,9 +99,7 @@ def run_data(run: Any) -> RunData:
     def col(name: str) -> np.ndarray:
         return np.asarray(table.column(name).to_numpy(zero_copy_only=False), dtype=float)
 
-    joints = sorted(
-        (c for c in cols if c.startswith("joint_angle_")), key=lambda c: int(c.rsplit("_", 1)[1])
-    )
+    joints = joint_angle_matrix(table)
     points = sorted({int(c.split("_")[1]) for c in cols if c.startswith("point_")})
     n = table.num_rows
     lp = np.zeros((n, len(points), 3))
@@ -109,7 +108,7 @@ def run_data(run: Any) -> RunData:
             lp[:, p, k] = col(f"point_{p}_{axis}")
     return RunData(
         time=col("time"),
-        joint_angles=np.stack([col(c) for c in joints], axis=1) if joints else np.zeros((n, 0)),
+        joint_angles=joints,
         link_points=lp,
         body_position=np.stack([col(f"body_position_{a}") for a in "xyz"], axis=1),
         outputs={

@@ -591,12 +591,31 @@ fn evaluate_point(mode: &str, model: impl FnOnce() -> Result<Model>) -> PointRow
     }
 }
 
-fn pool(threads: usize) -> Result<rayon::ThreadPool> {
+/// The pool of `threads` worker threads, started on first use and kept for the process: a
+/// sweep calls a batch per chunk, and starting threads each time would cost more than a chunk
+/// of analytic points. Batches asking for the same count share one pool (rayon queues them).
+fn pool(threads: usize) -> Result<Arc<rayon::ThreadPool>> {
+    static POOLS: std::sync::OnceLock<std::sync::Mutex<std::collections::HashMap<usize, Arc<rayon::ThreadPool>>>> =
+        std::sync::OnceLock::new();
     check_threads(threads)?;
-    rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .map_err(|e| CoreError::Solver(format!("cannot start a thread pool: {e}")))
+    let pools = POOLS.get_or_init(Default::default);
+    let mut pools = pools.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+    if let Some(pool) = pools.get(&threads) {
+        return Ok(pool.clone());
+    }
+    let pool = Arc::new(
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .thread_name(move |i| format!("flagellum-{threads}-{i}"))
+            .build()
+            .map_err(|e| CoreError::Solver(format!("cannot start a thread pool: {e}")))?,
+    );
+    if pools.len() >= KEPT_POOLS {
+        // a pool still running a batch lives on in that batch's handle
+        pools.clear();
+    }
+    pools.insert(threads, pool.clone());
+    Ok(pool)
 }
 
 /// Run `point(i)` for every `i < n` on `pool`, in order, honouring `cancel` (points not started
@@ -817,6 +836,9 @@ pub fn run_point_columns(
     });
     Ok(PointColumns::from_rows(columns, rows))
 }
+
+/// How many pools of different sizes are kept at once.
+const KEPT_POOLS: usize = 4;
 
 /// The most threads a batch may ask for.
 pub const MAX_THREADS: usize = 1024;

@@ -457,8 +457,9 @@ pub fn fallback_description() -> String {
 /// [`FALLBACK_TRANSIENT_MAX_REVOLUTIONS`] until Newton converges from its end (the attracting state
 /// a simulation reaches); `started_from` says which one gave the answer.
 pub fn steady(model: &Model, guess: Option<&[f64]>) -> Result<SteadyState> {
-    let res = Residual::new(model)?;
+    // the whole call: setting up the residual (the chain, its resistances) is part of the work
     let clock = Instant::now();
+    let res = Residual::new(model)?;
     let n = res.start().len();
     let mut candidates: Vec<(&'static str, Vec<f64>)> = Vec::new();
     match guess {

@@ -167,6 +167,40 @@ pub fn a1(alpha: f64) -> Result<f64> {
              above 89.4°)"
         )));
     }
+    // A₁ is a pure function of α and costs ~2 000 integrand evaluations: a design grid asks for
+    // the same few α over and over (every rate at one pitch), so each thread keeps the values it
+    // computed, keyed by α's exact bits (the same bits give the same value)
+    memo((alpha, 0.0), || a1_quadrature(alpha))
+}
+
+/// `compute()` once per thread and (α, x): kept by their exact bits (the same bits give the same
+/// value), see [`a1`].
+fn memo(key: (f64, f64), compute: impl FnOnce() -> Result<f64>) -> Result<f64> {
+    let key = (key.0.to_bits(), key.1.to_bits());
+    if let Some(value) = A1_MEMO.with(|m| m.borrow().get(&key).copied()) {
+        return Ok(value);
+    }
+    let value = compute()?;
+    A1_MEMO.with(|m| {
+        let mut m = m.borrow_mut();
+        if m.len() >= A1_MEMO_CAPACITY {
+            m.clear();
+        }
+        m.insert(key, value);
+    });
+    Ok(value)
+}
+
+/// Values of [`a1`] and of its cut-off correction kept per thread before the memo starts afresh.
+const A1_MEMO_CAPACITY: usize = 4096;
+
+thread_local! {
+    static A1_MEMO: std::cell::RefCell<std::collections::HashMap<(u64, u64), f64>> =
+        std::cell::RefCell::new(std::collections::HashMap::new());
+}
+
+/// The quadrature behind [`a1`] (α already checked).
+fn a1_quadrature(alpha: f64) -> Result<f64> {
     let f = |t: f64| a1_integrand(alpha, t);
     let c = 4.0 * (1.0 - alpha * alpha) / (alpha * alpha);
     let periods = ((31.7 * c.sqrt() / (2.0 * PI)).ceil() as usize).max(20);
@@ -200,7 +234,8 @@ pub fn a1_with_cutoff(alpha: f64, epsilon: f64) -> Result<f64> {
     if !(epsilon.is_finite() && epsilon > 0.0 && epsilon <= 1.0) {
         return Err(CoreError::invalid("epsilon", epsilon, "a finite number in (0, 1] (ε = 5.2a/Λ)"));
     }
-    Ok(a1(alpha)? - a1_regular_head(alpha, epsilon))
+    let head = memo((alpha, epsilon), || Ok(a1_regular_head(alpha, epsilon)))?;
+    Ok(a1(alpha)? - head)
 }
 
 // ---------------------------------------------------------------------------------------------
