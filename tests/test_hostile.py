@@ -506,6 +506,23 @@ def test_continuation_names_its_bad_arguments(kwargs: dict, name: str) -> None:
         flagellum.continuation("thesis-flex", **args)
 
 
+@pytest.mark.parametrize(
+    "param, start, stop",
+    [
+        ("fluid.viscosity", 1.0, -1.0),
+        ("fluid.viscosity", -1.0, 1.0),
+        ("tail.stiffness_scale", 1.0, 0.0),
+        ("tail.filament_radius", 1e-4, -1e-4),
+    ],
+)
+def test_continuation_ends_within_the_fields_range(param: str, start: float, stop: float) -> None:
+    """A branch end outside the field's range is refused by the field's own name and range
+    (the registry's words, as an override would be), before any solve."""
+    bad = stop if stop <= 0 else start
+    with pytest.raises(flagellum.InvalidParameterError, match=f"`{param}` = {bad:g}: expected a number > 0"):
+        flagellum.continuation("thesis-flex", param=param, start=start, stop=stop, max_points=3)
+
+
 def test_scale_blames_the_scale() -> None:
     for value in ("1e200", "1e-200"):
         proc = cli("scale", "--scale", value)

@@ -216,37 +216,6 @@ fn analytic_inputs(model: &Model) -> Result<(Helix, Fluid, f64)> {
     Ok((helix, fluid, model.body.radius()))
 }
 
-/// Set `path` (dotted) in a JSON object to `value`, creating tables on the way.
-fn set_path(root: &mut Value, path: &str, value: Value) -> Result<()> {
-    let mut node = root;
-    let parts: Vec<&str> = path.split('.').collect();
-    for (i, part) in parts.iter().enumerate() {
-        let Value::Object(map) = node else {
-            return Err(CoreError::invalid(
-                path,
-                "override",
-                &format!("a path through tables (`{}` is not one)", parts[..i].join(".")),
-            ));
-        };
-        if i + 1 == parts.len() {
-            // a new variant of a tagged table (`body.kind`, `tail.stiffness.kind`, ...) replaces
-            // the table: the old variant's fields do not belong to the new one
-            if *part == "kind" && map.get("kind").is_some_and(|old| *old != value) {
-                map.clear();
-            }
-            map.insert((*part).to_string(), value);
-            return Ok(());
-        }
-        node = map.entry((*part).to_string()).or_insert_with(|| Value::Object(Map::new()));
-        // a value that is not a table (null, or a name such as `tail.start = "straight"`) becomes
-        // one when a field below it is set (`tail.start.angles`)
-        if !node.is_object() {
-            *node = Value::Object(Map::new());
-        }
-    }
-    Ok(())
-}
-
 /// The model of one point: `base` with the dotted-path `overrides` (a JSON object) applied.
 fn model_of(base: &Value, overrides: &str) -> Result<Model> {
     let changes: Map<String, Value> = serde_json::from_str(overrides)
@@ -254,18 +223,13 @@ fn model_of(base: &Value, overrides: &str) -> Result<Model> {
     model_with(base, changes.into_iter().collect())
 }
 
-/// `base` with the dotted-path `changes` applied, in the order of their paths (as a JSON
-/// object's keys), variants first.
+/// `base` with the dotted-path `changes` applied by the field registry
+/// ([`crate::fields::set_values`]: each value checked against its field's type and range, new
+/// kinds first, derived fields last), in the order of their paths.
 fn model_with(base: &Value, mut changes: Vec<(String, Value)>) -> Result<Model> {
     changes.sort_by(|a, b| a.0.cmp(&b.0));
     let mut value = base.clone();
-    // variants first, so that the fields given for a new variant land in its fresh table
-    let (mut kinds, fields): (Vec<_>, Vec<_>) = changes.into_iter().partition(|(p, _)| p.ends_with(".kind"));
-    // the shallowest first: a new `tail.stiffness` variant must not wipe a new section kind
-    kinds.sort_by_key(|(p, _)| p.matches('.').count());
-    for (path, v) in kinds.into_iter().chain(fields) {
-        set_path(&mut value, &path, v)?;
-    }
+    crate::fields::set_values(&mut value, changes)?;
     Model::from_value(&value)
 }
 
@@ -356,9 +320,13 @@ fn typed_field(path: &str) -> Option<TypedField> {
 }
 
 /// Set `field` of `model` to `value` when the value is one the JSON path would take without a
-/// word (a finite number for a float, an integer >= 0 for a count, 0, 2 or 6 for `dof`); false
-/// otherwise (the JSON path then makes the point, and its error).
-fn set_typed(model: &mut Model, field: TypedField, value: &Value) -> bool {
+/// word (the registry's check of `entry` passes, and it is a finite number for a float, an
+/// integer >= 0 for a count, 0, 2 or 6 for `dof`); false otherwise (the JSON path then makes the
+/// point, and its error, so both paths refuse a value in the same words).
+fn set_typed(model: &mut Model, (field, entry): (TypedField, &crate::fields::Field), value: &Value) -> bool {
+    if crate::fields::check(entry, value).is_err() {
+        return false;
+    }
     match (field, value) {
         (TypedField::Float(get), Value::Number(x)) => match x.as_f64() {
             Some(x) if x.is_finite() => {
@@ -391,7 +359,7 @@ fn set_typed(model: &mut Model, field: TypedField, value: &Value) -> bool {
 /// override is a typed field and its value fits, else on the JSON of `base` ([`model_with`]).
 fn point_model(
     base: &Value,
-    typed_base: Option<&(Model, Vec<TypedField>)>,
+    typed_base: Option<&(Model, Vec<(TypedField, &'static crate::fields::Field)>)>,
     overrides: &[Override],
     i: usize,
 ) -> Result<Model> {
@@ -824,7 +792,10 @@ pub fn run_point_columns(
         *slot = Some(message.as_str());
     }
     // the parsed base and the typed setter of every override, when there is one for each
-    let fields: Option<Vec<TypedField>> = overrides.iter().map(|o| typed_field(&o.path)).collect();
+    let fields: Option<Vec<_>> = overrides
+        .iter()
+        .map(|o| Some((typed_field(&o.path)?, crate::fields::field(&o.path).ok()?)))
+        .collect();
     let typed_base = match (fields, Model::from_value(&base)) {
         (Some(fields), Ok(model)) => Some((model, fields)),
         _ => None,
@@ -890,7 +861,10 @@ mod tests {
             [json!(2), json!(6), json!(0), json!(12), json!(2.5), json!(-1), json!(-0.25), json!("x"), json!(true)];
         let mut typed = 0;
         for path in paths {
-            let field = typed_field(path).unwrap_or_else(|| panic!("{path} has no typed setter"));
+            let field = (
+                typed_field(path).unwrap_or_else(|| panic!("{path} has no typed setter")),
+                crate::fields::field(path).unwrap_or_else(|_| panic!("{path} is not registered")),
+            );
             for value in &values {
                 let mut model = parsed.clone();
                 let by_json = model_with(&base, vec![(path.to_string(), value.clone())]);

@@ -627,8 +627,19 @@ pub const CONTINUATION_PARAMETERS: &[&str] = &[
     "tail.wavelength",
 ];
 
-/// Set one of [`CONTINUATION_PARAMETERS`] (or `omega` for `drive.omega`).
+/// Set one of [`CONTINUATION_PARAMETERS`] (or `omega` for `drive.omega`), the value checked
+/// against the field's range in the registry ([`crate::fields`]), as every other setter does.
 pub fn set_parameter(model: &mut Model, path: &str, value: f64) -> Result<()> {
+    let registered = if path == "omega" { "drive.omega" } else { path };
+    if CONTINUATION_PARAMETERS.contains(&registered) {
+        crate::fields::check(crate::fields::field(registered)?, &serde_json::Value::from(value))?;
+    }
+    assign_parameter(model, path, value)
+}
+
+/// [`set_parameter`] without the range check: the points a continuation visits between two
+/// checked ends.
+fn assign_parameter(model: &mut Model, path: &str, value: f64) -> Result<()> {
     match path {
         "drive.omega" | "omega" => model.drive.omega = value,
         "tail.stiffness_scale" => model.tail.stiffness_scale = value,
@@ -711,6 +722,9 @@ pub fn continue_branch(
     }
     crate::error::check_positive("max_step", max_step)?;
     let mut start_model = model.clone();
+    // both ends within the field's range (the registry's words); the points between are not
+    // checked again
+    set_parameter(&mut model.clone(), parameter, to)?;
     set_parameter(&mut start_model, parameter, from)?;
     start_model.validate()?;
     let mut first = steady(&start_model, guess)?;
@@ -726,7 +740,7 @@ pub fn continue_branch(
     }
     let residual_at = |q: &[f64], p: f64| -> Result<Vec<f64>> {
         let mut m = model.clone();
-        set_parameter(&mut m, parameter, p)?;
+        assign_parameter(&mut m, parameter, p)?;
         Residual::new(&m)?.rates(q)
     };
     let options = ContinuationOptions {
@@ -744,7 +758,7 @@ pub fn continue_branch(
     let mut previous_oscillatory: Option<usize> = None;
     for p in points {
         let mut m = model.clone();
-        set_parameter(&mut m, parameter, p.parameter)?;
+        assign_parameter(&mut m, parameter, p.parameter)?;
         let res = Residual::new(&m)?;
         let mut s = summarise(&m, &res, &p.x, &p.jacobian)?;
         s.converged = true;
