@@ -115,10 +115,14 @@ class SteadyState:
 
     @classmethod
     def _from_core(cls, d: Mapping[str, Any]) -> SteadyState:
-        d = dict(d)
-        for key in ("eigenvalues", "floquet_multipliers"):
-            if isinstance(d.get(key), list):
-                d[key] = [tuple(e) for e in d[key]]
+        # the core's dict has its pairs as tuples already; JSON (from_json) has lists
+        pairs = {
+            key: [tuple(e) for e in d[key]]
+            for key in ("eigenvalues", "floquet_multipliers")
+            if isinstance(d.get(key), list) and d[key] and isinstance(d[key][0], list)
+        }
+        if pairs:
+            d = {**d, **pairs}
         kwargs = fields_from_core(cls, d, "steady state")
         # every field is given and the class has no __post_init__: its generated __init__ would
         # only set them one by one through the frozen dataclass's guard (a few µs per result)

@@ -4,6 +4,7 @@ use crate::errors::run;
 use crate::model::model_arg;
 use flagellum_core::steady::{continue_branch, steady as core_steady};
 use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList, PyTuple};
 
 /// Steady state of a model (a `CoreModel`, or model JSON) from its start position or `guess`;
 /// returns the result as JSON.
@@ -31,7 +32,33 @@ fn steady_state<'py>(
         let s = core_steady(&model, guess.as_deref())?;
         serde_json::to_value(&s).map_err(|e| flagellum_core::CoreError::Solver(format!("steady state to JSON: {e}")))
     })?;
-    crate::model::to_py_object(py, &value)
+    steady_dict(py, &value)
+}
+
+/// The steady state's JSON as a dict, its (re, im) pairs (`eigenvalues`, `floquet_multipliers`)
+/// as tuples, the form `SteadyState` keeps them in.
+fn steady_dict<'py>(py: Python<'py>, value: &serde_json::Value) -> PyResult<Bound<'py, PyAny>> {
+    let serde_json::Value::Object(map) = value else {
+        return crate::model::to_py_object(py, value);
+    };
+    let dict = PyDict::new(py);
+    for (k, v) in map {
+        match (k.as_str(), v) {
+            ("eigenvalues" | "floquet_multipliers", serde_json::Value::Array(pairs)) => {
+                let list = PyList::empty(py);
+                for pair in pairs {
+                    let (re, im) = match pair.as_array().map(Vec::as_slice) {
+                        Some([re, im]) => (re.as_f64().unwrap_or(f64::NAN), im.as_f64().unwrap_or(f64::NAN)),
+                        _ => (f64::NAN, f64::NAN),
+                    };
+                    list.append(PyTuple::new(py, [re, im])?)?;
+                }
+                dict.set_item(k, list)?;
+            }
+            _ => dict.set_item(k, crate::model::to_py_object(py, v)?)?,
+        }
+    }
+    Ok(dict.into_any())
 }
 
 /// Pseudo-arclength continuation of a model (a `CoreModel`, or model JSON) in `param` from
