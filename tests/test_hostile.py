@@ -519,7 +519,9 @@ def test_continuation_ends_within_the_fields_range(param: str, start: float, sto
     """A branch end outside the field's range is refused by the field's own name and range
     (the registry's words, as an override would be), before any solve."""
     bad = stop if stop <= 0 else start
-    with pytest.raises(flagellum.InvalidParameterError, match=f"`{param}` = {bad:g}: expected a number > 0"):
+    with pytest.raises(
+        flagellum.InvalidParameterError, match=f"`{param}` = {bad:g}: expected a number > 0"
+    ):
         flagellum.continuation("thesis-flex", param=param, start=start, stop=stop, max_points=3)
 
 

@@ -19,6 +19,11 @@ CALLS = {
     "sweep": 'flagellum.sweep(flagellum.Grid.from_toml_text(\'base = "thesis-flex"\\nmode = "simulate"\\n'
     '[overrides]\\n"solver.revolutions" = 20000.0\\n"solver.max_steps" = 100000000\\n'
     '[axes]\\n"drive.omega" = [5.0, 6.0]\\n\'), sys.argv[1], threads=2, progress=False)',
+    # several chunks in flight on worker threads, where Ctrl-C does not arrive
+    "sweep of chunks": 'flagellum.sweep(flagellum.Grid.from_toml_text(\'base = "thesis-flex"\\n'
+    'mode = "simulate"\\nchunk_size = 1\\n[overrides]\\n"solver.revolutions" = 20000.0\\n'
+    '"solver.max_steps" = 100000000\\n[axes]\\n"drive.omega" = [5.0, 6.0, 7.0]\\n\'), sys.argv[1], '
+    "threads=1, progress=False)",
 }
 
 SCRIPT = """

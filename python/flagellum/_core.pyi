@@ -42,6 +42,7 @@ __all__ = [
     "units",
     "run_point_overrides",
     "run_point_columns",
+    "BatchCancel",
     "continuation_parameters",
     "rotating_frame_rates",
     "steady",
@@ -185,7 +186,15 @@ def run_point_columns(
     overrides: list[tuple[str, Any]],
     rejected: list[tuple[int, str]],
     threads: int,
+    cancel: BatchCancel | None = None,
 ) -> dict[str, Any]: ...
+
+class BatchCancel:
+    def __init__(self) -> None: ...
+    def cancel(self) -> None: ...
+    @property
+    def cancelled(self) -> bool: ...
+
 def output_columns(mode: str, dof: int) -> list[tuple[str, str, str]]: ...
 def point_modes() -> list[tuple[str, list[int]]]: ...
 def units() -> list[tuple[str, str]]: ...

@@ -43,8 +43,8 @@ import time
 import warnings
 import weakref
 from collections import Counter
-from concurrent.futures import Future, ThreadPoolExecutor
 from collections.abc import Callable, Iterable, Iterator, Mapping
+from concurrent.futures import Future, ThreadPoolExecutor
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -392,7 +392,11 @@ def _column(kind: str, payload: Any, keep: np.ndarray) -> pa.Array:
 
 
 def run_chunk(
-    grid: Grid, chunk: int, threads: int = 1, evaluator: Evaluator | None = None
+    grid: Grid,
+    chunk: int,
+    threads: int = 1,
+    evaluator: Evaluator | None = None,
+    cancel: Any = None,
 ) -> pa.Table:
     """Compute one chunk of the grid as an Arrow table (the unit of work, local or on Dask).
 
@@ -401,7 +405,8 @@ def run_chunk(
     (``_core.run_point_columns``); the table is built from those arrays whole, with no Python
     work per point. ``evaluator(mode, models, threads)`` replaces that with a function of the
     full model dicts (each result a dict with ``status``, ``message``, ``wall_time`` and the
-    mode's outputs)."""
+    mode's outputs). ``cancel`` (a ``_core.BatchCancel``) stops the chunk from another thread
+    (KeyboardInterrupt is raised here when it does)."""
     start = chunk * grid.chunk_size
     stop = min(len(grid), start + grid.chunk_size)
     dof = grid.dof if grid.dof is not None else int(grid.base["dof"])
@@ -420,6 +425,7 @@ def run_chunk(
         list(changes.items()),
         rejected,
         int(threads),
+        cancel,
     )
     status = _strings(n, out["status"])
     keep = pc.is_in(status, value_set=pa.array(OUTPUT_STATUSES)).to_numpy(zero_copy_only=False)
@@ -596,9 +602,7 @@ def _write_shard(out: Path, chunk: int, table: pa.Table, token: str | None = Non
     final = _shard(out, chunk)
     tmp = _temp(final, token or secrets.token_hex(6))
     try:
-        pq.write_table(
-            table, tmp, compression="zstd", use_dictionary=_dictionary_columns(table)
-        )
+        pq.write_table(table, tmp, compression="zstd", use_dictionary=_dictionary_columns(table))
         if final.exists() or final.is_symlink():
             raise FileExistsError(
                 f"{final}: a file appeared in a shard's place during the sweep; "
@@ -1186,17 +1190,15 @@ def _sweep_locked(
         # any, stops the sweep at the next chunk
         writer = ThreadPoolExecutor(max_workers=1, thread_name_prefix="flagellum-shard-writer")
         pending: Future[None] | None = None
+        results = _run(client, grid, todo, threads, evaluator)
         try:
-            for chunk, table in _run(client, grid, todo, threads, evaluator):
+            for chunk, table in results:
                 if pending is not None:
                     pending.result()
                 pending = writer.submit(_write_shard, out, chunk, table, token)
                 statuses_here = pc.value_counts(table.column("status"))
                 counts.update(
-                    {
-                        str(v["values"]): int(v["counts"])
-                        for v in statuses_here.to_pylist()
-                    }
+                    {str(v["values"]): int(v["counts"]) for v in statuses_here.to_pylist()}
                 )
                 computed_points += table.num_rows
                 bar.update(table.num_rows)
@@ -1204,8 +1206,11 @@ def _sweep_locked(
             if pending is not None:
                 pending.result()
         finally:
-            # a write in flight finishes (or fails and removes its temporary file) before the
-            # lock is released
+            # the chunks in flight stop, and a write in flight finishes (or fails and removes
+            # its temporary file), before the lock is released
+            close = getattr(results, "close", None)
+            if close is not None:
+                close()
             writer.shutdown(wait=True)
             bar.close()
     elapsed = time.perf_counter() - t0
@@ -1299,8 +1304,7 @@ def _run(
     client: Any, grid: Grid, chunks: list[int], threads: int, evaluator: Evaluator | None
 ) -> Iterable[tuple[int, pa.Table]]:
     if client is None:
-        for c in chunks:
-            yield c, run_chunk(grid, c, threads, evaluator)
+        yield from _run_local(grid, chunks, threads, evaluator)
         return
     from dask.distributed import as_completed
 
@@ -1320,6 +1324,50 @@ def _run(
     }
     for future in as_completed(futures):
         yield futures[future], future.result()
+
+
+LOCAL_CHUNKS_IN_FLIGHT = 2
+"""Chunks a local sweep computes at once: the next chunk's points keep every thread busy while
+the last points of a chunk finish (they share one pool of ``threads`` threads, so the machine
+is not oversubscribed)."""
+
+
+def _run_local(
+    grid: Grid, chunks: list[int], threads: int, evaluator: Evaluator | None
+) -> Iterator[tuple[int, pa.Table]]:
+    """The chunks, computed :data:`LOCAL_CHUNKS_IN_FLIGHT` at a time on worker threads, yielded
+    in order. Ctrl-C reaches the main thread only: it cancels the chunks in flight (their
+    points not yet started come back cancelled and are not written) and is re-raised."""
+    if evaluator is not None or len(chunks) <= 1:
+        for c in chunks:
+            yield c, run_chunk(grid, c, threads, evaluator)
+        return
+    from flagellum import _core
+
+    cancel = _core.BatchCancel()
+    pool = ThreadPoolExecutor(
+        max_workers=LOCAL_CHUNKS_IN_FLIGHT, thread_name_prefix="flagellum-chunk"
+    )
+    futures: dict[int, Future[pa.Table]] = {}
+    todo = iter(chunks)
+    try:
+        for c in todo:
+            futures[c] = pool.submit(run_chunk, grid, c, threads, None, cancel)
+            if len(futures) >= LOCAL_CHUNKS_IN_FLIGHT:
+                break
+        while futures:
+            first = next(iter(futures))
+            table = futures.pop(first).result()
+            nxt = next(todo, None)
+            if nxt is not None:
+                futures[nxt] = pool.submit(run_chunk, grid, nxt, threads, None, cancel)
+            yield first, table
+    except BaseException:
+        # Ctrl-C, a failed chunk, or the sweep stopping early (GeneratorExit): stop the rest
+        cancel.cancel()
+        raise
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 class _NoBar:

@@ -792,10 +792,8 @@ pub fn run_point_columns(
         *slot = Some(message.as_str());
     }
     // the parsed base and the typed setter of every override, when there is one for each
-    let fields: Option<Vec<_>> = overrides
-        .iter()
-        .map(|o| Some((typed_field(&o.path)?, crate::fields::field(&o.path).ok()?)))
-        .collect();
+    let fields: Option<Vec<_>> =
+        overrides.iter().map(|o| Some((typed_field(&o.path)?, crate::fields::field(&o.path).ok()?))).collect();
     let typed_base = match (fields, Model::from_value(&base)) {
         (Some(fields), Ok(model)) => Some((model, fields)),
         _ => None,

@@ -8,6 +8,7 @@ use flagellum_core::{presets, CoreError};
 use numpy::ndarray::{Array2, Array3};
 use numpy::IntoPyArray;
 use numpy::{PyArray1, PyArrayMethods};
+use pyo3::exceptions::PyKeyboardInterrupt;
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -100,14 +101,42 @@ fn simulate<'py>(py: Python<'py>, text: &Bound<'_, PyAny>) -> PyResult<Bound<'py
     simulation_dict(py, sim)
 }
 
+/// A flag that stops a batch running on another Python thread (where Ctrl-C does not reach):
+/// the thread that takes the KeyboardInterrupt sets it, the batch's points not yet started
+/// come back `cancelled` and a running one stops at its next check.
+#[pyclass(module = "flagellum._core", frozen)]
+pub struct BatchCancel {
+    flag: Arc<AtomicBool>,
+}
+
+#[pymethods]
+impl BatchCancel {
+    #[new]
+    fn new() -> Self {
+        BatchCancel { flag: Arc::new(AtomicBool::new(false)) }
+    }
+
+    /// Stop the batches this flag was given to.
+    fn cancel(&self) {
+        self.flag.store(true, Ordering::Relaxed);
+    }
+
+    /// Whether `cancel()` was called.
+    #[getter]
+    fn cancelled(&self) -> bool {
+        self.flag.load(Ordering::Relaxed)
+    }
+}
+
 /// Run a batch on a worker thread while this thread polls for Ctrl-C (which cancels the points
-/// not yet started and re-raises KeyboardInterrupt).
-fn run_batch<T, F>(py: Python<'_>, work: F) -> PyResult<T>
+/// not yet started and re-raises KeyboardInterrupt). `shared` is a flag another thread may set
+/// to the same effect (the batch then ends with KeyboardInterrupt too).
+fn run_batch<T, F>(py: Python<'_>, shared: Option<Arc<AtomicBool>>, work: F) -> PyResult<T>
 where
     T: Send,
     F: FnOnce(&Arc<AtomicBool>, &AtomicUsize) -> flagellum_core::Result<T> + Send,
 {
-    let cancel = Arc::new(AtomicBool::new(false));
+    let cancel = shared.unwrap_or_else(|| Arc::new(AtomicBool::new(false)));
     let progress = AtomicUsize::new(0);
     std::thread::scope(|scope| -> PyResult<T> {
         let (tx, rx) = mpsc::channel();
@@ -124,6 +153,9 @@ where
                 Err(_) => Err(mpsc::RecvTimeoutError::Disconnected),
             });
             match received {
+                Ok(Ok(Ok(_))) if cancel.load(Ordering::Relaxed) => {
+                    return Err(PyKeyboardInterrupt::new_err("interrupted"))
+                }
                 Ok(Ok(Ok(out))) => return Ok(out),
                 Ok(Ok(Err(e))) => return Err(to_py(e)),
                 Ok(Err(panic)) => return Err(crate::errors::panic_error(&*panic)),
@@ -163,7 +195,7 @@ fn run_point_overrides<'py>(
 ) -> PyResult<Bound<'py, PyList>> {
     let mode = mode.to_string();
     let base = base.to_string();
-    let rows = run_batch(py, move |cancel, progress| {
+    let rows = run_batch(py, None, move |cancel, progress| {
         flagellum_core::points::run_point_overrides(&mode, &base, &overrides, threads, cancel, progress)
     })?;
     let json = py.import("json")?;
@@ -287,8 +319,10 @@ fn columns_dict(py: Python<'_>, c: PointColumns) -> PyResult<Bound<'_, PyDict>> 
 /// `invalid`). Returns {column: arrays} for the outputs of `output_columns(mode, dof)` — float,
 /// int and bool as (values, valid), float_list as (int32 offsets, values, valid) — and `status`
 /// and `message` as (int32 offsets, utf-8 bytes), `within_validity` as (values, valid),
-/// `wall_time` as an array. Ctrl-C as for `run_point_overrides`.
+/// `wall_time` as an array. Ctrl-C as for `run_point_overrides`; called from another thread
+/// than the main one (where Ctrl-C does not arrive), `cancel` (a `BatchCancel`) stops it.
 #[pyfunction]
+#[pyo3(signature = (mode, dof, base, points, overrides, rejected, threads, cancel=None))]
 #[allow(clippy::too_many_arguments)]
 fn run_point_columns<'py>(
     py: Python<'py>,
@@ -299,6 +333,7 @@ fn run_point_columns<'py>(
     overrides: Vec<(String, Bound<'py, PyAny>)>,
     rejected: Vec<(usize, String)>,
     threads: usize,
+    cancel: Option<PyRef<'py, BatchCancel>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let overrides = overrides
         .iter()
@@ -306,7 +341,7 @@ fn run_point_columns<'py>(
         .collect::<PyResult<Vec<_>>>()?;
     let mode = mode.to_string();
     let base = base.to_string();
-    let columns = run_batch(py, move |cancel, progress| {
+    let columns = run_batch(py, cancel.map(|c| c.flag.clone()), move |cancel, progress| {
         flagellum_core::points::run_point_columns(
             &mode, dof, &base, points, &overrides, &rejected, threads, cancel, progress,
         )
@@ -350,5 +385,6 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(units, m)?)?;
     m.add_function(wrap_pyfunction!(run_point_overrides, m)?)?;
     m.add_function(wrap_pyfunction!(run_point_columns, m)?)?;
+    m.add_class::<BatchCancel>()?;
     Ok(())
 }
