@@ -106,3 +106,54 @@ def test_cli_steady_and_continue(tmp_path) -> None:
     assert d["points"] > 3 and d["folds"] == [] and out.exists()
     res = CliRunner().invoke(main, ["steady", "bench-rigid"])
     assert res.exit_code == 2 and "simulate" in res.stderr
+
+
+@pytest.mark.parametrize("dof", [0, 2, 6])
+def test_sensitivities_match_central_differences_of_steady_states(dof: int) -> None:
+    """d(output)/d(field) by the implicit function theorem in the core against central
+    differences of two full steady solves (relative 1e-5 of the output's scale)."""
+    m = flagellum.Model.preset("thesis-flex").replace({"dof": dof, "drive.omega": 8.0})
+    paths = ["omega", "tail.stiffness_scale", "crank.tilt"]
+    s = flagellum.steady(m, sensitivities=paths)
+    assert s.sensitivities is not None
+    assert list(s.sensitivities) == ["drive.omega", "tail.stiffness_scale", "crank.tilt"]
+    for path, derivatives in s.sensitivities.items():
+        p = float(m.get(path))
+        # the differences converge on the core's value as h² (1e-3: 2e-5 relative; 1e-4: 2e-7)
+        h = 1e-4 * abs(p)
+        plus = flagellum.steady(m.replace({path: p + h}), guess=s.joint_angles)
+        minus = flagellum.steady(m.replace({path: p - h}), guess=s.joint_angles)
+        for name in ("propulsive_force", "motor_torque", "helix_error", "efficiency"):
+            d = derivatives[name]
+            if dof == 0 and name == "efficiency":
+                assert d is None
+                continue
+            ref = (getattr(plus, name) - getattr(minus, name)) / (2 * h)
+            scale = max(abs(ref), abs(getattr(s, name)) / abs(p))
+            assert d == pytest.approx(ref, abs=1e-5 * scale), (path, name)
+        ref_q = (np.array(plus.joint_angles) - np.array(minus.joint_angles)) / (2 * h)
+        assert np.allclose(derivatives["joint_angles"], ref_q, atol=1e-5 * np.abs(ref_q).max())
+
+
+def test_sensitivities_refuse_what_has_no_derivative() -> None:
+    with pytest.raises(flagellum.InvalidParameterError, match="tail.n_links"):
+        flagellum.steady("thesis-flex", sensitivities=["tail.n_links"])
+    with pytest.raises(flagellum.InvalidParameterError, match="`sensitivities`"):
+        flagellum.steady("thesis-flex", sensitivities="drive.omega")
+    assert flagellum.steady("thesis-flex").sensitivities is None
+
+
+def test_cli_sensitivity_json() -> None:
+    res = CliRunner().invoke(
+        main,
+        ["steady", "thesis-flex", "--dof", "2", "--sensitivity", "drive.omega", "--json"],
+    )
+    assert res.exit_code == 0, res.output
+    data = json.loads(res.output)
+    d = data["sensitivities"]["drive.omega"]
+    s = flagellum.steady("thesis-flex", dof=2, sensitivities=["drive.omega"])
+    assert s.sensitivities is not None
+    assert d["propulsive_force"] == s.sensitivities["drive.omega"]["propulsive_force"]
+    assert len(d["joint_angles"]) == len(s.joint_angles)
+    bad = CliRunner().invoke(main, ["steady", "thesis-flex", "--sensitivity", "tail.joint"])
+    assert bad.exit_code == 2 and "tail.joint" in bad.output

@@ -12,6 +12,7 @@ from typing import Any, TypeVar
 import click
 
 import flagellum
+from flagellum._tables import unit_of
 from flagellum.steady import CONTINUATION_PARAMETERS
 from flagellum_cli.common import (
     SHORTCUTS,
@@ -265,6 +266,20 @@ def _parse_guess(text: str | None) -> list[float] | None:
     return values
 
 
+def _per(unit: str, path: str) -> str:
+    """The unit of d(quantity in `unit`)/d(field `path`): N/(rad/s), N (per a dimensionless
+    field)."""
+    from flagellum import _core
+
+    field_unit = str(_core.field(path).get("unit", "")) or "1"
+    unit = unit or "1"
+    if field_unit == "1":
+        return unit
+    if any(c in field_unit for c in "/*"):
+        field_unit = f"({field_unit})"
+    return f"{unit}/{field_unit}"
+
+
 @click.command("steady")
 @model_options
 @click.option(
@@ -272,6 +287,15 @@ def _parse_guess(text: str | None) -> list[float] | None:
     default=None,
     metavar="A1,A2,...",
     help="Starting joint coordinates [rad], comma-separated (default: the design helix, then the start position).",
+)
+@click.option(
+    "--sensitivity",
+    "sensitivity",
+    multiple=True,
+    metavar="PATH",
+    help="A float field by dotted path (repeatable): add the derivatives of the outputs and joint "
+    "coordinates with respect to it at the fixed point (implicit function theorem), in SI per unit "
+    "of the field; --json puts them under `sensitivities`.",
 )
 @json_option
 @handle_errors
@@ -286,6 +310,7 @@ def steady(
     hydrodynamics: str | None,
     settings: tuple[str, ...],
     guess: str | None,
+    sensitivity: tuple[str, ...],
     as_json: bool,
 ) -> None:
     """Solve for the steady state directly: a fixed point in the frame turning with the tail.
@@ -295,19 +320,33 @@ def steady(
     of `simulate` plus converged, stable, iterations, residual [rad/s] and eigenvalues [1/s] of
     the linearised joint dynamics. Exit 1 if Newton did not converge.
 
+    With --sensitivity PATH the derivatives of thrust, torque, speed, efficiency, helix error and
+    joint coordinates with respect to that field are added (the state must be a converged fixed
+    point; exit 1 otherwise).
+
     \b
     Examples:
       flagellum steady thesis-flex --omega 6.283 --json
       flagellum steady thesis-flex --dof 2 --set tail.stiffness_scale=0.5
+      flagellum steady thesis-flex --sensitivity drive.omega --sensitivity tail.taper
     """
     g = _parse_guess(guess)
     m = build_model(
         model, dof, omega, n_links, drag, application, taper, settings, hydrodynamics=hydrodynamics
     )
-    s = flagellum.steady(m, guess=g)
+    s = flagellum.steady(m, guess=g, sensitivities=list(sensitivity) if sensitivity else None)
     data: dict[str, Any] = s.to_dict()
+    if data.get("sensitivities") is None:
+        data.pop("sensitivities", None)
     if not as_json:
         shown = dict(data)
+        for path, derivatives in (shown.pop("sensitivities", None) or {}).items():
+            for name, value in derivatives.items():
+                key = f"d {name} / d {path} [{_per(unit_of(name) or 'rad', path)}]"
+                if name == "joint_angles":
+                    shown[key] = " ".join(f"{v:.4g}" for v in value)
+                else:
+                    shown[key] = "null" if value is None else f"{value:.6g}"
         shown["joint_angles_deg"] = " ".join(f"{math.degrees(a):.2f}" for a in s.joint_angles)
         shown["eigenvalues"] = " ".join(f"{re:.3g}{im:+.3g}j" for re, im in s.eigenvalues[:4]) + (
             " ..." if len(s.eigenvalues) > 4 else ""

@@ -24,7 +24,7 @@ import numpy as np
 from flagellum import _core
 from flagellum._tables import arrow_table
 from flagellum.errors import InvalidParameterError, ValidityWarning
-from flagellum.fields import resolve_overrides
+from flagellum.fields import SHORTCUTS, resolve_overrides
 from flagellum.model import Model
 from flagellum.simulation import fields_from_core, resolve_model, write_parquet
 
@@ -78,6 +78,12 @@ class SteadyState:
         included (periodic states only).
     joint_ranges : list of float or None
         Peak-to-peak range of each joint coordinate over the cycle [rad] (periodic states only).
+    sensitivities : dict or None
+        Asked for with ``steady(..., sensitivities=[path, ...])``: {path: {output: derivative}}
+        in SI per unit of the field (``propulsive_force``, ``motor_torque``, ``lateral_force``,
+        ``swimming_speed``, ``body_rotation_rate``, ``efficiency``, ``helix_error``; None where
+        the output is undefined) and ``joint_angles`` (list, rad per unit of the field), by the
+        implicit function theorem at the fixed point (docs/simulator.md, "Sensitivities").
     """
 
     joint_angles: list[float]
@@ -106,6 +112,7 @@ class SteadyState:
     period: float | None = None
     floquet_multipliers: list[tuple[float, float]] = field(default_factory=list)
     joint_ranges: list[float] | None = None
+    sensitivities: dict[str, dict[str, Any]] | None = None
     extra: dict[str, Any] = field(default_factory=dict)
     """Outputs of the core that this version has no field for (kept, not dropped)."""
 
@@ -123,6 +130,9 @@ class SteadyState:
         }
         if pairs:
             d = {**d, **pairs}
+        if "sensitivities" not in d:
+            # a state inside a branch or read from JSON: none were asked for
+            d = {**d, "sensitivities": None}
         kwargs = fields_from_core(cls, d, "steady state")
         # every field is given and the class has no __post_init__: its generated __init__ would
         # only set them one by one through the frozen dataclass's guard (a few µs per result)
@@ -156,6 +166,24 @@ def _finite(name: str, value: Any) -> float:
     return v
 
 
+def _sensitivity_paths(paths: Any) -> list[str] | None:
+    if paths is None:
+        return None
+    if isinstance(paths, str) or not isinstance(paths, Sequence):
+        raise InvalidParameterError(
+            f"invalid parameter `sensitivities` = {paths!r}: expected a list of dotted field "
+            'paths, e.g. ["drive.omega", "tail.stiffness_scale"]'
+        )
+    out = []
+    for i, p in enumerate(paths):
+        if not isinstance(p, str):
+            raise InvalidParameterError(
+                f"invalid parameter `sensitivities[{i}]` = {p!r}: expected a dotted field path"
+            )
+        out.append(SHORTCUTS.get(p) or p.replace("__", "."))
+    return out
+
+
 def _guess(guess: Any) -> list[float] | None:
     if guess is None:
         return None
@@ -175,6 +203,7 @@ def steady(
     dof: int | None = None,
     omega: float | None = None,
     guess: Sequence[float] | None = None,
+    sensitivities: Sequence[str] | None = None,
     **overrides: Any,
 ) -> SteadyState:
     """Solve for the steady state of a model (see the module docs for when one exists).
@@ -188,6 +217,11 @@ def steady(
     guess : sequence of float, optional
         Starting joint coordinates [rad] (e.g. the end of a transient); default: the model's start
         position.
+    sensitivities : sequence of str, optional
+        Float fields by dotted path (``"drive.omega"``, ``"tail.stiffness_scale"``,
+        ``"tail.stiffness.youngs_modulus"``): the derivatives of the outputs with respect to each
+        go to :attr:`SteadyState.sensitivities`. A periodic or unconverged state has none
+        (:class:`SolverError`).
     **overrides
         Further fields: the command line's shortcuts (``n_links``, ``taper``, ``drag``,
         ``application``, ``hydrodynamics``; :data:`flagellum.fields.SHORTCUTS`) or any field by
@@ -203,7 +237,12 @@ def steady(
     changes: dict[str, Any] = {"dof": dof, "drive.omega": omega}
     changes.update(resolve_overrides(overrides))
     m = resolve_model(model, changes)
-    state = SteadyState._from_core(_core.steady_state(m.core, _guess(guess)))
+    paths = _sensitivity_paths(sensitivities)
+    d = _core.steady_state(m.core, _guess(guess), paths)
+    if paths is not None and d.get("sensitivities") is not None:
+        # in the order they were asked for
+        d["sensitivities"] = {p: d["sensitivities"][p] for p in dict.fromkeys(paths)}
+    state = SteadyState._from_core(d)
     for w in state.warnings:
         warnings.warn(w, ValidityWarning, stacklevel=2)
     return state

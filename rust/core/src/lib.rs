@@ -50,6 +50,7 @@ pub mod outputs;
 pub mod periodic;
 pub mod points;
 pub mod presets;
+pub mod sensitivity;
 pub use dynamics::inertia;
 pub mod similitude;
 pub mod simulate;

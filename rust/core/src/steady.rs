@@ -789,3 +789,11 @@ pub fn continue_branch(
         wall_time: clock.elapsed().as_secs_f64(),
     })
 }
+
+/// The outputs at the fixed point `q` of `model` without its spectrum (`eigenvalues` empty,
+/// `stable` false): the read-out that derivatives along a branch difference
+/// ([`crate::sensitivity`]).
+pub(crate) fn outputs_at(model: &Model, q: &[f64]) -> Result<SteadyState> {
+    let res = Residual::new(model)?;
+    summarise_with(model, &res, q, Vec::new())
+}

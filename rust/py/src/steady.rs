@@ -19,18 +19,41 @@ fn steady(py: Python<'_>, text: &Bound<'_, PyAny>, guess: Option<Vec<f64>>) -> P
 }
 
 /// Steady state of a model (a `CoreModel`, or model JSON) as a dict: the fields of the JSON
-/// that `steady` returns, without the text in between.
+/// that `steady` returns, without the text in between, and `sensitivities`: None, or with
+/// `sensitivities` (dotted paths) {path: {output: d output/d field, "joint_angles": [...]}} at
+/// the fixed point (`flagellum_core::sensitivity`).
 #[pyfunction]
-#[pyo3(signature = (model, guess=None))]
+#[pyo3(signature = (model, guess=None, sensitivities=None))]
 fn steady_state<'py>(
     py: Python<'py>,
     model: &Bound<'_, PyAny>,
     guess: Option<Vec<f64>>,
+    sensitivities: Option<Vec<String>>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let model = model_arg(model)?;
     let value = run(py, move || {
         let s = core_steady(&model, guess.as_deref())?;
-        serde_json::to_value(&s).map_err(|e| flagellum_core::CoreError::Solver(format!("steady state to JSON: {e}")))
+        let mut value = serde_json::to_value(&s)
+            .map_err(|e| flagellum_core::CoreError::Solver(format!("steady state to JSON: {e}")))?;
+        let derivatives = match sensitivities {
+            Some(paths) => {
+                let mut by_path = serde_json::Map::new();
+                for d in flagellum_core::sensitivity::sensitivities(&model, &s, &paths)? {
+                    let mut entry = serde_json::Map::new();
+                    for (name, v) in d.outputs {
+                        entry.insert(name, v.map_or(serde_json::Value::Null, serde_json::Value::from));
+                    }
+                    entry.insert("joint_angles".into(), serde_json::Value::from(d.joint_angles));
+                    by_path.insert(d.path, serde_json::Value::Object(entry));
+                }
+                serde_json::Value::Object(by_path)
+            }
+            None => serde_json::Value::Null,
+        };
+        if let serde_json::Value::Object(map) = &mut value {
+            map.insert("sensitivities".into(), derivatives);
+        }
+        Ok(value)
     })?;
     steady_dict(py, &value)
 }
