@@ -335,5 +335,7 @@ def emit(
             f"{n + (' [' + units[n] + ']' if units.get(n) else ''):>22}" for n in names
         )
         click.echo(header)
-        for row in zip(*(np.asarray(lists[n]).tolist() for n in names)):
-            click.echo("  ".join(f"{v:>22.6g}" for v in row))
+        for row in zip(*(list(lists[n]) for n in names)):
+            click.echo(
+                "  ".join(f"{'undefined':>22}" if v is None else f"{float(v):>22.6g}" for v in row)
+            )

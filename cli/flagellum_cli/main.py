@@ -372,6 +372,10 @@ main.add_command(_plot)
 main.add_command(_report)
 main.add_command(_animate)
 
+from flagellum_cli.optimize_cmd import optimize as _optimize  # noqa: E402
+
+main.add_command(_optimize)
+
 
 if __name__ == "__main__":  # python -m flagellum_cli.main
     main()

@@ -39,6 +39,7 @@ from flagellum.errors import (
 from flagellum.grid import Grid
 from flagellum.model import Model, preset_names
 from flagellum.resistance import HelixResistance, resistance
+from flagellum.search import OptimizeResult, SearchSpec, optimize
 from flagellum.similitude import Similitude, motor_speed_to_omega, pi_groups, similitude
 from flagellum.simulation import Simulation, Summary, simulate
 from flagellum.steady import Branch, SteadyState, continuation, steady
@@ -50,11 +51,14 @@ __all__ = [
     "Grid",
     "HelixResistance",
     "Model",
+    "OptimizeResult",
+    "SearchSpec",
     "Simulation",
     "SteadyState",
     "Summary",
     "SweepResult",
     "continuation",
+    "optimize",
     "preset_names",
     "read",
     "resistance",

@@ -140,20 +140,26 @@ pub fn sensitivities(model: &Model, state: &SteadyState, paths: &[String]) -> Re
     }
     let q = &state.joint_angles;
     let res = Residual::new(model)?;
-    let lu = residual_jacobian(&res, q)?.lu();
+    // a rigid tail (every joint locked) has no joint coordinates: only the read-out moves
+    let lu = if q.is_empty() { None } else { Some(residual_jacobian(&res, q)?.lu()) };
     let mut out = Vec::with_capacity(paths.len());
     for path in paths {
         let p = field_value(model, path)?;
         let h = step(p);
         let (plus, minus) = (with_value(model, path, p + h)?, with_value(model, path, p - h)?);
-        let (rp, rm) = (Residual::new(&plus)?.rates(q)?, Residual::new(&minus)?.rates(q)?);
-        let dr = DVector::from_iterator(q.len(), rp.iter().zip(&rm).map(|(a, b)| -(a - b) / (2.0 * h)));
-        let dx = lu.solve(&dr).filter(|d| d.iter().all(|v| v.is_finite())).ok_or_else(|| {
-            CoreError::Solver(format!(
-                "the steady-state Jacobian is singular at {path} = {p} (a fold of the branch): the derivative does not \
-                 exist there"
-            ))
-        })?;
+        let dx = match &lu {
+            None => DVector::zeros(0),
+            Some(lu) => {
+                let (rp, rm) = (Residual::new(&plus)?.rates(q)?, Residual::new(&minus)?.rates(q)?);
+                let dr = DVector::from_iterator(q.len(), rp.iter().zip(&rm).map(|(a, b)| -(a - b) / (2.0 * h)));
+                lu.solve(&dr).filter(|d| d.iter().all(|v| v.is_finite())).ok_or_else(|| {
+                    CoreError::Solver(format!(
+                        "the steady-state Jacobian is singular at {path} = {p} (a fold of the branch): the derivative \
+                         does not exist there"
+                    ))
+                })?
+            }
+        };
         let qp: Vec<f64> = q.iter().zip(dx.iter()).map(|(x, d)| x + h * d).collect();
         let qm: Vec<f64> = q.iter().zip(dx.iter()).map(|(x, d)| x - h * d).collect();
         let (sp, sm) = (outputs_at(&plus, &qp)?, outputs_at(&minus, &qm)?);

@@ -139,3 +139,24 @@ fn sensitivity_names_a_bad_path() {
         assert!(e.contains(path) || e.contains("sensitivity"), "{path}: {e}");
     }
 }
+
+#[test]
+fn rigid_tail_thrust_is_linear_in_the_rate() {
+    // Stokes flow is linear: a rigid tail's force and torque are proportional to ω, so
+    // dF/dω = F/ω and dM/dω = M/ω exactly (the joint-free case of the theorem)
+    for dof in [Dof::Fixed, Dof::Axial] {
+        let mut m = preset("thesis-flex").unwrap();
+        m.dof = dof;
+        flagellum_core::fields::set_path(&mut m, "tail.joint", Value::from("locked")).unwrap();
+        flagellum_core::fields::set_path(&mut m, "tail.start", Value::from("design")).unwrap();
+        m.validate().unwrap();
+        let s = steady(&m, None).unwrap();
+        assert!(s.joint_angles.is_empty());
+        let d = &sensitivities(&m, &s, &["drive.omega".to_string()]).unwrap()[0];
+        let w = m.drive.omega;
+        for (name, value) in [("propulsive_force", s.propulsive_force), ("motor_torque", s.motor_torque)] {
+            let got = d.outputs[name].unwrap();
+            assert!((got - value / w).abs() <= 1e-8 * (value / w).abs(), "{dof:?} {name}: {got:e} vs {:e}", value / w);
+        }
+    }
+}
