@@ -80,20 +80,33 @@ print(next(int(l.split()[1]) for l in open("/proc/self/status") if l.startswith(
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--quick", action="store_true", help="fewer repetitions and a smaller grid")
     args = ap.parse_args()
     repeat = 3 if args.quick else 10
     out: dict[str, float] = {}
 
     omega = 2 * math.pi
-    t_transient = best_of(lambda: flagellum.simulate("thesis-flex", omega=omega, revolutions=10), repeat)
+    t_transient = best_of(
+        lambda: flagellum.simulate("thesis-flex", omega=omega, revolutions=10), repeat
+    )
     t_steady = best_of(lambda: flagellum.steady("thesis-flex", omega=omega), repeat * 10)
-    core_steady = min(flagellum.steady("thesis-flex", omega=omega).wall_time for _ in range(repeat * 10))
-    core_transient = min(flagellum.simulate("thesis-flex", omega=omega, revolutions=10).summary.wall_time
-                         for _ in range(repeat))
-    out.update(transient_10rev_s=t_transient, steady_s=t_steady, steady_core_s=core_steady,
-               transient_core_s=core_transient, steady_speedup=core_transient / core_steady)
+    core_steady = min(
+        flagellum.steady("thesis-flex", omega=omega).wall_time for _ in range(repeat * 10)
+    )
+    core_transient = min(
+        flagellum.simulate("thesis-flex", omega=omega, revolutions=10).summary.wall_time
+        for _ in range(repeat)
+    )
+    out.update(
+        transient_10rev_s=t_transient,
+        steady_s=t_steady,
+        steady_core_s=core_steady,
+        transient_core_s=core_transient,
+        steady_speedup=core_transient / core_steady,
+    )
     t_rigid = best_of(lambda: flagellum.simulate("thesis-rigid", omega=math.pi), repeat * 10)
     out["rigid_transient_s"] = t_rigid
 
@@ -111,9 +124,12 @@ dof = 0
         with tempfile.TemporaryDirectory() as tmp:
             r = flagellum.sweep(steady_grid, Path(tmp) / "out", threads=threads, progress=False)
             steady_rates[threads] = max(steady_rates[threads], r.points_per_second)
-    out.update(steady_sweep_points=len(steady_grid), steady_sweep_pps_1_thread=steady_rates[1],
-               steady_sweep_pps_2_threads=steady_rates[2],
-               steady_sweep_efficiency=steady_rates[2] / (2 * steady_rates[1]))
+    out.update(
+        steady_sweep_points=len(steady_grid),
+        steady_sweep_pps_1_thread=steady_rates[1],
+        steady_sweep_pps_2_threads=steady_rates[2],
+        steady_sweep_efficiency=steady_rates[2] / (2 * steady_rates[1]),
+    )
 
     n_omega = 50 if args.quick else 250
     grid_text = f"""
@@ -131,8 +147,12 @@ chunk_size = 256
         with tempfile.TemporaryDirectory() as tmp:
             r = flagellum.sweep(grid, Path(tmp) / "out", threads=threads, progress=False)
             rates[threads] = max(rates[threads], r.points_per_second)
-    out.update(mixed_sweep_points=len(grid), sweep_pps_1_thread=rates[1], sweep_pps_2_threads=rates[2],
-               parallel_efficiency=rates[2] / (2 * rates[1]))
+    out.update(
+        mixed_sweep_points=len(grid),
+        sweep_pps_1_thread=rates[1],
+        sweep_pps_2_threads=rates[2],
+        parallel_efficiency=rates[2] / (2 * rates[1]),
+    )
 
     # the chunk path vs the per-point path on the same grids (compute and table, no Parquet)
     for label, g in (("steady", steady_grid), ("mixed", grid)):
@@ -151,9 +171,14 @@ chunk_size = 256
             with tempfile.TemporaryDirectory() as tmp:
                 r = flagellum.sweep(g, Path(tmp) / "out", threads=threads, progress=False)
                 pps[threads] = max(pps[threads], r.points_per_second)
-        out.update({f"{mode}_sweep_points": len(g), f"{mode}_sweep_pps_1_thread": pps[1],
-                    f"{mode}_sweep_pps_2_threads": pps[2],
-                    f"{mode}_sweep_efficiency": pps[2] / (2 * pps[1])})
+        out.update(
+            {
+                f"{mode}_sweep_points": len(g),
+                f"{mode}_sweep_pps_1_thread": pps[1],
+                f"{mode}_sweep_pps_2_threads": pps[2],
+                f"{mode}_sweep_efficiency": pps[2] / (2 * pps[1]),
+            }
+        )
         for threads in (1, 2):
             columns, rows = chunk_rates(g, threads, 1 if args.quick else 3)
             out[f"{mode}_chunks_pps_{threads}_threads_columns"] = columns
@@ -162,8 +187,9 @@ chunk_size = 256
 
     # peak memory of whole sweeps, each in a fresh process: flat in grid size
     for n in (10_000, 100_000):
-        rss = subprocess.run([sys.executable, "-c", SWEEP_RSS, str(n)], capture_output=True,
-                             text=True, check=True).stdout.split()[-1]
+        rss = subprocess.run(
+            [sys.executable, "-c", SWEEP_RSS, str(n)], capture_output=True, text=True, check=True
+        ).stdout.split()[-1]
         out[f"rft_sweep_{n}_peak_rss_mb"] = float(rss)
 
     # Parquet write rate on an already computed chunk
