@@ -376,6 +376,10 @@ from flagellum_cli.optimize_cmd import optimize as _optimize  # noqa: E402
 
 main.add_command(_optimize)
 
+from flagellum_cli.calibrate_cmd import calibrate as _calibrate  # noqa: E402
+
+main.add_command(_calibrate)
+
 
 if __name__ == "__main__":  # python -m flagellum_cli.main
     main()

@@ -20,6 +20,7 @@ from flagellum.analytic import (
     rft_matrix,
     zero_thrust_speed_ratio,
 )
+from flagellum.calibration import Calibration, calibrate
 from flagellum.design import (
     TELLUS_100,
     WATER,
@@ -48,6 +49,7 @@ from flagellum.sweep import SweepResult, read, sweep
 __all__ = [
     "__version__",
     "Branch",
+    "Calibration",
     "Grid",
     "HelixResistance",
     "Model",
@@ -57,6 +59,7 @@ __all__ = [
     "SteadyState",
     "Summary",
     "SweepResult",
+    "calibrate",
     "continuation",
     "optimize",
     "preset_names",
