@@ -95,7 +95,8 @@ def test_entry_points_take_the_typed_model_or_json() -> None:
         _core.steady(42)  # type: ignore[arg-type]
     a = _core.steady_state(m.core)
     b = json.loads(_core.steady(m.to_json()))
-    assert a.keys() == b.keys()
+    # the dict carries the sensitivities asked for (none here) besides the steady state's JSON
+    assert a.keys() - {"sensitivities"} == b.keys() and a["sensitivities"] is None
     assert a["joint_angles"] == b["joint_angles"]
 
 
