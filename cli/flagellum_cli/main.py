@@ -380,6 +380,10 @@ from flagellum_cli.calibrate_cmd import calibrate as _calibrate  # noqa: E402
 
 main.add_command(_calibrate)
 
+from flagellum_cli.validate_cmd import validate as _validate  # noqa: E402
+
+main.add_command(_validate)
+
 
 if __name__ == "__main__":  # python -m flagellum_cli.main
     main()

@@ -1,0 +1,356 @@
+"""The validation page (`flagellum validate`): every reference the project checks itself against,
+computed afresh, one row each: the case, its source, the model level, the value flagellum gives,
+the reference value and the relative error.
+
+Sections:
+
+* **analytic** — resistive-force theory with Lighthill's coefficients on the reference helix
+  against the thesis's own RFT results (§4.1.3; SPEC §10): the coefficients of ω/π.
+* **ADAMS** — the lumped-link simulator's thesis presets (centroid Cox drag, the thesis's model)
+  against the thesis's ADAMS fits (Table A.5) and steady joint deflections (Tables A.2–A.4).
+* **bench** — the three 20× bench tails (presets ``bench-rigid``, ``bench-flex-cyl``,
+  ``bench-flex-rec``: Shell Tellus 100, container walls, gravity; transients), converted to the
+  small system by similitude (thesis §5.1), against the fits of the measured thrust (Table B.1,
+  whose average scatter is 4.7 %, 13.3 % and 13.6 %), at each model level: centroid Cox (the
+  presets' default), integrated Lighthill, and (not with ``quick``) the rigid tail with
+  regularized Stokeslets and the flexible tails with their inertia.
+
+The bench references are fits to the measured points, not the points themselves; the thesis
+does not list its tested speeds, so the rows are at multiples of π across the fitted range
+(π…7π; from 2π for the cylindrical tail, whose fitted parabola crosses zero near π).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from flagellum.errors import ValidityWarning
+
+__all__ = ["ValidationRow", "validation_rows", "write_page"]
+
+
+@dataclass(frozen=True)
+class ValidationRow:
+    """One validation case: ``value`` (flagellum) against ``reference``, ``error`` =
+    (value − reference)/|reference| (None without a reference value)."""
+
+    section: str
+    case: str
+    source: str
+    level: str
+    quantity: str
+    unit: str
+    value: float | None
+    reference: float
+    note: str = ""
+
+    @property
+    def error(self) -> float | None:
+        if self.value is None or self.reference == 0 or not math.isfinite(self.value):
+            return None
+        return (self.value - self.reference) / abs(self.reference)
+
+
+def _fit(coefficients: tuple[float, ...], omega: float) -> float:
+    """A thesis fit in powers of ω/π (constant first)."""
+    x = omega / math.pi
+    return float(sum(c * x**k for k, c in enumerate(coefficients)))
+
+
+def _analytic() -> list[ValidationRow]:
+    import flagellum
+    from flagellum.design import Helix
+
+    rows = []
+    refs0 = {"propulsive_force": (6.43e-9, "N"), "motor_torque": (1.59e-11, "N*m")}
+    refs2 = {
+        "swimming_speed": (1.01e-4, "m/s"),
+        "body_rotation_rate": (1.91, "rad/s"),
+        "propulsive_force": (9.53e-10, "N"),
+        "motor_torque": (6.00e-12, "N*m"),
+    }
+    for dof, refs in ((0, refs0), (2, refs2)):
+        r = flagellum.rft(np.array([math.pi]), dof=dof, helix=Helix())
+        for q, (ref, unit) in refs.items():
+            rows.append(
+                ValidationRow(
+                    "analytic",
+                    f"RFT, reference helix, {dof} DOF, ω = π",
+                    "thesis §4.1.3",
+                    "RFT (Lighthill coefficients)",
+                    q,
+                    unit,
+                    float(r.columns[q][0]),
+                    ref,
+                )
+            )
+    return rows
+
+
+def _adams(quick: bool) -> list[ValidationRow]:
+    import flagellum
+    from flagellum.plots import thesis as t
+
+    rows = []
+    omegas = (2 * math.pi,) if quick else (2 * math.pi, 4 * math.pi)
+    for line in t.LINES:
+        if line.source not in ("ADAMS flexible", "ADAMS 6 DOF"):
+            continue
+        for w in omegas:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", ValidityWarning)
+                s = flagellum.steady("thesis-flex", omega=w, dof=line.dof)
+            value = getattr(s, line.quantity)
+            rows.append(
+                ValidationRow(
+                    "ADAMS",
+                    f"thesis-flex, {line.dof} DOF, ω = {w / math.pi:g}π",
+                    line.table,
+                    "local Cox (centroid)",
+                    line.quantity,
+                    _unit(line.quantity),
+                    None if value is None else float(value),
+                    _fit(line.coefficients, w),
+                )
+            )
+    for dof, angles in t.JOINT_ANGLES_DEG.items():
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ValidityWarning)
+            s = flagellum.steady("thesis-flex", omega=2 * math.pi, dof=dof)
+        ours = np.degrees(np.abs(np.array(s.joint_angles[: len(angles)])))
+        rows.append(
+            ValidationRow(
+                "ADAMS",
+                f"thesis-flex, {dof} DOF, ω = 2π, mean joint deflection",
+                t.JOINT_ANGLE_TABLES[dof],
+                "local Cox (centroid)",
+                "joint_angles",
+                "deg",
+                float(np.mean(ours)),
+                float(np.mean(angles)),
+                note=f"RMS joint-by-joint difference {float(np.sqrt(np.mean((ours - np.array(angles)) ** 2))):.2f}°",
+            )
+        )
+    return rows
+
+
+def _unit(quantity: str) -> str:
+    from flagellum._tables import unit_of
+
+    return unit_of(quantity)
+
+
+_BENCH = (
+    ("bench-rigid", "experiment rigid"),
+    ("bench-flex-cyl", "experiment Flex Tail: Cyl"),
+    ("bench-flex-rec", "experiment Flex Tail: Rec"),
+)
+
+_LEVELS: dict[str, Callable[[Any], Any]] = {
+    "local Cox (centroid)": lambda m: m,
+    "Lighthill (integrated)": lambda m: m.replace(
+        {"drag.law": "lighthill", "drag.application": "integrated"}
+    ),
+}
+
+
+def _bench(quick: bool) -> list[ValidationRow]:
+    import flagellum
+    from flagellum.plots import thesis as t
+    from flagellum.plots.curves import model_curve
+
+    rows = []
+    omega = math.pi * np.array([2.0, 5.0] if quick else [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0])
+    levels = dict(_LEVELS)
+    if not quick:
+        levels["Stokeslets (walls, body)"] = lambda m: m.replace({"hydrodynamics": "stokeslet"})
+        levels["local Cox with inertia"] = lambda m: m.replace({"inertia": True})
+    for preset, source in _BENCH:
+        line = next(ln for ln in t.LINES if ln.source == source)
+        base = flagellum.Model.preset(preset)
+        # the cylindrical tail's parabola crosses zero near ω = π (−3.6e-11 N there): no
+        # reference below 2π
+        rates = omega[omega >= 2 * math.pi - 1e-9] if preset == "bench-flex-cyl" else omega
+        for level, make in levels.items():
+            rigid = base.get("tail.joint") == "locked" or preset == "bench-rigid"
+            if level.startswith("Stokeslets") and not rigid:
+                continue  # flexible bench tails with Stokeslets take minutes per rate
+            if level.endswith("inertia") and rigid:
+                continue
+            try:
+                m = make(base)
+            except flagellum.InvalidParameterError as err:
+                rows.append(
+                    ValidationRow(
+                        "bench",
+                        preset,
+                        line.table,
+                        level,
+                        "propulsive_force",
+                        "N",
+                        None,
+                        0.0,
+                        str(err),
+                    )
+                )
+                continue
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", ValidityWarning)
+                data = model_curve(m, 0, rates)
+            for w, f in zip(rates, data["propulsive_force"]):
+                rows.append(
+                    ValidationRow(
+                        "bench",
+                        f"{preset}, 0 DOF, ω = {w / math.pi:g}π (small system)",
+                        f"{line.table} (fit of the measured thrust)",
+                        level,
+                        "propulsive_force",
+                        "N",
+                        None if not math.isfinite(f) else float(f),
+                        _fit(line.coefficients, float(w)),
+                    )
+                )
+    return rows
+
+
+def validation_rows(
+    quick: bool = False, progress: Callable[[str], None] | None = None
+) -> list[ValidationRow]:
+    """Every validation case, computed now (``quick``: a subset of rates and levels)."""
+    out: list[ValidationRow] = []
+    for name, make in (
+        ("analytic", _analytic),
+        ("ADAMS", lambda: _adams(quick)),
+        ("bench", lambda: _bench(quick)),
+    ):
+        t0 = time.perf_counter()
+        out += make()
+        if progress is not None:
+            progress(f"{name}: {time.perf_counter() - t0:.1f} s")
+    return out
+
+
+def _fmt(v: float | None) -> str:
+    return "—" if v is None else f"{v:.4g}"
+
+
+def write_page(
+    directory: str | Path, quick: bool = False, progress: Callable[[str], None] | None = None
+) -> Path:
+    """Compute every case and write ``validation.md`` (and its figure, when matplotlib is
+    installed) into ``directory``; returns the page's path."""
+    d = Path(directory)
+    d.mkdir(parents=True, exist_ok=True)
+    rows = validation_rows(quick, progress)
+    lines = [
+        "# Validation",
+        "",
+        "Generated by `flagellum validate"
+        + (" --quick" if quick else "")
+        + "`; do not edit by hand. Every row is computed afresh: the value flagellum gives, the "
+        "reference and the relative error (value − reference)/|reference|.",
+        "",
+    ]
+    from flagellum import validation as me
+
+    lines += [me.__doc__.split("Sections:", 1)[1].strip(), ""] if me.__doc__ else []
+    for section in ("analytic", "ADAMS", "bench"):
+        lines += [
+            f"## {section}",
+            "",
+            "| case | source | model level | quantity | flagellum | reference | error | note |",
+        ]
+        lines += ["|---|---|---|---|---|---|---|---|"]
+        for r in rows:
+            if r.section != section:
+                continue
+            err = r.error
+            lines.append(
+                f"| {r.case} | {r.source} | {r.level} | {r.quantity} [{r.unit}] | {_fmt(r.value)} | "
+                f"{_fmt(r.reference)} | {'—' if err is None else f'{100 * err:+.1f} %'} | {r.note} |"
+            )
+        lines.append("")
+    bench = [r for r in rows if r.section == "bench" and r.error is not None]
+    if bench:
+        lines += [
+            "## Bench summary",
+            "",
+            "| tail | model level | mean absolute error | worst error |",
+            "|---|---|---|---|",
+        ]
+        for preset, _ in _BENCH:
+            for level in dict.fromkeys(r.level for r in bench):
+                errs = [
+                    abs(r.error)
+                    for r in bench
+                    if r.case.startswith(preset + ",") and r.level == level and r.error is not None
+                ]
+                if errs:
+                    lines.append(
+                        f"| {preset} | {level} | {100 * np.mean(errs):.1f} % | {100 * max(errs):.1f} % |"
+                    )
+        lines.append("")
+    figure = _figure(rows, d)
+    if figure is not None:
+        lines += [
+            "![Bench thrust at each model level against the fits of the measurements]("
+            + figure
+            + ")",
+            "",
+        ]
+    page = d / "validation.md"
+    page.write_text("\n".join(lines))
+    return page
+
+
+def _figure(rows: list[ValidationRow], d: Path) -> str | None:
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return None
+    from flagellum.plots import thesis as t
+
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4.2))
+    for ax, (preset, source) in zip(axes, _BENCH):
+        line = next(ln for ln in t.LINES if ln.source == source)
+        w = np.linspace(math.pi, 7 * math.pi, 50)
+        ax.plot(
+            w / math.pi,
+            [_fit(line.coefficients, x) * 1e9 for x in w],
+            "k--",
+            label=f"{line.table} fit",
+        )
+        for k, level in enumerate(dict.fromkeys(r.level for r in rows if r.section == "bench")):
+            pts = [
+                r
+                for r in rows
+                if r.section == "bench" and r.case.startswith(preset + ",") and r.level == level
+            ]
+            if not pts or all(r.value is None for r in pts):
+                continue
+            xs = [float(r.case.split("ω = ")[1].split("π")[0]) for r in pts]
+            ys = [np.nan if r.value is None else r.value * 1e9 for r in pts]
+            ax.plot(xs, ys, "o-", color=f"C{k}", label=level)
+        ax.set_title(preset)
+        ax.set_xlabel("ω/π (small system)")
+        ax.set_ylabel("propulsive force F_R0 [nN]")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize="x-small")
+    fig.tight_layout()
+    images = d / "images"
+    images.mkdir(exist_ok=True)
+    path = images / "validation-bench.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return "images/validation-bench.png"

@@ -1,0 +1,55 @@
+"""The validation page: a quick run writes every section, and its errors are the rows' own."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from flagellum.validation import validation_rows
+
+
+def test_quick_rows_cover_every_section_and_compute_their_errors() -> None:
+    rows = validation_rows(quick=True)
+    assert {r.section for r in rows} == {"analytic", "ADAMS", "bench"}
+    for r in rows:
+        if r.value is not None and r.reference != 0:
+            assert r.error == pytest.approx((r.value - r.reference) / abs(r.reference))
+    # the analytic RFT reproduces the thesis's own numbers (SPEC §10: within a few per cent)
+    for r in rows:
+        if r.section == "analytic":
+            assert r.error is not None and abs(r.error) < 0.03, r
+    # the bench fits are the thesis's Table B.1 evaluated at the row's rate
+    cyl = [r for r in rows if r.case.startswith("bench-flex-cyl, 0 DOF, ω = 2π")]
+    x = 2.0
+    assert cyl and all(
+        r.reference == pytest.approx(-3.96e-10 * x**2 + 5.11e-9 * x - 4.75e-9) for r in cyl
+    )
+    levels = {r.level for r in rows if r.section == "bench"}
+    assert levels == {"local Cox (centroid)", "Lighthill (integrated)"}
+    assert all(math.isfinite(r.value) for r in rows if r.value is not None)
+
+
+def test_cli_writes_the_page(tmp_path: Path) -> None:
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "flagellum_cli.main",
+            "validate",
+            "-o",
+            str(tmp_path),
+            "--quick",
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert proc.returncode == 0, proc.stderr
+    page = (tmp_path / "validation.md").read_text()
+    for heading in ("## analytic", "## ADAMS", "## bench", "## Bench summary"):
+        assert heading in page
+    assert (tmp_path / "images" / "validation-bench.png").is_file()
