@@ -15,6 +15,12 @@ Sections:
   presets' default), integrated Lighthill, and (not with ``quick``) the rigid tail with
   regularized Stokeslets and the flexible tails with their inertia.
 
+* **held-out** (not with ``quick``) — the two flexible tails are the same silicone: its Young's
+  modulus calibrated on one tail (``flagellum.calibrate`` on the Table B.1 fit at 2π…7π, σ the
+  fit's average scatter) predicts the other; calibrated on 2π…4π it predicts 5π…7π; each local
+  model level. The rectangular tail's springs are E·I/L at E = 2.6 MPa in its preset, so its
+  fitted stiffness scale times 2.6 MPa is its modulus.
+
 The bench references are fits to the measured points, not the points themselves; the thesis
 does not list its tested speeds, so the rows are at multiples of π across the fitted range
 (π…7π; from 2π for the cylindrical tail, whose fitted parabola crosses zero near π).
@@ -221,16 +227,146 @@ def _bench(quick: bool) -> list[ValidationRow]:
     return rows
 
 
+E_NOMINAL = 2.6e6
+"""Young's modulus of the bench's Dow Corning 3112 silicone as the thesis assumes it [Pa]
+(thesis §4.2.1 and §5.4, after Ngai et al.): the rectangular tail's joint springs are
+k = E·I/L with it."""
+
+_SCATTER = {"bench-flex-cyl": 0.133, "bench-flex-rec": 0.136}
+"""The average scatter of the measured thrust about the Table B.1 fits (the σ of a data row)."""
+
+
+def bench_data(preset: str, omega_small: Any) -> dict[str, np.ndarray]:
+    """The Table B.1 fit of a flexible bench tail as calibration data on the preset's own scale:
+    ``omega`` and ``propulsive_force`` converted from the small system by similitude, and
+    ``propulsive_force_sigma`` the fit's average scatter (13.3 %, 13.6 %) of each value. These are
+    the fits evaluated at the given rates, not measured points."""
+    import flagellum
+    from flagellum.plots import thesis as t
+    from flagellum.plots.curves import _small_system
+
+    source = dict(_BENCH)[preset]
+    line = next(ln for ln in t.LINES if ln.source == source)
+    w_ratio, f_ratio, _ = _small_system(flagellum.Model.preset(preset))
+    w = np.asarray(omega_small, dtype=float)
+    f = np.array([_fit(line.coefficients, float(x)) for x in w]) * f_ratio
+    return {
+        "omega": w * w_ratio,
+        "propulsive_force": f,
+        "propulsive_force_sigma": _SCATTER[preset] * np.abs(f),
+    }
+
+
+def _modulus_path(preset: str) -> tuple[str, float]:
+    """The fitted field of a tail and the factor from its value to Young's modulus [Pa]: the
+    cylindrical tail's section modulus itself; the rectangular tail's stiffness scale, its
+    springs being E·I/L at E_NOMINAL."""
+    if preset == "bench-flex-cyl":
+        return "tail.stiffness.youngs_modulus", 1.0
+    return "tail.stiffness_scale", E_NOMINAL
+
+
+def _predict(model: Any, omega: float) -> float:
+    import flagellum
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ValidityWarning)
+        sim = flagellum.simulate(model, omega=omega)
+    return float(sim.summary.propulsive_force)
+
+
+def _heldout(progress: Callable[[str], None] | None) -> list[ValidationRow]:
+    """The silicone's modulus calibrated on one flexible tail predicts the other; and on the
+    low half of the rates, the high half. Each local model level."""
+    import flagellum
+    from flagellum.calibration import calibrate
+
+    rows: list[ValidationRow] = []
+    low = math.pi * np.array([2.0, 3.0, 4.0])
+    high = math.pi * np.array([5.0, 6.0, 7.0])
+    every = np.concatenate([low, high])
+    tails = ("bench-flex-cyl", "bench-flex-rec")
+    for level, make in _LEVELS.items():
+        fitted: dict[str, float] = {}
+        for preset in tails:
+            path, factor = _modulus_path(preset)
+            model = make(flagellum.Model.preset(preset))
+            t0 = time.perf_counter()
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", ValidityWarning)
+                cal = calibrate(model, bench_data(preset, every), fit=[path])
+                half = calibrate(model, bench_data(preset, low), fit=[path])
+            err = cal.standard_errors[path]
+            fitted[preset] = cal.parameters[path] * factor
+            note = (
+                f"± {err * factor:.2g} Pa, χ²/dof {cal.chi2_dof:.3g}; reference: the nominal 2.6 MPa"
+                if err is not None and cal.chi2_dof is not None
+                else "not identifiable"
+            )
+            rows.append(
+                ValidationRow(
+                    "held-out",
+                    f"{preset}: E calibrated on 2π…7π",
+                    "Table B.1",
+                    level,
+                    "youngs_modulus",
+                    "Pa",
+                    fitted[preset],
+                    E_NOMINAL,
+                    note=note,
+                )
+            )
+            data = bench_data(preset, high)
+            for w, f in zip(data["omega"], data["propulsive_force"]):
+                rows.append(
+                    ValidationRow(
+                        "held-out",
+                        f"{preset}: calibrated on 2π…4π, predicted at ω = {w:.3g} rad/s (bench)",
+                        "Table B.1",
+                        level,
+                        "propulsive_force",
+                        "N",
+                        _predict(half.model, float(w)),
+                        float(f),
+                        note=f"E = {half.parameters[path] * factor:.3g} Pa",
+                    )
+                )
+            if progress is not None:
+                progress(f"held-out {preset}, {level}: {time.perf_counter() - t0:.1f} s")
+        for preset, other in (tails, tails[::-1]):
+            path, factor = _modulus_path(preset)
+            model = make(flagellum.Model.preset(preset)).replace({path: fitted[other] / factor})
+            data = bench_data(preset, every)
+            for w, f in zip(data["omega"], data["propulsive_force"]):
+                rows.append(
+                    ValidationRow(
+                        "held-out",
+                        f"{preset} with E from {other}, ω = {w:.3g} rad/s (bench)",
+                        "Table B.1",
+                        level,
+                        "propulsive_force",
+                        "N",
+                        _predict(model, float(w)),
+                        float(f),
+                        note=f"E = {fitted[other]:.3g} Pa",
+                    )
+                )
+    return rows
+
+
 def validation_rows(
     quick: bool = False, progress: Callable[[str], None] | None = None
 ) -> list[ValidationRow]:
     """Every validation case, computed now (``quick``: a subset of rates and levels)."""
     out: list[ValidationRow] = []
-    for name, make in (
+    sections: list[tuple[str, Callable[[], list[ValidationRow]]]] = [
         ("analytic", _analytic),
         ("ADAMS", lambda: _adams(quick)),
         ("bench", lambda: _bench(quick)),
-    ):
+    ]
+    if not quick:
+        sections.append(("held-out", lambda: _heldout(progress)))
+    for name, make in sections:
         t0 = time.perf_counter()
         out += make()
         if progress is not None:
@@ -262,7 +398,7 @@ def write_page(
     from flagellum import validation as me
 
     lines += [me.__doc__.split("Sections:", 1)[1].strip(), ""] if me.__doc__ else []
-    for section in ("analytic", "ADAMS", "bench"):
+    for section in dict.fromkeys(r.section for r in rows):
         lines += [
             f"## {section}",
             "",
