@@ -14,7 +14,7 @@ from flagellum.validation import validation_rows
 
 def test_quick_rows_cover_every_section_and_compute_their_errors() -> None:
     rows = validation_rows(quick=True)
-    assert {r.section for r in rows} == {"analytic", "ADAMS", "bench"}
+    assert {r.section for r in rows} == {"analytic", "ADAMS", "bench", "convergence"}
     for r in rows:
         if r.value is not None and r.reference != 0:
             assert r.error == pytest.approx((r.value - r.reference) / abs(r.reference))
@@ -53,3 +53,18 @@ def test_cli_writes_the_page(tmp_path: Path) -> None:
     for heading in ("## analytic", "## ADAMS", "## bench", "## Bench summary"):
         assert heading in page
     assert (tmp_path / "images" / "validation-bench.png").is_file()
+
+
+def test_convergence_separates_the_drag_laws() -> None:
+    """Lighthill's thrust has converged by N = 16 (within 1 % of N = 32); Cox's does not (its
+    taper effect changes by more than a factor 5 between N = 8 and 16, and N = 32 is refused:
+    its links are no longer slender) — the breakdown the validation page documents."""
+    rows = [r for r in validation_rows(quick=True) if r.section == "convergence"]
+    light = {r.case: r for r in rows if r.level.startswith("Lighthill")}
+    cox = {r.case: r for r in rows if r.level.startswith("local Cox")}
+    n16 = "thesis-flex, 0 DOF, ω = 4π, N = 16, taper −0.5"
+    assert light[n16].error is not None and abs(light[n16].error) < 0.01
+    effect = "thesis-flex, 0 DOF, ω = 4π, N = {}, thrust change taper −0.5 → +0.5"
+    e8, e16 = cox[effect.format(8)].value, cox[effect.format(16)].value
+    assert e8 is not None and e16 is not None and abs(e16) > 5 * abs(e8)
+    assert cox["thesis-flex, 0 DOF, ω = 4π, N = 32"].value is None

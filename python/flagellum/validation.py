@@ -15,6 +15,9 @@ Sections:
   presets' default), integrated Lighthill, and (not with ``quick``) the rigid tail with
   regularized Stokeslets and the flexible tails with their inertia.
 
+* **convergence** — the thesis tail's thrust and taper effect (the thrust change from taper −0.5
+  to +0.5) at ω = 4π against the number of links N, per drag law, each against the finest chain
+  that law takes: whether a design conclusion survives refinement.
 * **held-out** (not with ``quick``) — the two flexible tails are the same silicone: its Young's
   modulus calibrated on one tail (``flagellum.calibrate`` on the Table B.1 fit at 2π…7π, σ the
   fit's average scatter) predicts the other; calibrated on 2π…4π it predicts 5π…7π; each local
@@ -354,6 +357,91 @@ def _heldout(progress: Callable[[str], None] | None) -> list[ValidationRow]:
     return rows
 
 
+def _convergence(quick: bool) -> list[ValidationRow]:
+    """Thrust and the taper effect of the thesis tail against the number of links, per drag law:
+    each value against that of the finest chain the law can take (the error column is then the
+    distance from it). Cox's coefficients need slender links (L/a > 2.24 to be positive, > 10 to
+    be trusted), so its chain stops early and its thrust changes sign with N."""
+    import flagellum
+
+    rows: list[ValidationRow] = []
+    counts = (8, 16, 32) if quick else (8, 12, 16, 24, 32, 48, 64)
+    laws: dict[str, dict[str, Any]] = {
+        "local Cox (centroid)": {"drag.law": "cox", "drag.application": "centroid"},
+        "Lighthill (integrated)": {"drag.law": "lighthill", "drag.application": "integrated"},
+    }
+    if not quick:
+        laws["Stokeslets"] = {"hydrodynamics": "stokeslet"}
+    base = flagellum.Model.preset("thesis-flex").replace({"drive.omega": 4 * math.pi})
+    for level, changes in laws.items():
+        results: dict[int, tuple[float, float] | str] = {}
+        for n in counts:
+            if level == "Stokeslets" and n > 32:
+                continue
+            try:
+                forces = []
+                for taper in (-0.5, 0.5):
+                    m = base.replace({**changes, "tail.n_links": n, "tail.taper": taper})
+                    with warnings.catch_warnings():
+                        warnings.simplefilter("ignore", ValidityWarning)
+                        s = flagellum.steady(m)
+                    forces.append(s.propulsive_force if s.converged else math.nan)
+                results[n] = (forces[0], forces[1])
+            except flagellum.InvalidParameterError as err:
+                results[n] = str(err).split(": expected")[0]
+        valid = [n for n, r in results.items() if not isinstance(r, str)]
+        if not valid:
+            continue
+        finest = max(valid)
+        ref = results[finest]
+        assert not isinstance(ref, str)
+        for n, r in results.items():
+            case = f"thesis-flex, 0 DOF, ω = 4π, N = {n}"
+            source = f"the same law at N = {finest}"
+            if isinstance(r, str):
+                rows.append(
+                    ValidationRow(
+                        "convergence",
+                        case,
+                        source,
+                        level,
+                        "propulsive_force",
+                        "N",
+                        None,
+                        ref[0],
+                        note=r,
+                    )
+                )
+                continue
+            effect = r[1] / r[0] - 1 if r[0] else math.nan
+            ref_effect = ref[1] / ref[0] - 1 if ref[0] else math.nan
+            rows.append(
+                ValidationRow(
+                    "convergence",
+                    case + ", taper −0.5",
+                    source,
+                    level,
+                    "propulsive_force",
+                    "N",
+                    r[0],
+                    ref[0],
+                )
+            )
+            rows.append(
+                ValidationRow(
+                    "convergence",
+                    case + ", thrust change taper −0.5 → +0.5",
+                    source,
+                    level,
+                    "taper_effect",
+                    "1",
+                    effect,
+                    ref_effect,
+                )
+            )
+    return rows
+
+
 def validation_rows(
     quick: bool = False, progress: Callable[[str], None] | None = None
 ) -> list[ValidationRow]:
@@ -363,6 +451,7 @@ def validation_rows(
         ("analytic", _analytic),
         ("ADAMS", lambda: _adams(quick)),
         ("bench", lambda: _bench(quick)),
+        ("convergence", lambda: _convergence(quick)),
     ]
     if not quick:
         sections.append(("held-out", lambda: _heldout(progress)))
