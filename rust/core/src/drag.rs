@@ -49,6 +49,32 @@ impl Boundary {
             Boundary::Cylinder { radius } => (radius - (point.x * point.x + point.y * point.y).sqrt(), WallKind::Side),
         }
     }
+
+    /// ∇h of [`Boundary::distance`] at `point`: the normal of a plane, −(x, y, 0)/ρ for the
+    /// container (0 on its axis, where h is not differentiable).
+    pub fn distance_gradient(&self, point: &Vector3<f64>) -> Vector3<f64> {
+        match self {
+            Boundary::Plane { normal, .. } => *normal,
+            Boundary::Cylinder { .. } => {
+                let rho = (point.x * point.x + point.y * point.y).sqrt();
+                if rho > 0.0 {
+                    Vector3::new(-point.x / rho, -point.y / rho, 0.0)
+                } else {
+                    Vector3::zeros()
+                }
+            }
+        }
+    }
+}
+
+/// Gradients of the local drag coefficients (per unit length, scale applied) with respect to
+/// the piece centre [N·s/m³] (see [`PieceDrag::local_with_gradient`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct DragGradient {
+    /// ∂K_s/∂c.
+    pub tangential: Vector3<f64>,
+    /// ∂K_n/∂c.
+    pub normal: Vector3<f64>,
 }
 
 /// Wall contact: a corrected denominator fell below half its free value (or h ≤ 0).
@@ -91,28 +117,42 @@ impl PieceDrag {
     /// Local drag at a centre `centre` with the walls `boundaries` (wall terms added to the
     /// denominators; scale applied).
     pub fn local(&self, centre: &Vector3<f64>, boundaries: &[Boundary]) -> Result<LocalDrag, WallContact> {
+        self.local_with_gradient(centre, boundaries).map(|(drag, _)| drag)
+    }
+
+    /// [`PieceDrag::local`] and the gradient of the two coefficients with respect to the centre:
+    /// with den = den₀ − Σ_b w_b L/h_b (w_b = 3/16 or 3/4 on the tangential and normal side-wall
+    /// terms, 3/8 on both bottom-wall terms) and K = 2πμ/den (resp. 4πμ/den),
+    /// ∂K/∂c = −(K/den) Σ_b w_b L/h_b² ∇h_b, with ∇h = n for a plane and −(x, y, 0)/ρ for the
+    /// container (taken as 0 on its axis, ρ = 0) [N·s/m³]. Zero without boundaries.
+    pub fn local_with_gradient(
+        &self,
+        centre: &Vector3<f64>,
+        boundaries: &[Boundary],
+    ) -> Result<(LocalDrag, DragGradient), WallContact> {
         if boundaries.is_empty() {
-            return Ok(self.free.scaled(self.scale));
+            return Ok((self.free.scaled(self.scale), DragGradient::default()));
         }
         let den_s0 = 2.0 * PI * self.viscosity / self.free.tangential;
         let den_n0 = 4.0 * PI * self.viscosity / self.free.normal;
         let (mut ds, mut dn) = (0.0, 0.0);
+        // ∂(ds)/∂c and ∂(dn)/∂c
+        let (mut gs, mut gn) = (Vector3::zeros(), Vector3::zeros());
         let l = self.length;
         for (index, b) in boundaries.iter().enumerate() {
             let (h, kind) = b.distance(centre);
             if h <= 0.0 {
                 return Err(WallContact { message: format!("link centre at h = {h:.4e} m from wall {index}") });
             }
-            match kind {
-                WallKind::Side => {
-                    ds += 3.0 * l / (16.0 * h);
-                    dn += 3.0 * l / (4.0 * h);
-                }
-                WallKind::Bottom => {
-                    ds += 3.0 * l / (8.0 * h);
-                    dn += 3.0 * l / (8.0 * h);
-                }
-            }
+            let (ws, wn) = match kind {
+                WallKind::Side => (3.0 / 16.0, 3.0 / 4.0),
+                WallKind::Bottom => (3.0 / 8.0, 3.0 / 8.0),
+            };
+            ds += ws * l / h;
+            dn += wn * l / h;
+            let grad_h = b.distance_gradient(centre);
+            gs -= ws * l / (h * h) * grad_h;
+            gn -= wn * l / (h * h) * grad_h;
         }
         let den_s = den_s0 - ds;
         let den_n = den_n0 - dn;
@@ -125,10 +165,13 @@ impl PieceDrag {
                 ),
             });
         }
-        Ok(LocalDrag {
+        let drag = LocalDrag {
             tangential: self.scale * 2.0 * PI * self.viscosity / den_s,
             normal: self.scale * 4.0 * PI * self.viscosity / den_n,
-        })
+        };
+        // K = C/den: ∂K = −(K/den) ∂den = (K/den) ∂(ds)
+        let gradient = DragGradient { tangential: drag.tangential / den_s * gs, normal: drag.normal / den_n * gn };
+        Ok((drag, gradient))
     }
 
     /// The four scalars of the 6×6 resistance R = [[α I + β ttᵀ, 0], [0, γ I + δ ttᵀ]] for local
@@ -145,6 +188,24 @@ impl PieceDrag {
             force_axial: (drag.tangential - drag.normal) * l,
             moment_isotropic: rot,
             moment_axial: self.spin * self.scale - rot,
+        }
+    }
+}
+
+impl PieceDrag {
+    /// The change of the four resistance scalars for a change (`d_tangential`, `d_normal`) of the
+    /// local coefficients (the resistance is affine in them; the spin drag does not change).
+    pub fn resistance_change(&self, d_tangential: f64, d_normal: f64, application: Application) -> LinkResistance {
+        let l = self.length;
+        let rot = match application {
+            Application::Centroid => 0.0,
+            Application::Integrated => d_normal * l.powi(3) / 12.0,
+        };
+        LinkResistance {
+            force_isotropic: d_normal * l,
+            force_axial: (d_tangential - d_normal) * l,
+            moment_isotropic: rot,
+            moment_axial: -rot,
         }
     }
 }
@@ -195,6 +256,39 @@ mod tests {
         assert!((pct(s.normal, piece.free.normal) - 6.60).abs() < 0.01);
         assert!((pct(b.tangential, piece.free.tangential) - 1.62).abs() < 0.01);
         assert!((pct(b.normal, piece.free.normal) - 1.01).abs() < 0.01);
+    }
+
+    #[test]
+    fn the_wall_gradient_equals_central_differences() {
+        // a side plane, a bottom plane and the container, a centre near all three
+        let piece = PieceDrag::new(&CoefficientSet::Cox, 0.299, 1.2e-3, 0.1, 0.118, 14.76e-3, 1.3).unwrap();
+        let walls = [
+            Boundary::Plane {
+                point: Vector3::new(-30e-3, 0.0, 0.0),
+                normal: Vector3::new(1.0, 0.2, 0.0).normalize(),
+                kind: WallKind::Side,
+            },
+            Boundary::Plane { point: Vector3::new(0.0, 0.0, 60e-3), normal: -Vector3::z(), kind: WallKind::Bottom },
+            Boundary::Cylinder { radius: 50e-3 },
+        ];
+        let c = Vector3::new(5e-3, -8e-3, 20e-3);
+        let (drag, grad) = piece.local_with_gradient(&c, &walls).unwrap();
+        assert_eq!(drag, piece.local(&c, &walls).unwrap());
+        let h = 1e-6;
+        for i in 0..3 {
+            let e = Vector3::ith(i, h);
+            let (p, m) = (piece.local(&(c + e), &walls).unwrap(), piece.local(&(c - e), &walls).unwrap());
+            let fd_s = (p.tangential - m.tangential) / (2.0 * h);
+            let fd_n = (p.normal - m.normal) / (2.0 * h);
+            let scale_s = grad.tangential.amax();
+            let scale_n = grad.normal.amax();
+            assert!(scale_s > 0.0 && scale_n > 0.0);
+            assert!((fd_s - grad.tangential[i]).abs() < 1e-6 * scale_s, "K_s {i}: {fd_s:e} vs {:e}", grad.tangential[i]);
+            assert!((fd_n - grad.normal[i]).abs() < 1e-6 * scale_n, "K_n {i}: {fd_n:e} vs {:e}", grad.normal[i]);
+        }
+        // free space: no gradient
+        let (_, free) = piece.local_with_gradient(&c, &[]).unwrap();
+        assert_eq!(free, DragGradient::default());
     }
 
     #[test]

@@ -37,7 +37,7 @@
 //! `solver.resistance_tolerance` from the angles of the cached matrix
 //! ([`Assembly::resistance_evals`] counts the computations).
 
-use crate::drag::{sphere_resistance, Boundary, LinkResistance, PieceDrag};
+use crate::drag::{sphere_resistance, Boundary, DragGradient, LinkResistance, PieceDrag};
 use crate::elastic::{spring_laws, SpringLaw};
 use crate::error::{CoreError, Result};
 use crate::geometry::{quaternion_matrix, rot_z, Chain, JointAxis};
@@ -328,6 +328,8 @@ struct PieceState {
     centre: Vector3<f64>,
     tangent: Vector3<f64>,
     resistance: LinkResistance,
+    /// Gradient of the local coefficients with the centre (zero without walls).
+    gradient: DragGradient,
     level: usize,
 }
 
@@ -430,7 +432,9 @@ impl Assembly {
         };
         let mut assembly = assembly;
         // a rigid tail has no stiff joint block: the cheaper steps of ROS34PW2 win there
-        assembly.method = model.solver.method.resolved(assembly.n_joint > 0 && assembly.analytic_jacobian_available());
+        let free_space = assembly.boundaries.is_empty() && assembly.link_weights.is_none();
+        assembly.method =
+            model.solver.method.resolved(assembly.n_joint > 0 && assembly.analytic_jacobian_available() && free_space);
         // Refuse a start pose inside the body, and a wall that is too close already at the start.
         if let Err(stop) = assembly.evaluate_vector(0.0, &assembly.initial_state()) {
             if stop.status == Status::BodyContact {
@@ -614,13 +618,10 @@ impl Assembly {
         Ok(e.expect("read-out requested"))
     }
 
-    /// Whether [`Assembly::joint_jacobian`] is exact for this model: local drag that moves
-    /// rigidly with its piece (no walls, no container) and no gravity.
+    /// Whether [`Assembly::joint_jacobian`] is exact for this model: local drag (walls, the
+    /// container and gravity included) without inertia.
     pub fn analytic_jacobian_available(&self) -> bool {
-        self.masses.is_none()
-            && self.hydrodynamics == Hydrodynamics::Local
-            && self.boundaries.is_empty()
-            && self.link_weights.is_none()
+        self.masses.is_none() && self.hydrodynamics == Hydrodynamics::Local
     }
 
     /// The exact Jacobian ∂q̇/∂q of the state rates in the joint columns (every row), written into
@@ -711,10 +712,12 @@ impl Assembly {
                 None => (0.5 * (wp.crank_base + wp.points[0]), (wp.points[0] - wp.crank_base).normalize(), 0),
                 Some(i) => (0.5 * (wp.points[i] + wp.points[i + 1]), wp.tangents[i], i + 1),
             };
-            let r = if stokeslet {
-                LinkResistance { force_isotropic: 0.0, force_axial: 0.0, moment_isotropic: 0.0, moment_axial: 0.0 }
+            let (r, gradient) = if stokeslet {
+                let zero =
+                    LinkResistance { force_isotropic: 0.0, force_axial: 0.0, moment_isotropic: 0.0, moment_axial: 0.0 };
+                (zero, DragGradient::default())
             } else {
-                let local = piece.drag.local(&centre, &self.boundaries).map_err(|c| Stop {
+                let (local, gradient) = piece.drag.local_with_gradient(&centre, &self.boundaries).map_err(|c| Stop {
                     status: Status::WallContact,
                     message: format!(
                         "{} ({})",
@@ -722,9 +725,9 @@ impl Assembly {
                         piece.link.map_or("crank".to_string(), |i| format!("link {i}"))
                     ),
                 })?;
-                piece.drag.resistance(&local, self.application)
+                (piece.drag.resistance(&local, self.application), gradient)
             };
-            states.push(PieceState { centre, tangent, resistance: r, level: lv });
+            states.push(PieceState { centre, tangent, resistance: r, gradient, level: lv });
         }
         Ok(Kinematics { wp, cols, xi, states })
     }
@@ -967,6 +970,15 @@ impl Assembly {
     ///   ∂G_a = −(ξ_c × ξ_a)·W_ℓc − ξ_a·C_ℓc m   (a ≤ c),   −ξ_a·C_ℓa m   (a > c),
     /// with m = ξ_c × P_c, P_c = Σ_{b ≤ c} ξ_b u_b, W_L = Σ_{level k ≥ L} R_k T_k. Every column
     /// is one solve with the factor of the balance.
+    ///
+    /// Walls and the container make the local resistance depend on where the piece is: a piece
+    /// of level ≥ ℓ_c moves its centre by δc_k = v_c + ω_c × r_k per unit q_c, which changes its
+    /// coefficients by ∇K·δc_k ([`crate::drag::PieceDrag::local_with_gradient`]) and adds
+    /// ξ_a·E_max(ℓa, ℓc) to ∂G_a, with E_L = Σ_{level k ≥ L, ≥ ℓc} δR_k^X T_k. Gravity: the weight F_k
+    /// is fixed in the world while its point moves, so its wrench (F_k, r_k × F_k) about X changes
+    /// by (0, δc_k × F_k), and the twists outboard of c turn, which gives
+    ///   ∂Q_a = ξ_a·D_max(ℓa, ℓc) + [a > c] (ξ_c × ξ_a)·Γ_ℓa,
+    /// with D_L = Σ_{level k ≥ L, ≥ ℓc} (0, δc_k × F_k) and Γ_L the weight wrench of the levels ≥ L.
     fn fill_joint_jacobian(
         &self,
         time: f64,
@@ -994,6 +1006,12 @@ impl Assembly {
         let mut rhs = DVector::<f64>::zeros(n_act - 1);
         let mut col = DVector::<f64>::zeros(n_act - 1);
         let mut cm: Vec<Option<Wrench>> = vec![None; levels + 1];
+        let walls = !self.boundaries.is_empty();
+        let weights = self.link_weights.as_ref();
+        let gravity = weights.map(|_| suffix_sums(&terms.weight));
+        // per level, then suffix-summed: the wall-drag (E) and weight (D) terms of one column
+        let (mut e_level, mut d_level) = (vec![Wrench::zeros(); levels + 1], vec![Wrench::zeros(); levels + 1]);
+        let x = kin.wp.body_centre;
         for c in 0..n_act {
             prefix += xi[c] * u[c];
             if c <= theta_col {
@@ -1004,6 +1022,31 @@ impl Assembly {
             let m = motion_cross(&xi[c], &prefix);
             cm.iter_mut().for_each(|v| *v = None);
             let mut c_times_m = |l: usize| *cm[l].get_or_insert_with(|| composite[l] * m);
+            if walls || weights.is_some() {
+                e_level.iter_mut().for_each(|v| *v = Wrench::zeros());
+                d_level.iter_mut().for_each(|v| *v = Wrench::zeros());
+                let (vc, wc) = (Vector3::new(xi[c][0], xi[c][1], xi[c][2]), Vector3::new(xi[c][3], xi[c][4], xi[c][5]));
+                for (k, s) in kin.states.iter().enumerate().filter(|(_, s)| s.level >= lc) {
+                    let rel = s.centre - x;
+                    let moved = vc + wc.cross(&rel);
+                    if walls {
+                        let dr = self.pieces[k].drag.resistance_change(
+                            s.gradient.tangential.dot(&moved),
+                            s.gradient.normal.dot(&moved),
+                            self.application,
+                        );
+                        e_level[s.level] += piece_wrench(&dr, &s.tangent, &rel, &t_level[s.level]);
+                    }
+                    if let (Some(w), Some(i)) = (weights, self.pieces[k].link) {
+                        d_level[s.level] += twist(&Vector3::zeros(), &moved.cross(&w[i]));
+                    }
+                }
+                for l in (0..levels).rev() {
+                    let (e_next, d_next) = (e_level[l + 1], d_level[l + 1]);
+                    e_level[l] += e_next;
+                    d_level[l] += d_next;
+                }
+            }
             for a in 0..n_act {
                 if a == theta_col {
                     continue;
@@ -1013,7 +1056,15 @@ impl Assembly {
                 } else {
                     -xi[a].dot(&c_times_m(cols[a].level))
                 };
-                let dq = if a == c { self.springs[jj].torque_derivative(joints[jj]) } else { 0.0 };
+                let mut dq = if a == c { self.springs[jj].torque_derivative(joints[jj]) } else { 0.0 };
+                let (dg, la) = (dg, cols[a].level);
+                let dg = if walls { dg + xi[a].dot(&e_level[la.max(lc)]) } else { dg };
+                if let Some(gamma) = &gravity {
+                    dq += xi[a].dot(&d_level[la.max(lc)]);
+                    if a > c {
+                        dq += motion_cross(&xi[c], &xi[a]).dot(&gamma[la]);
+                    }
+                }
                 rhs[if a < theta_col { a } else { a - 1 }] = dq - dg;
             }
             if !solution.solve_free(&rhs, nb, &mut col) {
@@ -1291,6 +1342,16 @@ impl OdeSystem for Assembly {
             q.iter_mut().for_each(|x| *x /= norm);
         }
     }
+}
+
+/// The wrench about X that a piece with the resistance scalars `r` (tangent `t`, centre at `rel`
+/// from X) needs to move with the twist `motion` (v_X, ω): R^X · motion without forming R^X.
+fn piece_wrench(r: &LinkResistance, t: &Vector3<f64>, rel: &Vector3<f64>, motion: &Twist) -> Wrench {
+    let (v, w) = (Vector3::new(motion[0], motion[1], motion[2]), Vector3::new(motion[3], motion[4], motion[5]));
+    let vel = v + w.cross(rel);
+    let f = r.force_isotropic * vel + r.force_axial * t.dot(&vel) * t;
+    let m = r.moment_isotropic * w + r.moment_axial * t.dot(&w) * t;
+    twist(&f, &(rel.cross(&f) + m))
 }
 
 /// C_L = Σ_{ℓ ≥ L} v_ℓ for every level, one backward sweep (one more entry, zero, at the end).
