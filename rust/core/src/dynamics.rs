@@ -124,6 +124,8 @@ pub struct Assembly {
     velocity_scale: f64,
     /// Mass properties of the pieces and the body (with `inertia`).
     masses: Option<inertia::MassModel>,
+    /// Error weight of the velocity slots ([`Assembly::velocity_error_weight`]; 1 without them).
+    velocity_weight: f64,
 }
 
 /// The instantaneous balance at one state.
@@ -429,9 +431,15 @@ impl Assembly {
             layout: StateLayout::of_model(model),
             velocity_scale: model.drive.omega.abs(),
             masses: if model.inertia { Some(inertia::MassModel::new(model)?) } else { None },
+            velocity_weight: 1.0,
         };
         let mut assembly = assembly;
-        // a rigid tail has no stiff joint block: the cheaper steps of ROS34PW2 win there
+        if assembly.masses.is_some() {
+            assembly.velocity_weight = assembly.velocity_error_weight();
+        }
+        // a rigid tail has no stiff joint block: the cheaper steps of ROS34PW2 win there; with
+        // walls, the container or gravity `auto` keeps ROS34PW2 (the formula those set-ups have
+        // been run with), although the exact joint block is available there too
         let free_space = assembly.boundaries.is_empty() && assembly.link_weights.is_none();
         assembly.method =
             model.solver.method.resolved(assembly.n_joint > 0 && assembly.analytic_jacobian_available() && free_space);
@@ -1331,6 +1339,15 @@ impl OdeSystem for Assembly {
         jacobian: &mut DMatrix<f64>,
     ) -> Option<std::result::Result<Vec<usize>, Stop>> {
         self.joint_jacobian(time, state, jacobian).map(|r| r.map(|()| self.layout.joints().collect()))
+    }
+    /// The velocity slots (with inertia) weighted by [`Assembly::velocity_error_weight`].
+    fn error_weights(&self) -> Vec<f64> {
+        if self.layout.velocities().is_empty() || self.velocity_weight == 1.0 {
+            return Vec::new();
+        }
+        let mut w = vec![1.0; self.layout.dimension()];
+        w[self.layout.velocities()].iter_mut().for_each(|x| *x = self.velocity_weight);
+        w
     }
     fn is_autonomous_at(&self, time: f64) -> bool {
         self.drive.ramp_time <= 0.0 || time >= self.drive.ramp_time

@@ -369,6 +369,65 @@ impl Assembly {
         self.read_out(time, &kin, &solution, omega, dydt).map(Some)
     }
 
+    /// The slowest viscous relaxation rate of the generalized velocities at the pose of `y`
+    /// [1/s] (with `inertia`): the smallest λ of D x = λ M x over the free coordinates (the free
+    /// body directions and the joints), D the drag and M the mass matrix of the balance
+    /// (Σ_k J_kᵀ R_k J_k and Σ_k J_kᵀ M_k J_k). None without inertia, without a free
+    /// coordinate, or when M is not positive definite or D not positive definite.
+    pub fn velocity_relaxation_rate(&self, y: &[f64]) -> Option<f64> {
+        let masses = self.masses.as_ref()?;
+        let kin = self.kinematics(y).ok()?;
+        let terms = self.level_terms(&kin);
+        let nb = self.body_free.len();
+        let (cols, xi) = (&kin.cols, &kin.xi);
+        let dy = self.dynamics_terms(masses, &kin, &DVector::zeros(cols.len()));
+        let (drag, mass) = (suffix_sums(&terms.resistance), suffix_sums(&dy.inertia));
+        let body_drag = self.body_world(&kin.wp).unwrap_or_else(Resistance::zeros);
+        let free: Vec<usize> = (0..cols.len()).filter(|&a| a != nb).collect();
+        let nf = free.len();
+        if nf == 0 {
+            return None;
+        }
+        let (mut d, mut m) = (DMatrix::<f64>::zeros(nf, nf), DMatrix::<f64>::zeros(nf, nf));
+        for (i, &a) in free.iter().enumerate() {
+            for (j, &b) in free.iter().enumerate() {
+                let l = cols[a].level.max(cols[b].level);
+                d[(i, j)] = xi[a].dot(&(drag[l] * xi[b]));
+                m[(i, j)] = xi[a].dot(&(mass[l] * xi[b]));
+                if a < nb && b < nb {
+                    let (ca, cb) = (self.body_free[a], self.body_free[b]);
+                    d[(i, j)] += body_drag[(ca, cb)];
+                    m[(i, j)] += dy.body_inertia[(ca, cb)];
+                }
+            }
+        }
+        // L⁻¹ D L⁻ᵀ with M = L Lᵀ: symmetric, the same eigenvalues
+        let l_inv = m.cholesky()?.l().try_inverse()?;
+        let s = &l_inv * d * l_inv.transpose();
+        let s = (&s + s.transpose()) * 0.5;
+        let rate = s.symmetric_eigenvalues().min();
+        (rate.is_finite() && rate > 0.0).then_some(rate)
+    }
+
+    /// The error weight of the velocity slots (1 without inertia): a velocity error δv (the slots
+    /// hold u/|ω|) dies out at a rate of at least λ_min/2 (λ_min the slowest viscous relaxation
+    /// rate of the velocities, [`Assembly::velocity_relaxation_rate`] at the start pose; with the
+    /// springs the fast modes of m s² + ζ s + k decay at ≥ ζ/(2m), overdamped or not), so it
+    /// displaces the chain by at most about 2|ω| δv/λ_min before it has gone: the weight
+    /// min(1, 2|ω|/λ_min) measures it as that displacement, in the units of the coordinates'
+    /// tolerance.
+    pub fn velocity_error_weight(&self) -> f64 {
+        let Some(rate) = self.velocity_relaxation_rate(&self.initial_state()) else {
+            return 1.0;
+        };
+        let w = 2.0 * self.drive.omega.abs() / rate;
+        if w > 0.0 && w.is_finite() {
+            w.min(1.0)
+        } else {
+            1.0
+        }
+    }
+
     /// Kinetic energy of the pieces and the body at state `y` [J] (with `inertia`; None without).
     pub fn kinetic_energy(&self, time: f64, y: &[f64]) -> Option<f64> {
         let masses = self.masses.as_ref()?;

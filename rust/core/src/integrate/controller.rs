@@ -2,13 +2,16 @@
 
 use super::Options;
 
-/// The weighted RMS norm of the error estimate: √(Σ (e_i / sc_i)² / n) with
-/// sc_i = atol + rtol·max(|y_i|, |y₊_i|). A step is acceptable when it is ≤ 1.
-pub(super) fn error_norm(options: &Options, y: &[f64], y_new: &[f64], error: &[f64]) -> f64 {
+/// The weighted RMS norm of the error estimate: √(Σ (w_i e_i / sc_i)² / n) with
+/// sc_i = atol + rtol·max(|y_i|, |y₊_i|) and the system's error weights w_i
+/// ([`super::OdeSystem::error_weights`]; all 1 when `weights` is empty). A step is acceptable
+/// when it is ≤ 1.
+pub(super) fn error_norm(options: &Options, y: &[f64], y_new: &[f64], error: &[f64], weights: &[f64]) -> f64 {
     let mut sum = 0.0;
-    for ((yi, yn), e) in y.iter().zip(y_new).zip(error) {
+    for (i, ((yi, yn), e)) in y.iter().zip(y_new).zip(error).enumerate() {
         let sc = options.atol + options.rtol * yi.abs().max(yn.abs());
-        sum += (e / sc).powi(2);
+        let w = weights.get(i).copied().unwrap_or(1.0);
+        sum += (w * e / sc).powi(2);
     }
     (sum / y.len().max(1) as f64).sqrt()
 }
@@ -148,6 +151,20 @@ mod tests {
             hermite(s, t1 - t0, &[y(t0)], &[dy(t0)], &[y(t1)], &[dy(t1)], &mut out);
             assert!((out[0] - y(t0 + s * (t1 - t0))).abs() < 1e-14, "s = {s}: {}", out[0]);
         }
+    }
+
+    #[test]
+    fn error_weights_scale_the_components() {
+        let options = Options { rtol: 1e-3, atol: 1e-6, ..Options::default() };
+        let (y, y_new, e) = ([1.0, 0.0], [1.0, 0.0], [2e-3, 3e-6]);
+        // sc = (1e-3 + 1e-6, 1e-6)
+        let plain = error_norm(&options, &y, &y_new, &e, &[]);
+        let expected = (((2e-3 / 1.001e-3) as f64).powi(2) + 9.0) / 2.0;
+        assert!((plain - expected.sqrt()).abs() < 1e-12);
+        assert_eq!(plain, error_norm(&options, &y, &y_new, &e, &[1.0, 1.0]));
+        let weighted = error_norm(&options, &y, &y_new, &e, &[1.0, 0.1]);
+        let expected = (((2e-3 / 1.001e-3) as f64).powi(2) + 0.09) / 2.0;
+        assert!((weighted - expected.sqrt()).abs() < 1e-12);
     }
 
     #[test]

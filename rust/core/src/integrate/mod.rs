@@ -115,6 +115,13 @@ pub trait OdeSystem {
     fn is_autonomous_at(&self, _time: f64) -> bool {
         false
     }
+    /// Weights of the components in the error norm (empty: all 1): a component whose error
+    /// matters less than its tolerance says (e.g. a fast-relaxing velocity, through the
+    /// displacement its error causes) has a weight below 1. The finite-difference increment of
+    /// a component grows as 1/weight with it.
+    fn error_weights(&self) -> Vec<f64> {
+        Vec::new()
+    }
     /// Project a state back onto its manifold after a step (e.g. renormalize a quaternion).
     fn project(&self, _state: &mut [f64]) {}
     /// Called after each accepted step (and its outputs) at the new state: a system that keeps
@@ -229,6 +236,8 @@ struct Stepper<'a, S: OdeSystem> {
     /// The Jacobian's nonzero columns, and membership of each component.
     columns: Vec<usize>,
     in_block: Vec<bool>,
+    /// The error weights of the system (empty: all 1).
+    weights: Vec<f64>,
     jac: DMatrix<f64>,
     jac_age: controller::JacobianAge,
     /// The factors of W's block and the step they were made for.
@@ -256,6 +265,7 @@ impl<'a, S: OdeSystem> Stepper<'a, S> {
             bc: DVector::zeros(columns.len()),
             columns,
             in_block,
+            weights: system.error_weights(),
             jac: DMatrix::zeros(n, n),
             jac_age: controller::JacobianAge::new(options.jacobian_reuse),
             lu: None,
@@ -285,7 +295,8 @@ impl<'a, S: OdeSystem> Stepper<'a, S> {
         if self.jac_age.due() {
             let (scratch, f_scratch) = (&mut self.scratch, &mut self.f_scratch);
             let evals = &mut stats.rhs_evals;
-            step::jacobian(system, self.options, t, y, f0, &self.columns, &mut self.jac, scratch, f_scratch, evals)?;
+            let (columns, weights) = (&self.columns, &self.weights);
+            step::jacobian(system, self.options, t, y, f0, columns, weights, &mut self.jac, scratch, f_scratch, evals)?;
             stats.jacobian_evals += 1;
             self.jac_age.evaluated();
             self.lu = None;
@@ -317,7 +328,7 @@ impl<'a, S: OdeSystem> Stepper<'a, S> {
         if !step::rosenbrock_step(tab, system, t, h, y, f0, &self.dfdt, solve, st, &mut stats.rhs_evals)? {
             return Ok(None);
         }
-        let err = controller::error_norm(self.options, y, &st.y_new, &st.error);
+        let err = controller::error_norm(self.options, y, &st.y_new, &st.error, &self.weights);
         system.project(&mut st.y_new);
         if control.accepts(err) {
             system.rates(t + h, &st.y_new, f_new)?;

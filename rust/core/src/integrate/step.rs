@@ -102,7 +102,9 @@ pub(super) fn rosenbrock_step<S: OdeSystem>(
 }
 
 /// The Jacobian of the step: zeroed, the columns the system supplies, forward differences in
-/// the other `columns` (f0 = f(t, y); `scratch`, `f_scratch` are work buffers).
+/// the other `columns` (f0 = f(t, y); `scratch`, `f_scratch` are work buffers). The increment
+/// is √ε·max(|y_j|, atol/(rtol·w_j), 1e-8), at least 1e-12, with w_j the error weight of the
+/// component (1 when `weights` is empty): the size of y_j that its tolerance resolves.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn jacobian<S: OdeSystem>(
     system: &S,
@@ -111,6 +113,7 @@ pub(super) fn jacobian<S: OdeSystem>(
     y: &[f64],
     f0: &[f64],
     columns: &[usize],
+    weights: &[f64],
     jac: &mut DMatrix<f64>,
     scratch: &mut [f64],
     f_scratch: &mut [f64],
@@ -123,7 +126,9 @@ pub(super) fn jacobian<S: OdeSystem>(
     };
     for &j in columns.iter().filter(|j| !supplied.contains(j)) {
         let yj = y[j];
-        let delta = (f64::EPSILON.sqrt() * yj.abs().max(options.atol / options.rtol.max(1e-300)).max(1e-8)).max(1e-12);
+        let weight = weights.get(j).copied().filter(|w| *w > 0.0).unwrap_or(1.0);
+        let resolved = options.atol / (options.rtol.max(1e-300) * weight);
+        let delta = (f64::EPSILON.sqrt() * yj.abs().max(resolved).max(1e-8)).max(1e-12);
         scratch.copy_from_slice(y);
         scratch[j] = yj + delta;
         let delta = scratch[j] - yj;
