@@ -283,7 +283,11 @@ mod tests {
             let scale_s = grad.tangential.amax();
             let scale_n = grad.normal.amax();
             assert!(scale_s > 0.0 && scale_n > 0.0);
-            assert!((fd_s - grad.tangential[i]).abs() < 1e-6 * scale_s, "K_s {i}: {fd_s:e} vs {:e}", grad.tangential[i]);
+            assert!(
+                (fd_s - grad.tangential[i]).abs() < 1e-6 * scale_s,
+                "K_s {i}: {fd_s:e} vs {:e}",
+                grad.tangential[i]
+            );
             assert!((fd_n - grad.normal[i]).abs() < 1e-6 * scale_n, "K_n {i}: {fd_n:e} vs {:e}", grad.normal[i]);
         }
         // free space: no gradient

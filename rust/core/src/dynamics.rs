@@ -725,14 +725,15 @@ impl Assembly {
                     LinkResistance { force_isotropic: 0.0, force_axial: 0.0, moment_isotropic: 0.0, moment_axial: 0.0 };
                 (zero, DragGradient::default())
             } else {
-                let (local, gradient) = piece.drag.local_with_gradient(&centre, &self.boundaries).map_err(|c| Stop {
-                    status: Status::WallContact,
-                    message: format!(
-                        "{} ({})",
-                        c.message,
-                        piece.link.map_or("crank".to_string(), |i| format!("link {i}"))
-                    ),
-                })?;
+                let (local, gradient) =
+                    piece.drag.local_with_gradient(&centre, &self.boundaries).map_err(|c| Stop {
+                        status: Status::WallContact,
+                        message: format!(
+                            "{} ({})",
+                            c.message,
+                            piece.link.map_or("crank".to_string(), |i| format!("link {i}"))
+                        ),
+                    })?;
                 (piece.drag.resistance(&local, self.application), gradient)
             };
             states.push(PieceState { centre, tangent, resistance: r, gradient, level: lv });

@@ -390,3 +390,93 @@ fn inertia_is_refused_for_a_stokeslet_free_vibration_without_masses() {
     assert!(off.without_fluid().is_err());
     assert!(off.kinetic_energy(0.0, &off.initial_state()).is_none());
 }
+
+// ---------------------------------------------------------------------------------------------
+// Error control of the velocity slots.
+
+/// ∂(velocity rates)/∂(velocity slots) by central differences at `y` (n × n block).
+fn velocity_block(assembly: &Assembly, time: f64, y: &[f64]) -> nalgebra::DMatrix<f64> {
+    use flagellum_core::integrate::OdeSystem;
+    let slots = assembly.layout().velocities();
+    let n = slots.len();
+    let mut block = nalgebra::DMatrix::<f64>::zeros(n, n);
+    for (jc, j) in slots.clone().enumerate() {
+        let h = 1e-4;
+        let (mut yp, mut ym) = (y.to_vec(), y.to_vec());
+        yp[j] += h;
+        ym[j] -= h;
+        let (mut fp, mut fm) = (vec![0.0; y.len()], vec![0.0; y.len()]);
+        assembly.rates(time, &yp, &mut fp).unwrap();
+        assembly.rates(time, &ym, &mut fm).unwrap();
+        for (ic, i) in slots.clone().enumerate() {
+            block[(ic, jc)] = (fp[i] - fm[i]) / (2.0 * h);
+        }
+    }
+    block
+}
+
+#[test]
+fn the_velocity_relaxation_rate_is_the_slowest_decay_of_the_velocities() {
+    // at a slow drive (ω = 1e-3 rad/s: slower, and the differences of u = ω·v drown in the
+    // round-off of the spring torques) the velocity-product terms vanish and ∂u̇/∂u = −M⁻¹D, whose slowest
+    // eigenvalue is −λ_min; 0, 2 and 6 DOF (the body's drag and mass enter)
+    for dof in [0, 2, 6] {
+        let mut v = small(true);
+        v["dof"] = json!(dof);
+        v["drive"]["omega"] = json!(1e-3);
+        v["tail"]["start"] = json!("design");
+        let (a, _) = Assembly::new(&model(&v)).unwrap();
+        let y = a.initial_state();
+        let rate = a.velocity_relaxation_rate(&y).expect("a rate");
+        let eigen = velocity_block(&a, 0.0, &y).complex_eigenvalues();
+        let slowest = eigen.iter().map(|e| e.re).fold(f64::NEG_INFINITY, f64::max);
+        assert!(eigen.iter().all(|e| e.im.abs() < 1e-6 * e.re.abs()), "dof {dof}: {eigen:?}");
+        println!("dof {dof}: λ_min = {rate:.6e} 1/s, slowest eigenvalue of ∂u̇/∂u {slowest:.6e}");
+        assert!((slowest + rate).abs() < 1e-5 * rate, "dof {dof}: {slowest:e} vs −{rate:e}");
+        // the mass scales with the density, the drag does not
+        let mut heavy = v.clone();
+        heavy["tail"]["density"] = json!(3000.0);
+        heavy["body"]["density"] = json!(3000.0);
+        v["tail"]["density"] = json!(1000.0);
+        v["body"]["density"] = json!(1000.0);
+        let (light, _) = Assembly::new(&model(&v)).unwrap();
+        let (heavy, _) = Assembly::new(&model(&heavy)).unwrap();
+        let (rl, rh) = (light.velocity_relaxation_rate(&y).unwrap(), heavy.velocity_relaxation_rate(&y).unwrap());
+        assert!((rl / rh - 3.0).abs() < 1e-12, "dof {dof}: {rl:e} / {rh:e}");
+    }
+}
+
+#[test]
+fn the_velocity_error_weight_and_the_answer_it_gives() {
+    use flagellum_core::integrate::OdeSystem;
+    let (off, _) = Assembly::new(&model(&small(false))).unwrap();
+    assert!(off.error_weights().is_empty() && off.velocity_relaxation_rate(&off.initial_state()).is_none());
+    let on_model = model(&small(true));
+    let (on, _) = Assembly::new(&on_model).unwrap();
+    let rate = on.velocity_relaxation_rate(&on.initial_state()).unwrap();
+    let w = on.velocity_error_weight();
+    assert!((w - (4.0 * PI / rate).min(1.0)).abs() < 1e-15 && w < 1.0, "{w} from λ_min = {rate}");
+    let weights = on.error_weights();
+    let l = on.layout();
+    assert!(weights[..l.velocities().start].iter().all(|x| *x == 1.0));
+    assert!(weights[l.velocities()].iter().all(|x| *x == w));
+    // a chain without drag (in vacuum) has no relaxation: full weight
+    let vacuum = on.without_fluid().unwrap();
+    assert!(vacuum.velocity_relaxation_rate(&vacuum.initial_state()).is_none());
+    assert_eq!(vacuum.velocity_error_weight(), 1.0);
+    // the default run against a tight one: the thrust and torque of the last revolution agree
+    // to the accuracy the default tolerances give without inertia (~5e-6)
+    let default = simulate(&on_model).unwrap();
+    let mut tight = on_model.clone();
+    tight.solver.rtol = Some(1e-9);
+    tight.solver.atol = 1e-13;
+    tight.solver.max_steps = 10_000_000;
+    let tight = simulate(&tight).unwrap();
+    let rel = |a: f64, b: f64| (a - b).abs() / b.abs();
+    let (df, dt) = (
+        rel(default.summary.propulsive_force, tight.summary.propulsive_force),
+        rel(default.summary.motor_torque, tight.summary.motor_torque),
+    );
+    println!("default {:?}\ntight   {:?}\nthrust {df:.1e}, torque {dt:.1e}", default.stats, tight.stats);
+    assert!(df < 5e-6 && dt < 5e-6, "thrust {df:e}, torque {dt:e}");
+}
