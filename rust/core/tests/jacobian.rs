@@ -80,7 +80,9 @@ fn the_joint_jacobian_with_walls_and_gravity_equals_central_differences() {
                 effect = effect.max((fd[i] - fd_free[i]).abs() / scale);
             }
         }
-        println!("{name}: max |analytic − central| / column = {worst:.1e}; walls and gravity change it by {effect:.1e}");
+        println!(
+            "{name}: max |analytic − central| / column = {worst:.1e}; walls and gravity change it by {effect:.1e}"
+        );
         assert!(worst < 5e-6, "{name}: {worst:e}");
         // the check is sensitive: the terms it verifies are far above its tolerance
         assert!(effect > 100.0 * 5e-6, "{name}: walls/gravity change the Jacobian by only {effect:e}");
