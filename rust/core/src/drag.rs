@@ -117,6 +117,9 @@ impl PieceDrag {
     /// Local drag at a centre `centre` with the walls `boundaries` (wall terms added to the
     /// denominators; scale applied).
     pub fn local(&self, centre: &Vector3<f64>, boundaries: &[Boundary]) -> Result<LocalDrag, WallContact> {
+        if boundaries.is_empty() {
+            return Ok(self.free.scaled(self.scale));
+        }
         self.local_with_gradient(centre, boundaries).map(|(drag, _)| drag)
     }
 

@@ -330,8 +330,6 @@ struct PieceState {
     centre: Vector3<f64>,
     tangent: Vector3<f64>,
     resistance: LinkResistance,
-    /// Gradient of the local coefficients with the centre (zero without walls).
-    gradient: DragGradient,
     level: usize,
 }
 
@@ -720,23 +718,20 @@ impl Assembly {
                 None => (0.5 * (wp.crank_base + wp.points[0]), (wp.points[0] - wp.crank_base).normalize(), 0),
                 Some(i) => (0.5 * (wp.points[i] + wp.points[i + 1]), wp.tangents[i], i + 1),
             };
-            let (r, gradient) = if stokeslet {
-                let zero =
-                    LinkResistance { force_isotropic: 0.0, force_axial: 0.0, moment_isotropic: 0.0, moment_axial: 0.0 };
-                (zero, DragGradient::default())
+            let r = if stokeslet {
+                LinkResistance { force_isotropic: 0.0, force_axial: 0.0, moment_isotropic: 0.0, moment_axial: 0.0 }
             } else {
-                let (local, gradient) =
-                    piece.drag.local_with_gradient(&centre, &self.boundaries).map_err(|c| Stop {
-                        status: Status::WallContact,
-                        message: format!(
-                            "{} ({})",
-                            c.message,
-                            piece.link.map_or("crank".to_string(), |i| format!("link {i}"))
-                        ),
-                    })?;
-                (piece.drag.resistance(&local, self.application), gradient)
+                let local = piece.drag.local(&centre, &self.boundaries).map_err(|c| Stop {
+                    status: Status::WallContact,
+                    message: format!(
+                        "{} ({})",
+                        c.message,
+                        piece.link.map_or("crank".to_string(), |i| format!("link {i}"))
+                    ),
+                })?;
+                piece.drag.resistance(&local, self.application)
             };
-            states.push(PieceState { centre, tangent, resistance: r, gradient, level: lv });
+            states.push(PieceState { centre, tangent, resistance: r, level: lv });
         }
         Ok(Kinematics { wp, cols, xi, states })
     }
@@ -1015,12 +1010,11 @@ impl Assembly {
         let mut rhs = DVector::<f64>::zeros(n_act - 1);
         let mut col = DVector::<f64>::zeros(n_act - 1);
         let mut cm: Vec<Option<Wrench>> = vec![None; levels + 1];
-        let walls = !self.boundaries.is_empty();
-        let weights = self.link_weights.as_ref();
-        let gravity = weights.map(|_| suffix_sums(&terms.weight));
-        // per level, then suffix-summed: the wall-drag (E) and weight (D) terms of one column
-        let (mut e_level, mut d_level) = (vec![Wrench::zeros(); levels + 1], vec![Wrench::zeros(); levels + 1]);
-        let x = kin.wp.body_centre;
+        let mut moved = if self.boundaries.is_empty() && self.link_weights.is_none() {
+            None
+        } else {
+            Some(MovedPieces::new(self, kin, terms, t_level.clone())?)
+        };
         for c in 0..n_act {
             prefix += xi[c] * u[c];
             if c <= theta_col {
@@ -1031,31 +1025,6 @@ impl Assembly {
             let m = motion_cross(&xi[c], &prefix);
             cm.iter_mut().for_each(|v| *v = None);
             let mut c_times_m = |l: usize| *cm[l].get_or_insert_with(|| composite[l] * m);
-            if walls || weights.is_some() {
-                e_level.iter_mut().for_each(|v| *v = Wrench::zeros());
-                d_level.iter_mut().for_each(|v| *v = Wrench::zeros());
-                let (vc, wc) = (Vector3::new(xi[c][0], xi[c][1], xi[c][2]), Vector3::new(xi[c][3], xi[c][4], xi[c][5]));
-                for (k, s) in kin.states.iter().enumerate().filter(|(_, s)| s.level >= lc) {
-                    let rel = s.centre - x;
-                    let moved = vc + wc.cross(&rel);
-                    if walls {
-                        let dr = self.pieces[k].drag.resistance_change(
-                            s.gradient.tangential.dot(&moved),
-                            s.gradient.normal.dot(&moved),
-                            self.application,
-                        );
-                        e_level[s.level] += piece_wrench(&dr, &s.tangent, &rel, &t_level[s.level]);
-                    }
-                    if let (Some(w), Some(i)) = (weights, self.pieces[k].link) {
-                        d_level[s.level] += twist(&Vector3::zeros(), &moved.cross(&w[i]));
-                    }
-                }
-                for l in (0..levels).rev() {
-                    let (e_next, d_next) = (e_level[l + 1], d_level[l + 1]);
-                    e_level[l] += e_next;
-                    d_level[l] += d_next;
-                }
-            }
             for a in 0..n_act {
                 if a == theta_col {
                     continue;
@@ -1065,16 +1034,11 @@ impl Assembly {
                 } else {
                     -xi[a].dot(&c_times_m(cols[a].level))
                 };
-                let mut dq = if a == c { self.springs[jj].torque_derivative(joints[jj]) } else { 0.0 };
-                let (dg, la) = (dg, cols[a].level);
-                let dg = if walls { dg + xi[a].dot(&e_level[la.max(lc)]) } else { dg };
-                if let Some(gamma) = &gravity {
-                    dq += xi[a].dot(&d_level[la.max(lc)]);
-                    if a > c {
-                        dq += motion_cross(&xi[c], &xi[a]).dot(&gamma[la]);
-                    }
-                }
+                let dq = if a == c { self.springs[jj].torque_derivative(joints[jj]) } else { 0.0 };
                 rhs[if a < theta_col { a } else { a - 1 }] = dq - dg;
+            }
+            if let Some(moved) = moved.as_mut() {
+                moved.add_to(self, kin, c, &mut rhs);
             }
             if !solution.solve_free(&rhs, nb, &mut col) {
                 return Err(Stop {
@@ -1358,6 +1322,88 @@ impl OdeSystem for Assembly {
         let norm = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt();
         if norm > 0.0 && norm.is_finite() {
             q.iter_mut().for_each(|x| *x /= norm);
+        }
+    }
+}
+
+/// The terms of the joint Jacobian from pieces that move relative to the walls and to gravity
+/// (see [`Assembly::fill_joint_jacobian`]): per piece the gradient of its local coefficients,
+/// the weight wrench of the levels ≥ L, and per level the wall-drag (E) and weight (D) terms of
+/// one column, suffix-summed.
+struct MovedPieces {
+    gradients: Vec<Option<DragGradient>>,
+    level_twists: Vec<Twist>,
+    weight: Option<Vec<Wrench>>,
+    e: Vec<Wrench>,
+    d: Vec<Wrench>,
+}
+
+impl MovedPieces {
+    fn new(
+        assembly: &Assembly,
+        kin: &Kinematics,
+        terms: &LevelTerms,
+        level_twists: Vec<Twist>,
+    ) -> std::result::Result<Self, Stop> {
+        let mut gradients = Vec::with_capacity(kin.states.len());
+        for (piece, s) in assembly.pieces.iter().zip(&kin.states) {
+            gradients.push(if assembly.boundaries.is_empty() {
+                None
+            } else {
+                let (_, g) = piece
+                    .drag
+                    .local_with_gradient(&s.centre, &assembly.boundaries)
+                    .map_err(|c| Stop { status: Status::WallContact, message: c.message })?;
+                Some(g)
+            });
+        }
+        let levels = level_twists.len();
+        Ok(MovedPieces {
+            gradients,
+            level_twists,
+            weight: assembly.link_weights.as_ref().map(|_| suffix_sums(&terms.weight)),
+            e: vec![Wrench::zeros(); levels + 1],
+            d: vec![Wrench::zeros(); levels + 1],
+        })
+    }
+
+    /// Adds ∂Q_a/∂q_c − ∂G_a/∂q_c of the walls and gravity for joint coordinate `c` to `rhs`
+    /// (free rows: the motor's left out).
+    fn add_to(&mut self, assembly: &Assembly, kin: &Kinematics, c: usize, rhs: &mut DVector<f64>) {
+        let (cols, xi) = (&kin.cols, &kin.xi);
+        let lc = cols[c].level;
+        let theta_col = assembly.body_free.len();
+        let x = kin.wp.body_centre;
+        self.e.iter_mut().for_each(|v| *v = Wrench::zeros());
+        self.d.iter_mut().for_each(|v| *v = Wrench::zeros());
+        let (vc, wc) = (Vector3::new(xi[c][0], xi[c][1], xi[c][2]), Vector3::new(xi[c][3], xi[c][4], xi[c][5]));
+        for (k, s) in kin.states.iter().enumerate().filter(|(_, s)| s.level >= lc) {
+            let rel = s.centre - x;
+            let moved = vc + wc.cross(&rel);
+            if let Some(g) = &self.gradients[k] {
+                let dr = assembly.pieces[k].drag.resistance_change(
+                    g.tangential.dot(&moved),
+                    g.normal.dot(&moved),
+                    assembly.application,
+                );
+                self.e[s.level] += piece_wrench(&dr, &s.tangent, &rel, &self.level_twists[s.level]);
+            }
+            if let (Some(w), Some(i)) = (&assembly.link_weights, assembly.pieces[k].link) {
+                self.d[s.level] += twist(&Vector3::zeros(), &moved.cross(&w[i]));
+            }
+        }
+        for l in (0..self.level_twists.len()).rev() {
+            let (e_next, d_next) = (self.e[l + 1], self.d[l + 1]);
+            self.e[l] += e_next;
+            self.d[l] += d_next;
+        }
+        for a in (0..cols.len()).filter(|&a| a != theta_col) {
+            let l = cols[a].level.max(lc);
+            let mut value = xi[a].dot(&self.d[l]) - xi[a].dot(&self.e[l]);
+            if let (Some(gamma), true) = (&self.weight, a > c) {
+                value += motion_cross(&xi[c], &xi[a]).dot(&gamma[cols[a].level]);
+            }
+            rhs[if a < theta_col { a } else { a - 1 }] += value;
         }
     }
 }

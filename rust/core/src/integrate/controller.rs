@@ -159,11 +159,11 @@ mod tests {
         let (y, y_new, e) = ([1.0, 0.0], [1.0, 0.0], [2e-3, 3e-6]);
         // sc = (1e-3 + 1e-6, 1e-6)
         let plain = error_norm(&options, &y, &y_new, &e, &[]);
-        let expected = (((2e-3 / 1.001e-3) as f64).powi(2) + 9.0) / 2.0;
+        let expected = ((2e-3f64 / 1.001e-3).powi(2) + 9.0) / 2.0;
         assert!((plain - expected.sqrt()).abs() < 1e-12);
         assert_eq!(plain, error_norm(&options, &y, &y_new, &e, &[1.0, 1.0]));
         let weighted = error_norm(&options, &y, &y_new, &e, &[1.0, 0.1]);
-        let expected = (((2e-3 / 1.001e-3) as f64).powi(2) + 0.09) / 2.0;
+        let expected = ((2e-3f64 / 1.001e-3).powi(2) + 0.09) / 2.0;
         assert!((weighted - expected.sqrt()).abs() < 1e-12);
     }
 
