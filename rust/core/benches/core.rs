@@ -7,7 +7,12 @@
 //! - `formula`: thesis-flex, 10 revolutions, each formula at its default rtol (equal accuracy:
 //!   thrust within ~5e-6 of the converged answer): ROS34PW2 at 1e-6 and RODAS at 1e-5 (what
 //!   the default `auto` picks here); and bench-flex-cyl (walls, gravity, 16 universal-joint
-//!   coordinates, finite-difference Jacobians) with both, where ROS34PW2 is the faster.
+//!   coordinates; the joint block of the Jacobian exact, the motor column by differences) with
+//!   both: RODAS takes 517 steps against ROS34PW2's 2 508 (`auto` keeps ROS34PW2 there).
+//! - `inertia`: thesis-flex, 10 revolutions, `inertia = true` (`auto`: ROS34PW2, finite-difference
+//!   Jacobian, velocity slots weighted in the error norm), against the same run without inertia.
+//! - `walls jacobian`: one exact joint Jacobian of bench-flex-cyl (walls and gravity) at its start
+//!   state, against the one of the same filament in free space without weight.
 //! - `flex lighthill N`: flexible tail (odd-power springs with m = 1.3·8/N, j = 11), 2 revolutions,
 //!   N = 8 and 16 only: finer chains get much stiffer and need many more steps (N = 32 takes
 //!   seconds per run).
@@ -110,6 +115,26 @@ fn benches(c: &mut Criterion) {
         let mut m = cyl.clone();
         m.solver.method = method;
         group.bench_function(format!("bench-flex-cyl {name}"), |b| b.iter(|| simulate(black_box(&m)).unwrap()));
+    }
+    group.finish();
+    let mut group = c.benchmark_group("inertia");
+    group.sample_size(10);
+    group.bench_function("thesis-flex off", |b| b.iter(|| simulate(black_box(&flex)).unwrap()));
+    let mut heavy = flex.clone();
+    heavy.inertia = true;
+    group.bench_function("thesis-flex on", |b| b.iter(|| simulate(black_box(&heavy)).unwrap()));
+    group.finish();
+    let mut group = c.benchmark_group("walls jacobian");
+    let mut free = cyl.clone();
+    free.walls.clear();
+    free.gravity = None;
+    for (name, model) in [("bench-flex-cyl", &cyl), ("free space", &free)] {
+        let (assembly, _) = Assembly::new(model).unwrap();
+        let y = assembly.initial_state();
+        let mut jac = nalgebra::DMatrix::<f64>::zeros(y.len(), y.len());
+        group.bench_function(name, |b| {
+            b.iter(|| assembly.joint_jacobian(0.5, black_box(&y), &mut jac).unwrap().unwrap())
+        });
     }
     group.finish();
 }
