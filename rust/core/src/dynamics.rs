@@ -37,7 +37,7 @@
 //! `solver.resistance_tolerance` from the angles of the cached matrix
 //! ([`Assembly::resistance_evals`] counts the computations).
 
-use crate::drag::{sphere_resistance, Boundary, LinkResistance, PieceDrag};
+use crate::drag::{sphere_resistance, Boundary, DragGradient, LinkResistance, PieceDrag};
 use crate::elastic::{spring_laws, SpringLaw};
 use crate::error::{CoreError, Result};
 use crate::geometry::{quaternion_matrix, rot_z, Chain, JointAxis};
@@ -124,6 +124,8 @@ pub struct Assembly {
     velocity_scale: f64,
     /// Mass properties of the pieces and the body (with `inertia`).
     masses: Option<inertia::MassModel>,
+    /// Error weight of the velocity slots ([`Assembly::velocity_error_weight`]; 1 without them).
+    velocity_weight: f64,
 }
 
 /// The instantaneous balance at one state.
@@ -427,10 +429,18 @@ impl Assembly {
             layout: StateLayout::of_model(model),
             velocity_scale: model.drive.omega.abs(),
             masses: if model.inertia { Some(inertia::MassModel::new(model)?) } else { None },
+            velocity_weight: 1.0,
         };
         let mut assembly = assembly;
-        // a rigid tail has no stiff joint block: the cheaper steps of ROS34PW2 win there
-        assembly.method = model.solver.method.resolved(assembly.n_joint > 0 && assembly.analytic_jacobian_available());
+        if assembly.masses.is_some() {
+            assembly.velocity_weight = assembly.velocity_error_weight();
+        }
+        // a rigid tail has no stiff joint block: the cheaper steps of ROS34PW2 win there; with
+        // walls, the container or gravity `auto` keeps ROS34PW2 (the formula those set-ups have
+        // been run with), although the exact joint block is available there too
+        let free_space = assembly.boundaries.is_empty() && assembly.link_weights.is_none();
+        assembly.method =
+            model.solver.method.resolved(assembly.n_joint > 0 && assembly.analytic_jacobian_available() && free_space);
         // Refuse a start pose inside the body, and a wall that is too close already at the start.
         if let Err(stop) = assembly.evaluate_vector(0.0, &assembly.initial_state()) {
             if stop.status == Status::BodyContact {
@@ -614,13 +624,10 @@ impl Assembly {
         Ok(e.expect("read-out requested"))
     }
 
-    /// Whether [`Assembly::joint_jacobian`] is exact for this model: local drag that moves
-    /// rigidly with its piece (no walls, no container) and no gravity.
+    /// Whether [`Assembly::joint_jacobian`] is exact for this model: local drag (walls, the
+    /// container and gravity included) without inertia.
     pub fn analytic_jacobian_available(&self) -> bool {
-        self.masses.is_none()
-            && self.hydrodynamics == Hydrodynamics::Local
-            && self.boundaries.is_empty()
-            && self.link_weights.is_none()
+        self.masses.is_none() && self.hydrodynamics == Hydrodynamics::Local
     }
 
     /// The exact Jacobian ∂q̇/∂q of the state rates in the joint columns (every row), written into
@@ -967,6 +974,15 @@ impl Assembly {
     ///   ∂G_a = −(ξ_c × ξ_a)·W_ℓc − ξ_a·C_ℓc m   (a ≤ c),   −ξ_a·C_ℓa m   (a > c),
     /// with m = ξ_c × P_c, P_c = Σ_{b ≤ c} ξ_b u_b, W_L = Σ_{level k ≥ L} R_k T_k. Every column
     /// is one solve with the factor of the balance.
+    ///
+    /// Walls and the container make the local resistance depend on where the piece is: a piece
+    /// of level ≥ ℓ_c moves its centre by δc_k = v_c + ω_c × r_k per unit q_c, which changes its
+    /// coefficients by ∇K·δc_k ([`crate::drag::PieceDrag::local_with_gradient`]) and adds
+    /// ξ_a·E_max(ℓa, ℓc) to ∂G_a, with E_L = Σ_{level k ≥ L, ≥ ℓc} δR_k^X T_k. Gravity: the weight F_k
+    /// is fixed in the world while its point moves, so its wrench (F_k, r_k × F_k) about X changes
+    /// by (0, δc_k × F_k), and the twists outboard of c turn, which gives
+    ///   ∂Q_a = ξ_a·D_max(ℓa, ℓc) + [a > c] (ξ_c × ξ_a)·Γ_ℓa,
+    /// with D_L = Σ_{level k ≥ L, ≥ ℓc} (0, δc_k × F_k) and Γ_L the weight wrench of the levels ≥ L.
     fn fill_joint_jacobian(
         &self,
         time: f64,
@@ -994,6 +1010,11 @@ impl Assembly {
         let mut rhs = DVector::<f64>::zeros(n_act - 1);
         let mut col = DVector::<f64>::zeros(n_act - 1);
         let mut cm: Vec<Option<Wrench>> = vec![None; levels + 1];
+        let mut moved = if self.boundaries.is_empty() && self.link_weights.is_none() {
+            None
+        } else {
+            Some(MovedPieces::new(self, kin, terms, t_level.clone())?)
+        };
         for c in 0..n_act {
             prefix += xi[c] * u[c];
             if c <= theta_col {
@@ -1015,6 +1036,9 @@ impl Assembly {
                 };
                 let dq = if a == c { self.springs[jj].torque_derivative(joints[jj]) } else { 0.0 };
                 rhs[if a < theta_col { a } else { a - 1 }] = dq - dg;
+            }
+            if let Some(moved) = moved.as_mut() {
+                moved.add_to(self, kin, c, &mut rhs);
             }
             if !solution.solve_free(&rhs, nb, &mut col) {
                 return Err(Stop {
@@ -1281,6 +1305,15 @@ impl OdeSystem for Assembly {
     ) -> Option<std::result::Result<Vec<usize>, Stop>> {
         self.joint_jacobian(time, state, jacobian).map(|r| r.map(|()| self.layout.joints().collect()))
     }
+    /// The velocity slots (with inertia) weighted by [`Assembly::velocity_error_weight`].
+    fn error_weights(&self) -> Vec<f64> {
+        if self.layout.velocities().is_empty() || self.velocity_weight == 1.0 {
+            return Vec::new();
+        }
+        let mut w = vec![1.0; self.layout.dimension()];
+        w[self.layout.velocities()].iter_mut().for_each(|x| *x = self.velocity_weight);
+        w
+    }
     fn is_autonomous_at(&self, time: f64) -> bool {
         self.drive.ramp_time <= 0.0 || time >= self.drive.ramp_time
     }
@@ -1291,6 +1324,98 @@ impl OdeSystem for Assembly {
             q.iter_mut().for_each(|x| *x /= norm);
         }
     }
+}
+
+/// The terms of the joint Jacobian from pieces that move relative to the walls and to gravity
+/// (see [`Assembly::fill_joint_jacobian`]): per piece the gradient of its local coefficients,
+/// the weight wrench of the levels ≥ L, and per level the wall-drag (E) and weight (D) terms of
+/// one column, suffix-summed.
+struct MovedPieces {
+    gradients: Vec<Option<DragGradient>>,
+    level_twists: Vec<Twist>,
+    weight: Option<Vec<Wrench>>,
+    e: Vec<Wrench>,
+    d: Vec<Wrench>,
+}
+
+impl MovedPieces {
+    fn new(
+        assembly: &Assembly,
+        kin: &Kinematics,
+        terms: &LevelTerms,
+        level_twists: Vec<Twist>,
+    ) -> std::result::Result<Self, Stop> {
+        let mut gradients = Vec::with_capacity(kin.states.len());
+        for (piece, s) in assembly.pieces.iter().zip(&kin.states) {
+            gradients.push(if assembly.boundaries.is_empty() {
+                None
+            } else {
+                let (_, g) = piece
+                    .drag
+                    .local_with_gradient(&s.centre, &assembly.boundaries)
+                    .map_err(|c| Stop { status: Status::WallContact, message: c.message })?;
+                Some(g)
+            });
+        }
+        let levels = level_twists.len();
+        Ok(MovedPieces {
+            gradients,
+            level_twists,
+            weight: assembly.link_weights.as_ref().map(|_| suffix_sums(&terms.weight)),
+            e: vec![Wrench::zeros(); levels + 1],
+            d: vec![Wrench::zeros(); levels + 1],
+        })
+    }
+
+    /// Adds ∂Q_a/∂q_c − ∂G_a/∂q_c of the walls and gravity for joint coordinate `c` to `rhs`
+    /// (free rows: the motor's left out).
+    fn add_to(&mut self, assembly: &Assembly, kin: &Kinematics, c: usize, rhs: &mut DVector<f64>) {
+        let (cols, xi) = (&kin.cols, &kin.xi);
+        let lc = cols[c].level;
+        let theta_col = assembly.body_free.len();
+        let x = kin.wp.body_centre;
+        self.e.iter_mut().for_each(|v| *v = Wrench::zeros());
+        self.d.iter_mut().for_each(|v| *v = Wrench::zeros());
+        let (vc, wc) = (Vector3::new(xi[c][0], xi[c][1], xi[c][2]), Vector3::new(xi[c][3], xi[c][4], xi[c][5]));
+        for (k, s) in kin.states.iter().enumerate().filter(|(_, s)| s.level >= lc) {
+            let rel = s.centre - x;
+            let moved = vc + wc.cross(&rel);
+            if let Some(g) = &self.gradients[k] {
+                let dr = assembly.pieces[k].drag.resistance_change(
+                    g.tangential.dot(&moved),
+                    g.normal.dot(&moved),
+                    assembly.application,
+                );
+                self.e[s.level] += piece_wrench(&dr, &s.tangent, &rel, &self.level_twists[s.level]);
+            }
+            if let (Some(w), Some(i)) = (&assembly.link_weights, assembly.pieces[k].link) {
+                self.d[s.level] += twist(&Vector3::zeros(), &moved.cross(&w[i]));
+            }
+        }
+        for l in (0..self.level_twists.len()).rev() {
+            let (e_next, d_next) = (self.e[l + 1], self.d[l + 1]);
+            self.e[l] += e_next;
+            self.d[l] += d_next;
+        }
+        for a in (0..cols.len()).filter(|&a| a != theta_col) {
+            let l = cols[a].level.max(lc);
+            let mut value = xi[a].dot(&self.d[l]) - xi[a].dot(&self.e[l]);
+            if let (Some(gamma), true) = (&self.weight, a > c) {
+                value += motion_cross(&xi[c], &xi[a]).dot(&gamma[cols[a].level]);
+            }
+            rhs[if a < theta_col { a } else { a - 1 }] += value;
+        }
+    }
+}
+
+/// The wrench about X that a piece with the resistance scalars `r` (tangent `t`, centre at `rel`
+/// from X) needs to move with the twist `motion` (v_X, ω): R^X · motion without forming R^X.
+fn piece_wrench(r: &LinkResistance, t: &Vector3<f64>, rel: &Vector3<f64>, motion: &Twist) -> Wrench {
+    let (v, w) = (Vector3::new(motion[0], motion[1], motion[2]), Vector3::new(motion[3], motion[4], motion[5]));
+    let vel = v + w.cross(rel);
+    let f = r.force_isotropic * vel + r.force_axial * t.dot(&vel) * t;
+    let m = r.moment_isotropic * w + r.moment_axial * t.dot(&w) * t;
+    twist(&f, &(rel.cross(&f) + m))
 }
 
 /// C_L = Σ_{ℓ ≥ L} v_ℓ for every level, one backward sweep (one more entry, zero, at the end).
