@@ -272,39 +272,34 @@ fn factor_joint(
     out: &mut Vec<JointFactor>,
 ) -> Option<Resistance> {
     let k = subspace.dim();
+    // the subspace's columns beyond k are zero, so are U's: the fixed-size products below need
+    // no case per joint kind (and D is padded with the identity there)
     let mut u = SMatrix::<f64, 6, 3>::zeros();
-    let mut d = Matrix3::identity();
-    for i in 0..k {
-        u.set_column(i, &(child * subspace.columns.column(i)));
+    if k == 1 {
+        u.set_column(0, &(child * subspace.columns.column(0)));
+    } else if k > 1 {
+        u = child * subspace.columns;
     }
+    let mut d = Matrix3::identity();
     for i in 0..k {
         for j in 0..k {
             d[(i, j)] = subspace.columns.column(i).dot(&u.column(j));
         }
     }
     let d_inv = joint_inverse(&d, k)?;
-    let mut passed = *child;
-    if k > 0 {
-        // W = U D⁻¹, then R^A − W Uᵀ entry by entry
-        let mut w = SMatrix::<f64, 6, 3>::zeros();
-        for i in 0..k {
-            for j in 0..k {
-                w.set_column(i, &(w.column(i) + u.column(j) * d_inv[(j, i)]));
-            }
-        }
-        for c in 0..6 {
-            for r in 0..=c {
-                let mut s = 0.0;
-                for i in 0..k {
-                    s += w[(r, i)] * u[(c, i)];
-                }
-                passed[(r, c)] -= s;
-                if r != c {
-                    passed[(c, r)] = passed[(r, c)];
-                }
-            }
-        }
-    }
+    let passed = if k == 1 {
+        // revolute: a rank-one update R^A − u uᵀ/d
+        let col = u.column(0);
+        let mut p = *child;
+        p.ger(-d_inv[(0, 0)], &col, &col, 1.0);
+        p
+    } else if k > 0 {
+        // R^A − U D⁻¹ Uᵀ, symmetrized against round-off
+        let p = child - u * d_inv * u.transpose();
+        (p + p.transpose()) * 0.5
+    } else {
+        *child
+    };
     out.push(JointFactor { subspace: *subspace, u, d_inv, offset });
     Some(passed)
 }
