@@ -640,6 +640,39 @@ impl Assembly {
         Some(self.balance(time, y, Some(jacobian), true, &mut rates, false, Solver::Recursive).map(|_| ()))
     }
 
+    /// The free block M_ff of the composite resistance at `y` (rows and columns: the free body
+    /// coordinates, then the joint coordinates; symmetric positive definite), where
+    /// [`Assembly::joint_jacobian`] is available, else `None`.
+    pub fn free_resistance(&self, y: &[f64]) -> Option<std::result::Result<DMatrix<f64>, Stop>> {
+        if !self.analytic_jacobian_available() {
+            return None;
+        }
+        let assemble = || {
+            let kin = self.kinematics(y)?;
+            let composite = suffix_sums(&self.level_terms(&kin).resistance);
+            let nb = self.body_free.len();
+            let free: Vec<usize> = (0..kin.cols.len()).filter(|&a| a != nb).collect();
+            let mut mat = DMatrix::<f64>::zeros(free.len(), free.len());
+            for (j, &b) in free.iter().enumerate() {
+                let wb = composite[kin.cols[b].level] * kin.xi[b];
+                for (i, &a) in free.iter().enumerate().take(j + 1) {
+                    let value = kin.xi[a].dot(&wb);
+                    mat[(i, j)] = value;
+                    mat[(j, i)] = value;
+                }
+            }
+            if let Some(r_world) = self.body_world(&kin.wp) {
+                for (a, &ca) in self.body_free.iter().enumerate() {
+                    for (b, &cb) in self.body_free.iter().enumerate() {
+                        mat[(a, b)] += r_world[(ca, cb)];
+                    }
+                }
+            }
+            Ok(mat)
+        };
+        Some(assemble())
+    }
+
     /// The balance at (t, y): q̇ into `dydt`, with `readout` the forces and torques too, and with
     /// `jacobian` the exact joint Jacobian where it is available.
     ///

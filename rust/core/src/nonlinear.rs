@@ -20,11 +20,38 @@ pub struct NewtonOptions {
     pub max_iterations: usize,
     /// Relative finite-difference step for the Jacobian.
     pub fd_step: f64,
+    /// Give up (not converged) when the residual's max-norm has not fallen below
+    /// [`STALL_FACTOR`] × its value this many accepted iterations back: a start that stalls far from a root
+    /// (the line search takes ever smaller steps) costs these iterations, not `max_iterations`;
+    /// 0 never gives up early.
+    pub stall_iterations: usize,
+}
+
+/// A Newton run with [`NewtonOptions::stall_iterations`] stops when the residual is still above
+/// this fraction of its value that many iterations back.
+pub const STALL_FACTOR: f64 = 0.5;
+
+/// Whether the residual history (initial residual, then one per accepted iteration) has
+/// stalled over the last `window` iterations ([`NewtonOptions::stall_iterations`]).
+/// Within 1e3 × the tolerance (where round-off may floor the residual and the step test decides)
+/// a run never counts as stalled.
+fn stalled(history: &[f64], window: usize, tolerance: f64) -> bool {
+    let last = history[history.len() - 1];
+    window > 0
+        && history.len() > window
+        && last >= 1e3 * tolerance
+        && last > STALL_FACTOR * history[history.len() - 1 - window]
 }
 
 impl Default for NewtonOptions {
     fn default() -> Self {
-        NewtonOptions { residual_tolerance: 1e-10, step_tolerance: 1e-12, max_iterations: 50, fd_step: 1e-6 }
+        NewtonOptions {
+            residual_tolerance: 1e-10,
+            step_tolerance: 1e-12,
+            max_iterations: 50,
+            fd_step: 1e-6,
+            stall_iterations: 0,
+        }
     }
 }
 
@@ -43,6 +70,8 @@ pub struct NewtonResult {
     pub jacobian: DMatrix<f64>,
     /// Residual evaluations used.
     pub evaluations: usize,
+    /// Max-norm of the residual at the start and after each accepted iteration.
+    pub history: Vec<f64>,
 }
 
 fn max_norm(v: &[f64]) -> f64 {
@@ -161,14 +190,85 @@ where
             converged: true,
             jacobian: DMatrix::zeros(fx.len(), 0),
             evaluations: 1,
+            history: vec![max_norm(&fx)],
         }));
     }
     check_finite_vec("the residual at the initial guess", &fx)?;
     Ok(Start::At(x, fx))
 }
 
+/// A Jacobian J = J₀ + Σᵢ cᵢ dᵢᵀ: a factored J₀ and the rank-one corrections of Broyden's
+/// updates since, solved by the Woodbury identity (J₀ + C Dᵀ)⁻¹ b = y − Z (I + Dᵀ Z)⁻¹ Dᵀ y with
+/// y = J₀⁻¹ b and Z = J₀⁻¹ C, so that an update costs O(n²) instead of a new O(n³) factor.
+struct UpdatedJacobian {
+    base: DMatrix<f64>,
+    lu: nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>,
+    c: Vec<DVector<f64>>,
+    d: Vec<DVector<f64>>,
+    /// J₀⁻¹ cᵢ (None where J₀ is singular).
+    z: Vec<Option<DVector<f64>>>,
+}
+
+impl UpdatedJacobian {
+    fn new(base: DMatrix<f64>) -> Self {
+        let lu = base.clone().lu();
+        UpdatedJacobian { base, lu, c: Vec::new(), d: Vec::new(), z: Vec::new() }
+    }
+
+    /// J x.
+    fn apply(&self, x: &DVector<f64>) -> DVector<f64> {
+        let mut out = &self.base * x;
+        for (c, d) in self.c.iter().zip(&self.d) {
+            out.axpy(d.dot(x), c, 1.0);
+        }
+        out
+    }
+
+    /// The matrix itself.
+    fn dense(&self) -> DMatrix<f64> {
+        let mut m = self.base.clone();
+        for (c, d) in self.c.iter().zip(&self.d) {
+            m += c * d.transpose();
+        }
+        m
+    }
+
+    /// x with J x = b (Woodbury), None when J₀ or the capacitance matrix is singular.
+    fn solve(&self, b: &DVector<f64>) -> Option<DVector<f64>> {
+        let y = self.lu.solve(b)?;
+        let k = self.c.len();
+        if k == 0 {
+            return y.iter().all(|v| v.is_finite()).then_some(y);
+        }
+        let z: Vec<&DVector<f64>> = self.z.iter().map(|z| z.as_ref()).collect::<Option<_>>()?;
+        let cap = DMatrix::from_fn(k, k, |i, j| f64::from(u8::from(i == j)) + self.d[i].dot(z[j]));
+        let dy = DVector::from_fn(k, |i, _| self.d[i].dot(&y));
+        let w = cap.lu().solve(&dy)?;
+        let mut x = y;
+        for (zj, wj) in z.iter().zip(w.iter()) {
+            x.axpy(-wj, zj, 1.0);
+        }
+        x.iter().all(|v| v.is_finite()).then_some(x)
+    }
+
+    /// Broyden's rank-one update J ← J + (Δf − JΔx)Δxᵀ/(ΔxᵀΔx).
+    fn update(&mut self, dx: &DVector<f64>, df: &DVector<f64>) {
+        let denom = dx.dot(dx);
+        if denom > 0.0 {
+            let c = df - self.apply(dx);
+            self.z.push(self.lu.solve(&c));
+            self.c.push(c);
+            self.d.push(dx / denom);
+        }
+    }
+}
+
 /// [`newton`] with a Jacobian supplied by `jacobian(x)` where it returns `Some` (counted as one
 /// evaluation), by forward differences where it returns `None`.
+///
+/// Quasi-Newton steps: the Jacobian is updated by Broyden's formula while the residual falls fast
+/// (ratio < 0.25) with full steps, and refreshed otherwise; one LU factor per refresh, the updates
+/// applied to it by the Woodbury identity.
 pub fn newton_with<F, J>(mut f: F, mut jacobian: J, x0: &[f64], options: &NewtonOptions) -> Result<NewtonResult>
 where
     F: FnMut(&[f64]) -> Result<Vec<f64>>,
@@ -183,24 +283,21 @@ where
     };
     let mut evaluations = 1;
     let mut iterations = 0;
-    let mut converged = max_norm(&fx) < options.residual_tolerance;
-    // quasi-Newton steps: the Jacobian is updated by Broyden's formula while the residual falls
-    // fast (ratio < 0.5) with full steps, and refreshed by finite differences otherwise
-    let mut current: Option<DMatrix<f64>> = None;
+    let mut history = vec![max_norm(&fx)];
+    let mut converged = history[0] < options.residual_tolerance;
+    let mut current: Option<UpdatedJacobian> = None;
     let mut refresh = true;
     while !converged && iterations < options.max_iterations {
         crate::cancel::check()?;
         iterations += 1;
         if refresh || current.is_none() {
-            current = Some(jacobian_at(&mut f, &x, &fx, &mut evaluations)?);
+            current = Some(UpdatedJacobian::new(jacobian_at(&mut f, &x, &fx, &mut evaluations)?));
         }
         let jac = current.as_ref().expect("Jacobian computed above");
         let rhs = -DVector::from_column_slice(&fx);
         let step = jac
-            .clone()
-            .lu()
             .solve(&rhs)
-            .or_else(|| jac.clone().svd(true, true).solve(&rhs, 1e-14).ok())
+            .or_else(|| jac.dense().svd(true, true).solve(&rhs, 1e-14).ok())
             .ok_or_else(|| CoreError::Solver("singular Jacobian in Newton iteration".into()))?;
         let merit0 = 0.5 * fx.iter().map(|v| v * v).sum::<f64>();
         let mut alpha = 1.0;
@@ -235,26 +332,26 @@ where
         }
         let step_norm = alpha * step.iter().fold(0.0_f64, |m, s| m.max(s.abs()));
         let previous = max_norm(&fx);
-        // Broyden's rank-one update J ← J + (Δf − JΔx)Δxᵀ/(ΔxᵀΔx) keeps the Jacobian current
-        // between finite-difference refreshes at the cost of no extra evaluation
-        if let Some(jac) = current.as_mut() {
+        let r = max_norm(&f_trial);
+        refresh = alpha < 1.0 || r > 0.25 * previous;
+        // Broyden's rank-one update keeps the Jacobian current between refreshes at the cost of
+        // no extra evaluation (not needed when the next step refreshes it)
+        if let (Some(jac), false) = (current.as_mut(), refresh) {
             let dx = DVector::from_iterator(x.len(), trial.iter().zip(&x).map(|(a, b)| a - b));
             let df = DVector::from_iterator(fx.len(), f_trial.iter().zip(&fx).map(|(a, b)| a - b));
-            let denom = dx.dot(&dx);
-            if denom > 0.0 {
-                let residual = &df - &*jac * &dx;
-                *jac += residual * dx.transpose() / denom;
-            }
+            jac.update(&dx, &df);
         }
         x.clone_from(&trial);
         fx = f_trial;
-        let r = max_norm(&fx);
-        refresh = alpha < 1.0 || r > 0.25 * previous;
+        history.push(r);
         converged = r < options.residual_tolerance
             || (step_norm < options.step_tolerance && r < 1e3 * options.residual_tolerance);
+        if !converged && stalled(&history, options.stall_iterations, options.residual_tolerance) {
+            break;
+        }
     }
     let jac = jacobian_at(&mut f, &x, &fx, &mut evaluations)?;
-    Ok(NewtonResult { residual: max_norm(&fx), x, iterations, converged, jacobian: jac, evaluations })
+    Ok(NewtonResult { residual: max_norm(&fx), x, iterations, converged, jacobian: jac, evaluations, history })
 }
 
 /// Options of [`gmres`].
@@ -454,7 +551,8 @@ where
     let mut evaluations = 1;
     let n = x.len();
     let mut iterations = 0;
-    let mut converged = max_norm(&fx) < options.residual_tolerance;
+    let mut history = vec![max_norm(&fx)];
+    let mut converged = history[0] < options.residual_tolerance;
     let mut factor: Option<nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>> = None;
     let mut fresh = false;
     while !converged && iterations < options.max_iterations {
@@ -550,11 +648,15 @@ where
         x.clone_from(&trial);
         fx = f_trial;
         let r = max_norm(&fx);
+        history.push(r);
         converged = r < options.residual_tolerance
             || (step_norm < options.step_tolerance && r < 1e3 * options.residual_tolerance);
+        if !converged && stalled(&history, options.stall_iterations, options.residual_tolerance) {
+            break;
+        }
     }
     let jac = jacobian_at(&mut f, &x, &fx, &mut evaluations)?;
-    Ok(NewtonResult { residual: max_norm(&fx), x, iterations, converged, jacobian: jac, evaluations })
+    Ok(NewtonResult { residual: max_norm(&fx), x, iterations, converged, jacobian: jac, evaluations, history })
 }
 
 /// Eigenvalues (re, im) of a real square matrix, sorted by decreasing real part.
@@ -565,6 +667,42 @@ pub fn eigenvalues(matrix: &DMatrix<f64>) -> Vec<(f64, f64)> {
     let mut ev: Vec<(f64, f64)> = matrix.clone().complex_eigenvalues().iter().map(|c| (c.re, c.im)).collect();
     ev.sort_by(|a, b| b.0.partial_cmp(&a.0).unwrap_or(std::cmp::Ordering::Equal));
     ev
+}
+
+/// A Lyapunov certificate that every eigenvalue of `j` has a negative real part, from a
+/// symmetric matrix `p`: true when P and −(PJ + JᵀP)/2 are both positive definite (Cholesky).
+///
+/// Then V(x) = xᵀPx > 0 decreases along every solution of ẋ = Jx, and for an eigenpair J v = λv,
+/// Re λ · v*Pv = v*((PJ + JᵀP)/2)v < 0 with v*Pv > 0: Re λ < 0. Each matrix A is tested as
+/// D^(−½) A D^(−½) (D its diagonal, which must be positive; a congruence, so definiteness is
+/// unchanged) less (n + 1)² ε times the identity, more than the backward error of a completed
+/// Cholesky factorization (Demmel: |ΔA_ij| ≤ (n + 1) ε (a_ii a_jj)^½, of 2-norm at most n times
+/// that), so a success is not an artefact of round-off. False says nothing (the eigenvalues
+/// decide then).
+pub fn lyapunov_certificate(p: &DMatrix<f64>, j: &DMatrix<f64>) -> bool {
+    let n = j.nrows();
+    if j.ncols() != n || p.nrows() != n || p.ncols() != n {
+        return false;
+    }
+    if n == 0 {
+        return true;
+    }
+    let definite = |a: DMatrix<f64>| {
+        let d: Vec<f64> = (0..n).map(|i| a[(i, i)]).collect();
+        if !d.iter().all(|v| v.is_finite() && *v > 0.0) || !a.iter().all(|v| v.is_finite()) {
+            return false;
+        }
+        let root: Vec<f64> = d.iter().map(|v| v.sqrt()).collect();
+        let margin = ((n + 1) as f64).powi(2) * f64::EPSILON;
+        let scaled = DMatrix::from_fn(n, n, |i, j| a[(i, j)] / (root[i] * root[j]) - if i == j { margin } else { 0.0 });
+        scaled.cholesky().is_some()
+    };
+    let symmetric = |a: &DMatrix<f64>| (a + a.transpose()) * 0.5;
+    if !definite(symmetric(p)) {
+        return false;
+    }
+    let pj = p * j;
+    definite(-symmetric(&pj))
 }
 
 /// Linearly stable when every eigenvalue has a negative real part (a tolerance relative to the

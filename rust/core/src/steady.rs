@@ -19,7 +19,8 @@ use crate::error::{CoreError, Result};
 use crate::integrate::Status;
 use crate::model::{BodySpec, Dof, Model, StartName, StartSpec};
 use crate::nonlinear::{
-    continuation, eigenvalues, is_stable, newton_auto, ContinuationEnd, ContinuationOptions, NewtonOptions,
+    continuation, eigenvalues, is_stable, lyapunov_certificate, newton_auto, ContinuationEnd, ContinuationOptions,
+    NewtonOptions,
 };
 use crate::periodic::{estimate_period, periodic_orbit, PeriodicOrbit};
 use crate::state::StateLayout;
@@ -53,12 +54,19 @@ pub struct SteadyState {
     pub converged: bool,
     /// Every eigenvalue of ∂q̇/∂q has a negative real part.
     pub stable: bool,
+    /// How `stable` was decided: `spectrum` (from every eigenvalue, listed in `eigenvalues`),
+    /// `certified` (a Lyapunov certificate proved every eigenvalue to have a negative real part
+    /// without computing them: `eigenvalues` is empty; [`steady_with`] with `full_spectrum`
+    /// lists them) or `floquet` (a periodic state: its Floquet multipliers).
+    #[serde(default = "spectrum_name")]
+    pub stability: String,
     /// Newton iterations.
     pub iterations: usize,
     /// Max-norm of the joint rates at the solution [rad/s].
     pub residual: f64,
     /// Eigenvalues (re, im) of ∂q̇/∂q [1/s], by decreasing real part; with inertia of the
     /// first-order linearization (joint coordinates, body rates, joint rates) in the turning frame.
+    /// Empty when `stability` is `certified` (not computed) or `floquet`.
     pub eigenvalues: Vec<(f64, f64)>,
     /// Seconds spent solving.
     pub wall_time: f64,
@@ -93,6 +101,10 @@ pub struct SteadyState {
     /// Filament Stokes number ρ_s|ω|a²/μ [-] ([`Model::stokes_number`]).
     #[serde(default)]
     pub stokes_number: f64,
+}
+
+fn spectrum_name() -> String {
+    "spectrum".to_string()
 }
 
 /// Refuse set-ups that are not invariant under rotation about the motor axis.
@@ -295,6 +307,29 @@ impl Residual {
         }
     }
 
+    /// The resistance of the joint dynamics at `q` where the assembly has it
+    /// ([`Assembly::free_resistance`]), else `None`: the free block M_ff with the free body
+    /// coordinates eliminated, S = M_qq − M_qb M_bb⁻¹ M_bq (the Schur complement; M_qq at 0 DOF),
+    /// so that q̇ = S⁻¹ h(q) with h the generalized force on the joints once the body moves at
+    /// its force-free rates. S is symmetric positive definite.
+    pub fn joint_resistance(&self, q: &[f64]) -> Result<Option<nalgebra::DMatrix<f64>>> {
+        let y = self.state(q)?;
+        let mff = match self.assembly.free_resistance(&y) {
+            None => return Ok(None),
+            Some(Err(stop)) => return Err(stop.into()),
+            Some(Ok(m)) => m,
+        };
+        let nb = mff.nrows() - q.len();
+        let mqq = mff.view((nb, nb), (q.len(), q.len())).into_owned();
+        if nb == 0 {
+            return Ok(Some(mqq));
+        }
+        let mbb = mff.view((0, 0), (nb, nb)).into_owned();
+        let mbq = mff.view((0, nb), (nb, q.len())).into_owned();
+        let Some(x) = mbb.cholesky().map(|c| c.solve(&mbq)) else { return Ok(None) };
+        Ok(Some(mqq - mbq.transpose() * x))
+    }
+
     /// Start position of the model's joints.
     pub fn start(&self) -> Vec<f64> {
         self.base[self.assembly.layout().joints()].to_vec()
@@ -309,15 +344,72 @@ impl Residual {
 /// Most fixed-point iterations for the steady body rates with inertia.
 const STEADY_BODY_ITERATIONS: usize = 200;
 
+/// A start candidate of [`steady`] is given up when its residual has not fallen below
+/// [`crate::nonlinear::STALL_FACTOR`] (a half) of its value this many Newton iterations back.
+pub const STALL_ITERATIONS: usize = 6;
+
 fn newton_options(model: &Model) -> NewtonOptions {
     // joint rates scale with ω; converge to a tiny fraction of it
     let omega = model.drive.omega.abs().max(1e-12);
-    NewtonOptions { residual_tolerance: 1e-9 * omega, step_tolerance: 1e-12, max_iterations: 40, fd_step: 1e-7 }
+    NewtonOptions {
+        residual_tolerance: 1e-9 * omega,
+        step_tolerance: 1e-12,
+        max_iterations: 40,
+        fd_step: 1e-7,
+        stall_iterations: STALL_ITERATIONS,
+    }
+}
+
+/// Unknowns up to which [`steady`] lists every eigenvalue (cheap there) instead of trying the
+/// Lyapunov certificate first.
+pub const SPECTRUM_MAX_UNKNOWNS: usize = 64;
+
+/// The stability of a fixed point and how it was decided ([`SteadyState::stability`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Verdict {
+    /// Every eigenvalue has a negative real part.
+    pub stable: bool,
+    /// The eigenvalues, by decreasing real part (empty when certified).
+    pub eigenvalues: Vec<(f64, f64)>,
+    /// `spectrum` or `certified`.
+    pub how: &'static str,
+}
+
+/// The stability of the fixed point `q` of `res` with ∂q̇/∂q = `jac`.
+///
+/// Without inertia q̇ = S(q)⁻¹ h(q) with S the resistance of the joint dynamics
+/// ([`Residual::joint_resistance`], symmetric positive definite), so J = ∂q̇/∂q = S⁻¹ ∂h/∂q at
+/// the fixed point (h = 0 there). With P = S, SJ + JᵀS = ∂h/∂q + (∂h/∂q)ᵀ: when its negative is
+/// positive definite (one Cholesky, [`lyapunov_certificate`]), the energy-like V = δqᵀ S δq
+/// decays along every linearized motion and every eigenvalue has Re λ < 0 (Re λ = v*(SJ)v / v*Sv
+/// for J v = λ v) — proved, without the spectrum. The certificate is checked on the computed J
+/// and S whatever their accuracy: it cannot certify an unstable J; where it fails (a strongly
+/// nonsymmetric ∂h/∂q: a stable state whose S-weighted energy grows at first, or an unstable
+/// one), every eigenvalue is computed. With `full_spectrum`, with inertia (second-order dynamics:
+/// the spectrum of their first-order form), for at most [`SPECTRUM_MAX_UNKNOWNS`] unknowns and
+/// where the assembly has no exact resistance (Stokeslets, a container) the spectrum decides.
+pub fn stability(
+    model: &Model,
+    res: &Residual,
+    q: &[f64],
+    jac: &nalgebra::DMatrix<f64>,
+    full_spectrum: bool,
+) -> Result<Verdict> {
+    if !full_spectrum && !model.inertia && jac.nrows() > SPECTRUM_MAX_UNKNOWNS {
+        if let Some(s) = res.joint_resistance(q)? {
+            if lyapunov_certificate(&s, jac) {
+                return Ok(Verdict { stable: true, eigenvalues: Vec::new(), how: "certified" });
+            }
+        }
+    }
+    let ev = spectrum(model, res, q, jac)?;
+    Ok(Verdict { stable: is_stable(&ev), eigenvalues: ev, how: "spectrum" })
 }
 
 /// Fill a [`SteadyState`] from the fixed point `q`.
 fn summarise(model: &Model, res: &Residual, q: &[f64], jac: &nalgebra::DMatrix<f64>) -> Result<SteadyState> {
-    summarise_with(model, res, q, spectrum(model, res, q, jac)?)
+    let ev = spectrum(model, res, q, jac)?;
+    summarise_with(model, res, q, Verdict { stable: is_stable(&ev), eigenvalues: ev, how: "spectrum" })
 }
 
 /// The eigenvalues that decide the stability of the fixed point `q` (with inertia those of the
@@ -327,9 +419,9 @@ fn spectrum(model: &Model, res: &Residual, q: &[f64], jac: &nalgebra::DMatrix<f6
 }
 
 /// [`summarise`] with the spectrum already computed.
-fn summarise_with(model: &Model, res: &Residual, q: &[f64], ev: Vec<(f64, f64)>) -> Result<SteadyState> {
+fn summarise_with(model: &Model, res: &Residual, q: &[f64], verdict: Verdict) -> Result<SteadyState> {
     let e = res.evaluate(q)?;
-    let stable = is_stable(&ev);
+    let Verdict { stable, eigenvalues: ev, how } = verdict;
     let (u, w) = screw_velocities(model, &e);
     let (ab, db) = crate::outputs::body_axial_resistance(model);
     let (f_r, m_r) = (ab * u, db * w);
@@ -347,6 +439,7 @@ fn summarise_with(model: &Model, res: &Residual, q: &[f64], ev: Vec<(f64, f64)>)
         efficiency,
         helix_error,
         stable,
+        stability: how.to_string(),
         eigenvalues: ev,
         warnings: res.warnings.clone(),
         reynolds_number: model.reynolds_number(),
@@ -380,6 +473,7 @@ fn summarise_cycle(model: &Model, res: &Residual, orbit: &PeriodicOrbit) -> Stea
         helix_error: crate::outputs::helix_error(&res.assembly().chain.bending_angles(q), &model.design_angles()),
         converged: true,
         stable: orbit.stable,
+        stability: "floquet".to_string(),
         iterations: orbit.iterations,
         residual: orbit.closure,
         eigenvalues: Vec::new(),
@@ -456,7 +550,17 @@ pub fn fallback_description() -> String {
 /// [`FALLBACK_TRANSIENT_REVOLUTIONS`] revolutions, continued in doubling segments up to
 /// [`FALLBACK_TRANSIENT_MAX_REVOLUTIONS`] until Newton converges from its end (the attracting state
 /// a simulation reaches); `started_from` says which one gave the answer.
+///
+/// The stability of a fixed point is decided by [`stability`]: a Lyapunov certificate where it
+/// holds (above [`SPECTRUM_MAX_UNKNOWNS`] unknowns; `eigenvalues` then empty), else every
+/// eigenvalue; [`steady_with`] with `full_spectrum` always lists every eigenvalue.
 pub fn steady(model: &Model, guess: Option<&[f64]>) -> Result<SteadyState> {
+    steady_with(model, guess, false)
+}
+
+/// [`steady`], with `full_spectrum` every eigenvalue of the fixed point computed and listed
+/// even where a certificate decides its stability.
+pub fn steady_with(model: &Model, guess: Option<&[f64]>, full_spectrum: bool) -> Result<SteadyState> {
     let res = Residual::new(model)?;
     let clock = Instant::now();
     let n = res.start().len();
@@ -533,11 +637,11 @@ pub fn steady(model: &Model, guess: Option<&[f64]>) -> Result<SteadyState> {
     // fixed point or a cycle
     // the spectrum of the best candidate when it converged (computed once per candidate)
     let mut best_spectrum = match &best {
-        Some((_, b)) if b.converged => Some(spectrum(model, &res, &b.x, &b.jacobian)?),
+        Some((_, b)) if b.converged => Some(stability(model, &res, &b.x, &b.jacobian, full_spectrum)?),
         _ => None,
     };
     let mut cycle: Option<PeriodicOrbit> = None;
-    if !best_spectrum.as_ref().is_some_and(|ev| is_stable(ev)) && guess.is_none() {
+    if !best_spectrum.as_ref().is_some_and(|v| v.stable) && guess.is_none() {
         let mut transient = model.clone();
         transient.solver.rtol = Some(transient.solver.rtol.unwrap_or(1e-5).max(1e-5));
         // fine enough to read the period of a cycle off the segment
@@ -555,8 +659,9 @@ pub fn steady(model: &Model, guess: Option<&[f64]>) -> Result<SteadyState> {
             let Some(end) = sim.joint_angles.last().cloned() else { break };
             let r = newton_auto(|q: &[f64]| res.rates(q), |q: &[f64]| res.jacobian(q), &end, &options)?;
             evaluations += r.evaluations;
-            let r_spectrum = if r.converged { Some(spectrum(model, &res, &r.x, &r.jacobian)?) } else { None };
-            let converged = r_spectrum.as_ref().is_some_and(|ev| is_stable(ev));
+            let r_spectrum =
+                if r.converged { Some(stability(model, &res, &r.x, &r.jacobian, full_spectrum)?) } else { None };
+            let converged = r_spectrum.as_ref().is_some_and(|v| v.stable);
             let keep = match &best {
                 None => true,
                 Some((_, b)) => converged || (!b.converged && (r.converged || r.residual < b.residual)),
@@ -597,11 +702,11 @@ pub fn steady(model: &Model, guess: Option<&[f64]>) -> Result<SteadyState> {
         return Ok(out);
     }
     let (name, r) = best.ok_or_else(|| CoreError::Solver("no starting point".into()))?;
-    let ev = match best_spectrum {
-        Some(ev) => ev,
-        None => spectrum(model, &res, &r.x, &r.jacobian)?,
+    let verdict = match best_spectrum {
+        Some(v) => v,
+        None => stability(model, &res, &r.x, &r.jacobian, full_spectrum)?,
     };
-    let mut out = summarise_with(model, &res, &r.x, ev)?;
+    let mut out = summarise_with(model, &res, &r.x, verdict)?;
     out.converged = r.converged;
     out.iterations = r.iterations;
     out.residual = r.residual;
@@ -733,7 +838,7 @@ pub fn continue_branch(
         initial_step: (max_step / 4.0).max(1e-4),
         max_step,
         max_points,
-        newton: NewtonOptions { max_iterations: 12, ..newton_options(model) },
+        newton: NewtonOptions { max_iterations: 12, stall_iterations: 0, ..newton_options(model) },
         ..ContinuationOptions::default()
     };
     let (points, end) = continuation(residual_at, &first.joint_angles, from, &options)?;

@@ -130,8 +130,13 @@ fn a_long_chain_takes_the_krylov_path_and_matches_the_dense_newton_path() {
     assert_eq!(s.started_from, "start");
     // the dense path from the same start
     let omega = model.drive.omega.abs();
-    let options =
-        NewtonOptions { residual_tolerance: 1e-9 * omega, step_tolerance: 1e-12, max_iterations: 40, fd_step: 1e-7 };
+    let options = NewtonOptions {
+        residual_tolerance: 1e-9 * omega,
+        step_tolerance: 1e-12,
+        max_iterations: 40,
+        fd_step: 1e-7,
+        stall_iterations: 0,
+    };
     let dense = newton_with(|q: &[f64]| res.rates(q), |q: &[f64]| res.jacobian(q), &res.start(), &options).unwrap();
     assert!(dense.converged);
     let scale = dense.x.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
@@ -155,7 +160,7 @@ fn a_long_chain_takes_the_krylov_path_and_matches_the_dense_newton_path() {
 fn probe_dense_and_krylov_paths() {
     use flagellum_core::model::{StartName, StartSpec};
     use std::time::Instant;
-    for n in [64usize, 128, 256] {
+    for n in [64usize, 128] {
         let model = cylinder(n);
         let res = Residual::new(&model).unwrap();
         let omega = model.drive.omega.abs();
@@ -164,6 +169,7 @@ fn probe_dense_and_krylov_paths() {
             step_tolerance: 1e-12,
             max_iterations: 40,
             fd_step: 1e-7,
+            stall_iterations: flagellum_core::steady::STALL_ITERATIONS,
         };
         let mut design = model.clone();
         design.tail.start = StartSpec::Named(StartName::Design);
@@ -192,6 +198,8 @@ fn probe_dense_and_krylov_paths() {
                     r.converged,
                     r.iterations
                 );
+                let h: Vec<String> = r.history.iter().map(|v| format!("{:.2e}", v / omega)).collect();
+                println!("  residual/ω {}", h.join(" "));
             }
         }
         let q = steady(&model, None).unwrap().joint_angles;
@@ -199,5 +207,91 @@ fn probe_dense_and_krylov_paths() {
         let t = Instant::now();
         let _ = flagellum_core::nonlinear::eigenvalues(&jac);
         println!("N={n} eigenvalues {:.4} s", t.elapsed().as_secs_f64());
+    }
+}
+
+/// Cost probe (not a check): the pieces of one N-link solve,
+/// `cargo test --release -p flagellum-core --test steady_large probe_breakdown -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn probe_breakdown() {
+    use std::time::Instant;
+    let sizes: Vec<usize> = std::env::var("PROBE_N")
+        .map(|v| v.split(',').map(|x| x.parse().unwrap()).collect())
+        .unwrap_or_else(|_| vec![8, 32, 64, 128, 256]);
+    for n in sizes {
+        let model = cylinder(n);
+        let res = Residual::new(&model).unwrap();
+        let q0 = res.start();
+        let reps = (20000 / n).max(3);
+        let t = Instant::now();
+        for _ in 0..reps {
+            let _ = res.rates(&q0).unwrap();
+        }
+        let t_rates = t.elapsed().as_secs_f64() / reps as f64;
+        let reps_j = (2000 / n).max(2);
+        let t = Instant::now();
+        let mut jac = None;
+        for _ in 0..reps_j {
+            jac = res.jacobian(&q0).unwrap();
+        }
+        let t_jac = t.elapsed().as_secs_f64() / reps_j as f64;
+        let jac = jac.unwrap();
+        let t = Instant::now();
+        let _ = jac.clone().lu();
+        let t_lu = t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let s = steady(&model, None).unwrap();
+        let t_steady = t.elapsed().as_secs_f64();
+        let jac = res.jacobian(&s.joint_angles).unwrap().unwrap();
+        let t = Instant::now();
+        let p = res.joint_resistance(&s.joint_angles).unwrap().unwrap();
+        let t_p = t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let certified = flagellum_core::nonlinear::lyapunov_certificate(&p, &jac);
+        let t_cert = t.elapsed().as_secs_f64();
+        {
+            let pj = &p * &jac;
+            let b = -(&pj + pj.transpose()) * 0.5;
+            let d: Vec<f64> = (0..b.nrows()).map(|i| b[(i, i)]).collect();
+            let scaled = DMatrix::from_fn(b.nrows(), b.nrows(), |i, j| b[(i, j)] / (d[i].abs() * d[j].abs()).sqrt());
+            let ev = scaled.symmetric_eigenvalues();
+            let dmin = d.iter().cloned().fold(f64::INFINITY, f64::min);
+            let dmax = d.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+            let imin = (0..ev.len()).min_by(|&a, &b| ev[a].partial_cmp(&ev[b]).unwrap()).unwrap();
+            println!(
+                "N={n}: −sym(SJ) diag {dmin:.3e}..{dmax:.3e}, scaled eigenvalues {:.3e}..{:.3e}",
+                ev[imin],
+                ev.max()
+            );
+            let pev = p.clone().symmetric_eigenvalues();
+            println!("N={n}: S eigenvalues {:.3e}..{:.3e}", pev.min(), pev.max());
+        }
+        let (t_eig, lead) = if n <= 256 {
+            let t = Instant::now();
+            let ev = flagellum_core::nonlinear::eigenvalues(&jac);
+            (t.elapsed().as_secs_f64(), ev[0])
+        } else {
+            (f64::NAN, (f64::NAN, f64::NAN))
+        };
+        println!(
+            "N={n} m={} rates {:.3e} s, jacobian {:.3e} s, lu {:.3e} s, S {:.3e} s, certificate {:.3e} s ({certified}), \
+             eig {:.3e} s (lead {:.3e}{:+.3e}i), steady {:.3e} s ({}, {} it, {} ev, {}, {})",
+            q0.len(),
+            t_rates,
+            t_jac,
+            t_lu,
+            t_p,
+            t_cert,
+            t_eig,
+            lead.0,
+            lead.1,
+            t_steady,
+            s.started_from,
+            s.iterations,
+            s.evaluations,
+            s.stability,
+            s.converged
+        );
     }
 }
