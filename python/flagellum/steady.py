@@ -56,12 +56,18 @@ class SteadyState:
         η = F_R U/(M_R ω) and the RMS relative deviation from the design deflections [-].
     converged, stable : bool
         Newton converged; every eigenvalue of ∂q̇/∂q has a negative real part.
+    stability : str
+        How ``stable`` was decided: ``spectrum`` (every eigenvalue computed, in ``eigenvalues``),
+        ``certified`` (a Lyapunov certificate proved every eigenvalue to have a negative real part
+        without computing them; ``eigenvalues`` is then empty: pass ``spectrum=True`` to
+        :func:`steady` for them) or ``floquet`` (a periodic state).
     iterations : int
         Newton iterations.
     residual : float
         Max-norm of the joint rates at the solution [rad/s].
     eigenvalues : list of (float, float)
-        (re, im) of ∂q̇/∂q [1/s], by decreasing real part.
+        (re, im) of ∂q̇/∂q [1/s], by decreasing real part; empty when ``stability`` is
+        ``certified`` or ``floquet``.
     wall_time : float
         Seconds spent solving.
     reynolds_number, stokes_number : float
@@ -106,6 +112,8 @@ class SteadyState:
     period: float | None = None
     floquet_multipliers: list[tuple[float, float]] = field(default_factory=list)
     joint_ranges: list[float] | None = None
+    stability: str = "spectrum"
+    """``spectrum``, ``certified`` or ``floquet`` (see the class docs)."""
     extra: dict[str, Any] = field(default_factory=dict)
     """Outputs of the core that this version has no field for (kept, not dropped)."""
 
@@ -167,6 +175,7 @@ def steady(
     dof: int | None = None,
     omega: float | None = None,
     guess: Sequence[float] | None = None,
+    spectrum: bool = False,
     **overrides: Any,
 ) -> SteadyState:
     """Solve for the steady state of a model (see the module docs for when one exists).
@@ -180,6 +189,10 @@ def steady(
     guess : sequence of float, optional
         Starting joint coordinates [rad] (e.g. the end of a transient); default: the model's start
         position.
+    spectrum : bool, optional
+        List every eigenvalue of the fixed point even where a Lyapunov certificate decides its
+        stability without them (``stability == "certified"``, chains of more than 64 joint
+        coordinates; docs/simulator.md, "Steady states").
     **overrides
         Further fields: the command line's shortcuts (``n_links``, ``taper``, ``drag``,
         ``application``, ``hydrodynamics``; :data:`flagellum.fields.SHORTCUTS`) or any field by
@@ -195,7 +208,11 @@ def steady(
     changes: dict[str, Any] = {"dof": dof, "drive.omega": omega}
     changes.update(resolve_overrides(overrides))
     m = resolve_model(model, changes)
-    state = SteadyState._from_core(_core.steady_state(m.core, _guess(guess)))
+    if not isinstance(spectrum, (bool, np.bool_)):
+        raise InvalidParameterError(
+            f"invalid parameter `spectrum` = {spectrum!r}: expected True or False"
+        )
+    state = SteadyState._from_core(_core.steady_state(m.core, _guess(guess), bool(spectrum)))
     for w in state.warnings:
         warnings.warn(w, ValidityWarning, stacklevel=2)
     return state

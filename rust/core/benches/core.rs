@@ -17,11 +17,13 @@
 //!   O(N) recursion, so the time per link is about constant.
 //! - `jacobian cyl N`: the exact joint Jacobian of the same filament, O(N²): one solve with the
 //!   recursion's factor per column; N = 8 … 1024.
-//! - `steady cyl N`: its steady state, N = 8, 64, 128, 256: dense Newton (exact joint Jacobian, LU
-//!   steps) below `NEWTON_KRYLOV_MIN_UNKNOWNS` coordinates, Newton–Krylov (GMRES preconditioned by
-//!   the LU of an earlier Jacobian) from there (N = 256 here); the stability test takes every
-//!   eigenvalue of the final Jacobian (O(N³), what dominates from N = 128 on, and why N = 1024 is
-//!   not in the group).
+//! - `steady cyl N`: one full `steady()` call for the same filament, N = 8, 32, 128, 256: dense
+//!   Newton (exact joint Jacobian, one LU per refresh, Broyden updates by the Woodbury identity)
+//!   below `NEWTON_KRYLOV_MIN_UNKNOWNS` coordinates, Newton–Krylov (GMRES preconditioned by the
+//!   LU of an earlier Jacobian) from there (N = 256 here); the design-helix start, which does not
+//!   converge for this filament, is given up once it stalls; stability by the Lyapunov
+//!   certificate where it holds (N = 128), else every eigenvalue (N = 256: O(N³), what
+//!   dominates there, and why N = 512 and 1024 are not in the group).
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use flagellum_core::dynamics::Assembly;
@@ -62,7 +64,7 @@ fn multibody(c: &mut Criterion) {
     group.finish();
     let mut group = c.benchmark_group("steady cyl N");
     group.sample_size(10);
-    for n in [8usize, 64, 128, 256] {
+    for n in [8usize, 32, 128, 256] {
         let model = cylinder(n);
         group.bench_function(format!("N={n}"), |b| {
             b.iter(|| flagellum_core::steady::steady(black_box(&model), None).unwrap())

@@ -11,7 +11,9 @@ use nalgebra::{DMatrix, DVector};
 /// Options of [`newton`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct NewtonOptions {
-    /// Converged when the residual's max-norm is below this (in the residual's units).
+    /// Converged when the residual's max-norm is below this (in the residual's units), or at
+    /// the round-off floor of the residual: below ε ‖J‖∞ max(1, ‖x‖∞) a step that no longer
+    /// halves it, or no step of the line search that decreases it.
     pub residual_tolerance: f64,
     /// Or when the Newton step's max-norm is below this (in x's units) and the residual is
     /// below 1e3 × `residual_tolerance`.
@@ -33,6 +35,20 @@ pub const STALL_FACTOR: f64 = 0.5;
 
 /// Whether the residual history (initial residual, then one per accepted iteration) has
 /// stalled over the last `window` iterations ([`NewtonOptions::stall_iterations`]).
+/// The scale of the round-off in F near x: ε ‖J‖∞ ‖x‖∞ (the size of F's largest terms, e.g. a
+/// stiff spring's torque over a small resistance, times the unit round-off).
+fn roundoff_scale(jac: &DMatrix<f64>, x: &[f64]) -> f64 {
+    let norm = (0..jac.nrows()).map(|i| jac.row(i).iter().map(|v| v.abs()).sum::<f64>()).fold(0.0_f64, f64::max);
+    f64::EPSILON * norm * max_norm(x).max(1.0)
+}
+
+/// Converged at the round-off floor: a step that no longer halves a residual already below the
+/// round-off scale of F ([`roundoff_scale`]) — more iterations cannot reduce it (long stiff
+/// chains, whose floor lies above a tolerance fixed in absolute terms).
+fn at_floor(r: f64, previous: f64, floor: f64) -> bool {
+    r > 0.5 * previous && r < floor
+}
+
 /// Within 1e3 × the tolerance (where round-off may floor the residual and the step test decides)
 /// a run never counts as stalled.
 fn stalled(history: &[f64], window: usize, tolerance: f64) -> bool {
@@ -286,12 +302,15 @@ where
     let mut history = vec![max_norm(&fx)];
     let mut converged = history[0] < options.residual_tolerance;
     let mut current: Option<UpdatedJacobian> = None;
+    let mut floor = 0.0;
     let mut refresh = true;
     while !converged && iterations < options.max_iterations {
         crate::cancel::check()?;
         iterations += 1;
         if refresh || current.is_none() {
-            current = Some(UpdatedJacobian::new(jacobian_at(&mut f, &x, &fx, &mut evaluations)?));
+            let fresh = jacobian_at(&mut f, &x, &fx, &mut evaluations)?;
+            floor = roundoff_scale(&fresh, &x);
+            current = Some(UpdatedJacobian::new(fresh));
         }
         let jac = current.as_ref().expect("Jacobian computed above");
         let rhs = -DVector::from_column_slice(&fx);
@@ -328,6 +347,8 @@ where
                 refresh = true;
                 continue;
             }
+            // no step decreases a residual below the round-off scale: converged there
+            converged = max_norm(&fx) < floor;
             break;
         }
         let step_norm = alpha * step.iter().fold(0.0_f64, |m, s| m.max(s.abs()));
@@ -345,7 +366,8 @@ where
         fx = f_trial;
         history.push(r);
         converged = r < options.residual_tolerance
-            || (step_norm < options.step_tolerance && r < 1e3 * options.residual_tolerance);
+            || (step_norm < options.step_tolerance && r < 1e3 * options.residual_tolerance)
+            || at_floor(r, previous, floor);
         if !converged && stalled(&history, options.stall_iterations, options.residual_tolerance) {
             break;
         }
@@ -554,12 +576,14 @@ where
     let mut history = vec![max_norm(&fx)];
     let mut converged = history[0] < options.residual_tolerance;
     let mut factor: Option<nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>> = None;
+    let mut floor = 0.0;
     let mut fresh = false;
     while !converged && iterations < options.max_iterations {
         crate::cancel::check()?;
         iterations += 1;
         if factor.is_none() {
             let jac = jacobian_at(&mut f, &x, &fx, &mut evaluations)?;
+            floor = roundoff_scale(&jac, &x);
             factor = Some(jac.lu());
             fresh = true;
         }
@@ -641,16 +665,20 @@ where
                 factor = None;
                 continue;
             }
+            // no step decreases a residual below the round-off scale: converged there
+            converged = max_norm(&fx) < floor;
             break;
         };
         fresh = false;
         let step_norm = alpha * max_norm(&step);
+        let previous = max_norm(&fx);
         x.clone_from(&trial);
         fx = f_trial;
         let r = max_norm(&fx);
         history.push(r);
         converged = r < options.residual_tolerance
-            || (step_norm < options.step_tolerance && r < 1e3 * options.residual_tolerance);
+            || (step_norm < options.step_tolerance && r < 1e3 * options.residual_tolerance)
+            || at_floor(r, previous, floor);
         if !converged && stalled(&history, options.stall_iterations, options.residual_tolerance) {
             break;
         }

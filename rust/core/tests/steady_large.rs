@@ -149,9 +149,15 @@ fn a_long_chain_takes_the_krylov_path_and_matches_the_dense_newton_path() {
     {
         assert!((got - want).abs() <= 1e-9 * want.abs(), "{got} vs {want}");
     }
-    // the stability flag is read off every eigenvalue of the Jacobian at the solution
-    assert_eq!(s.eigenvalues.len(), s.joint_angles.len());
-    assert_eq!(s.stable, s.eigenvalues.iter().all(|(re, _)| *re < 0.0));
+    // the stability flag is read off every eigenvalue of the Jacobian at the solution, or
+    // certified without them
+    if s.stability == "spectrum" {
+        assert_eq!(s.eigenvalues.len(), s.joint_angles.len());
+        assert_eq!(s.stable, s.eigenvalues.iter().all(|(re, _)| *re < 0.0));
+    } else {
+        assert_eq!(s.stability, "certified");
+        assert!(s.stable && s.eigenvalues.is_empty());
+    }
 }
 
 /// Timing probe (not a check): `cargo test --release --test steady_large -- --ignored --nocapture`.
@@ -160,7 +166,10 @@ fn a_long_chain_takes_the_krylov_path_and_matches_the_dense_newton_path() {
 fn probe_dense_and_krylov_paths() {
     use flagellum_core::model::{StartName, StartSpec};
     use std::time::Instant;
-    for n in [64usize, 128] {
+    let sizes: Vec<usize> = std::env::var("PROBE_N")
+        .map(|v| v.split(',').map(|x| x.parse().unwrap()).collect())
+        .unwrap_or_else(|_| vec![64, 128]);
+    for n in sizes {
         let model = cylinder(n);
         let res = Residual::new(&model).unwrap();
         let omega = model.drive.omega.abs();
@@ -173,7 +182,11 @@ fn probe_dense_and_krylov_paths() {
         };
         let mut design = model.clone();
         design.tail.start = StartSpec::Named(StartName::Design);
+        let skip_design = std::env::var("PROBE_START_ONLY").is_ok();
         for (name, x0) in [("design", design.start_angles()), ("start", res.start())] {
+            if skip_design && name == "design" {
+                continue;
+            }
             for krylov in [false, true] {
                 let (mut nf, mut nj) = (0, 0);
                 let t = Instant::now();
@@ -198,15 +211,22 @@ fn probe_dense_and_krylov_paths() {
                     r.converged,
                     r.iterations
                 );
+                let jn = (0..r.jacobian.nrows())
+                    .map(|i| r.jacobian.row(i).iter().map(|v| v.abs()).sum::<f64>())
+                    .fold(0.0_f64, f64::max);
+                let xn = r.x.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+                println!("  eps |J| |x| / ω = {:.3e} (|J| {jn:.3e}, |x| {xn:.3e})", f64::EPSILON * jn * xn / omega);
                 let h: Vec<String> = r.history.iter().map(|v| format!("{:.2e}", v / omega)).collect();
                 println!("  residual/ω {}", h.join(" "));
             }
         }
-        let q = steady(&model, None).unwrap().joint_angles;
-        let jac = res.jacobian(&q).unwrap().unwrap();
-        let t = Instant::now();
-        let _ = flagellum_core::nonlinear::eigenvalues(&jac);
-        println!("N={n} eigenvalues {:.4} s", t.elapsed().as_secs_f64());
+        if n <= 256 {
+            let q = steady(&model, None).unwrap().joint_angles;
+            let jac = res.jacobian(&q).unwrap().unwrap();
+            let t = Instant::now();
+            let _ = flagellum_core::nonlinear::eigenvalues(&jac);
+            println!("N={n} eigenvalues {:.4} s", t.elapsed().as_secs_f64());
+        }
     }
 }
 

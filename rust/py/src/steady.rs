@@ -18,17 +18,19 @@ fn steady(py: Python<'_>, text: &Bound<'_, PyAny>, guess: Option<Vec<f64>>) -> P
 }
 
 /// Steady state of a model (a `CoreModel`, or model JSON) as a dict: the fields of the JSON
-/// that `steady` returns, without the text in between.
+/// that `steady` returns, without the text in between; with `full_spectrum` every eigenvalue
+/// even where a certificate decides the stability.
 #[pyfunction]
-#[pyo3(signature = (model, guess=None))]
+#[pyo3(signature = (model, guess=None, full_spectrum=false))]
 fn steady_state<'py>(
     py: Python<'py>,
     model: &Bound<'_, PyAny>,
     guess: Option<Vec<f64>>,
+    full_spectrum: bool,
 ) -> PyResult<Bound<'py, PyAny>> {
     let model = model_arg(model)?;
     let value = run(py, move || {
-        let s = core_steady(&model, guess.as_deref())?;
+        let s = flagellum_core::steady::steady_with(&model, guess.as_deref(), full_spectrum)?;
         serde_json::to_value(&s).map_err(|e| flagellum_core::CoreError::Solver(format!("steady state to JSON: {e}")))
     })?;
     crate::model::to_py_object(py, &value)
