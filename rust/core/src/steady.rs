@@ -344,8 +344,9 @@ impl Residual {
 /// Most fixed-point iterations for the steady body rates with inertia.
 const STEADY_BODY_ITERATIONS: usize = 200;
 
-/// A start candidate of [`steady`] is given up when its residual has not fallen below
-/// [`crate::nonlinear::STALL_FACTOR`] (a half) of its value this many Newton iterations back.
+/// The design-helix start of [`steady`] is given up (for the start position) when its residual
+/// has not fallen below [`crate::nonlinear::STALL_FACTOR`] (a half) of its value this many
+/// Newton iterations back; the other starts run their full course.
 pub const STALL_ITERATIONS: usize = 6;
 
 fn newton_options(model: &Model) -> NewtonOptions {
@@ -356,7 +357,7 @@ fn newton_options(model: &Model) -> NewtonOptions {
         step_tolerance: 1e-12,
         max_iterations: 40,
         fd_step: 1e-7,
-        stall_iterations: STALL_ITERATIONS,
+        stall_iterations: 0,
     }
 }
 
@@ -583,6 +584,10 @@ pub fn steady_with(model: &Model, guess: Option<&[f64]>, full_spectrum: bool) ->
     let mut best: Option<(&'static str, crate::nonlinear::NewtonResult)> = None;
     let mut evaluations = 0;
     for (name, x0) in candidates {
+        // the design helix is given up once it stalls (the start position comes next); every
+        // other start runs its full course
+        let options =
+            if name == "design" { NewtonOptions { stall_iterations: STALL_ITERATIONS, ..options } } else { options };
         let r = newton_auto(|q: &[f64]| res.rates(q), |q: &[f64]| res.jacobian(q), &x0, &options)?;
         evaluations += r.evaluations;
         let better = match &best {
@@ -838,7 +843,7 @@ pub fn continue_branch(
         initial_step: (max_step / 4.0).max(1e-4),
         max_step,
         max_points,
-        newton: NewtonOptions { max_iterations: 12, stall_iterations: 0, ..newton_options(model) },
+        newton: NewtonOptions { max_iterations: 12, ..newton_options(model) },
         ..ContinuationOptions::default()
     };
     let (points, end) = continuation(residual_at, &first.joint_angles, from, &options)?;
