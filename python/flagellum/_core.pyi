@@ -209,5 +209,6 @@ def steady_state(
     model: str | CoreModel,
     guess: list[float] | None = None,
     sensitivities: list[str] | None = None,
+    full_spectrum: bool = False,
 ) -> dict[str, Any]: ...
 def zero_thrust_speed_ratio(pitch_angle: float, drag_ratio: float) -> float: ...

@@ -19,20 +19,22 @@ fn steady(py: Python<'_>, text: &Bound<'_, PyAny>, guess: Option<Vec<f64>>) -> P
 }
 
 /// Steady state of a model (a `CoreModel`, or model JSON) as a dict: the fields of the JSON
-/// that `steady` returns, without the text in between, and `sensitivities`: None, or with
+/// that `steady` returns, without the text in between; with `full_spectrum` every eigenvalue
+/// even where a certificate decides the stability; and `sensitivities`: None, or with
 /// `sensitivities` (dotted paths) {path: {output: d output/d field, "joint_angles": [...]}} at
 /// the fixed point (`flagellum_core::sensitivity`).
 #[pyfunction]
-#[pyo3(signature = (model, guess=None, sensitivities=None))]
+#[pyo3(signature = (model, guess=None, sensitivities=None, full_spectrum=false))]
 fn steady_state<'py>(
     py: Python<'py>,
     model: &Bound<'_, PyAny>,
     guess: Option<Vec<f64>>,
     sensitivities: Option<Vec<String>>,
+    full_spectrum: bool,
 ) -> PyResult<Bound<'py, PyAny>> {
     let model = model_arg(model)?;
     let value = run(py, move || {
-        let s = core_steady(&model, guess.as_deref())?;
+        let s = flagellum_core::steady::steady_with(&model, guess.as_deref(), full_spectrum)?;
         let mut value = serde_json::to_value(&s)
             .map_err(|e| flagellum_core::CoreError::Solver(format!("steady state to JSON: {e}")))?;
         let derivatives = match sensitivities {
