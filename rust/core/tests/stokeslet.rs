@@ -355,3 +355,142 @@ fn thesis_tail_with_body_is_consistent() {
     assert!(assembly < isolated && assembly > 0.5 * isolated, "{assembly} vs {isolated}");
     assert!(r.clone().cholesky().is_some());
 }
+
+// ---------------------------------------------------------------------------------------------
+// The Cholesky path with reused leading blocks (Schur complement) against the dense factor.
+
+/// A small deterministic generator (uniform in [−1, 1)).
+struct Lcg(u64);
+impl Lcg {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+        ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    }
+}
+
+/// The thesis tail with its body, the links from `first` on turned rigidly about the start of
+/// link `first` by a random rotation of up to ~0.3 rad (what a joint angle does).
+fn bent_tail(rng: &mut Lcg, first: usize) -> Vec<RigidPiece> {
+    let mut pieces = thesis_tail_pieces(&Helix::REFERENCE, 0.5e-3, 1.118e-3, 8);
+    let k = 2 + first;
+    let pivot = match pieces[k] {
+        RigidPiece::Segment { centre, direction, length, .. } => {
+            Vector3::from(centre) - Vector3::from(direction).normalize() * (0.5 * length)
+        }
+        RigidPiece::Sphere { .. } => unreachable!(),
+    };
+    let axis = nalgebra::Unit::new_normalize(Vector3::new(rng.next(), rng.next(), rng.next()));
+    let q = *Rotation3::from_axis_angle(&axis, 0.3 * rng.next()).matrix();
+    for p in pieces.iter_mut().skip(k) {
+        if let RigidPiece::Segment { centre, direction, length, radius } = *p {
+            let c = pivot + q * (Vector3::from(centre) - pivot);
+            let t = q * Vector3::from(direction);
+            *p = segment([c[0], c[1], c[2]], [t[0], t[1], t[2]], length, radius);
+        }
+    }
+    pieces
+}
+
+fn relative_difference(a: &DMatrix<f64>, b: &DMatrix<f64>) -> f64 {
+    (a - b).norm() / b.norm()
+}
+
+#[test]
+fn reused_factor_blocks_equal_the_dense_factor() {
+    let mut rng = Lcg(7);
+    let boundaries = [
+        ("free space", StokesletOptions::default()),
+        (
+            "one wall",
+            StokesletOptions {
+                walls: vec![Wall { point: [0.0, -3e-3, 0.0], normal: [0.0, 1.0, 0.0] }],
+                ..Default::default()
+            },
+        ),
+        (
+            "two walls",
+            StokesletOptions {
+                walls: vec![
+                    Wall { point: [-3e-3, 0.0, 0.0], normal: [1.0, 0.0, 0.0] },
+                    Wall { point: [0.0, 0.0, 12e-3], normal: [0.0, 0.0, -1.0] },
+                ],
+                ..Default::default()
+            },
+        ),
+        (
+            "container",
+            StokesletOptions {
+                cylinder: Some(CoaxialCylinder { axis_point: [0.0; 3], axis: [0.0, 0.0, 1.0], radius: 4e-3 }),
+                ..Default::default()
+            },
+        ),
+    ];
+    for (name, options) in &boundaries {
+        clear_factor_cache();
+        let mut worst = 0.0f64;
+        let mut reused = Vec::new();
+        for step in 0..4 {
+            let first = (step * 3) % 8;
+            let pieces = bent_tail(&mut rng, first);
+            let d = discretise(&pieces, options).unwrap();
+            let fast = resistance(&d, MU, options).unwrap();
+            reused.push(last_reuse());
+            let dense = resistance_dense(&d, MU, options).unwrap();
+            worst = worst.max(relative_difference(&fast, &dense));
+            // entry by entry, relative to the diagonal scales
+            for i in 0..fast.nrows() {
+                for j in 0..fast.ncols() {
+                    let scale = (dense[(i, i)] * dense[(j, j)]).sqrt();
+                    assert!((fast[(i, j)] - dense[(i, j)]).abs() < 1e-10 * scale, "{name} ({i}, {j})");
+                }
+            }
+        }
+        println!("{name}: |R − R_dense| / |R_dense| ≤ {worst:.2e}; points reused per evaluation {reused:?}");
+        assert!(worst < 1e-10, "{name}: {worst:e}");
+        // The body and the crank (401 + points) never move: from the second evaluation on they
+        // (and the links before the turned joint) come from the earlier factor.
+        assert_eq!(reused[0], 0, "{name}");
+        assert!(reused[1..].iter().all(|&r| r > 400), "{name}: {reused:?}");
+    }
+}
+
+#[test]
+fn factor_order_and_a_repeated_configuration_change_nothing() {
+    clear_factor_cache();
+    let o = StokesletOptions::default();
+    let pieces = thesis_tail_pieces(&Helix::REFERENCE, 0.5e-3, 1.118e-3, 8);
+    let d = discretise(&pieces, &o).unwrap();
+    let r = resistance(&d, MU, &o).unwrap();
+    // the same configuration again: the whole factor is reused, R is the same to round-off
+    let again = resistance(&d, MU, &o).unwrap();
+    assert_eq!(last_reuse(), d.len());
+    assert!(relative_difference(&again, &r) < 1e-13);
+    // the body listed last (as the simulator does): the same matrix, its blocks permuted
+    let mut last = pieces[1..].to_vec();
+    last.push(pieces[0]);
+    clear_factor_cache();
+    let rl = resistance(&discretise(&last, &o).unwrap(), MU, &o).unwrap();
+    let n = pieces.len();
+    let perm = |k: usize| if k == 0 { n - 1 } else { k - 1 };
+    let mut worst = 0.0f64;
+    for k in 0..n {
+        for l in 0..n {
+            for u in 0..6 {
+                for v in 0..6 {
+                    let a = r[(6 * k + u, 6 * l + v)];
+                    let b = rl[(6 * perm(k) + u, 6 * perm(l) + v)];
+                    let scale = (r[(6 * k + u, 6 * k + u)] * r[(6 * l + v, 6 * l + v)]).sqrt();
+                    worst = worst.max((a - b).abs() / scale);
+                }
+            }
+        }
+    }
+    assert!(worst < 1e-10, "{worst:e}");
+    // an inconsistent discretisation is refused by name
+    let mut bad = d.clone();
+    bad.piece[3] = 99;
+    match resistance(&bad, MU, &o).unwrap_err() {
+        CoreError::InvalidParameter { name, .. } => assert_eq!(name, "piece"),
+        other => panic!("{other}"),
+    }
+}

@@ -44,8 +44,10 @@
 
 pub mod helix;
 pub mod kernel;
+pub mod solve;
 
 pub use helix::{helix_resistance, HelixModel, HelixResistance};
+pub use solve::{clear_factor_cache, last_reuse};
 
 use crate::error::{check_positive, CoreError, Result};
 use nalgebra::{DMatrix, Matrix3, Vector3};
@@ -498,23 +500,54 @@ pub fn scaled_grand_mobility(d: &Discretisation, boundaries: &Boundaries) -> DMa
 
 /// Resistance matrix (6n × 6n) of the pieces of a discretisation: [F_k; T_k] = −Σ_l R_kl [V_l; Ω_l],
 /// about each piece's reference point, forces and torques exerted by the fluid on the pieces.
+///
+/// R = Kᵀ M⁻¹ K by a Cholesky factor of M (faer), reusing the leading blocks of the factor of
+/// an earlier evaluation on the same thread whose first pieces are bitwise the same
+/// ([`solve`]: spheres first, so a body that does not move is factored once); an LU of M when
+/// it is not positive definite. Equal to [`resistance_dense`] to round-off.
 pub fn resistance(d: &Discretisation, viscosity: f64, options: &StokesletOptions) -> Result<DMatrix<f64>> {
+    let boundaries = prepare(d, viscosity, options)?;
+    crate::cancel::check()?;
+    let r = match solve::scaled_resistance(d, &boundaries) {
+        Some(r) => r,
+        None => dense_scaled_resistance(d, &boundaries)?,
+    };
+    crate::cancel::check()?;
+    finish(d, viscosity, r)
+}
+
+/// [`resistance`] by one dense factor of the whole grand mobility (nalgebra's Cholesky, LU when
+/// not positive definite), built in full and symmetrised: the reference path, without reuse.
+pub fn resistance_dense(d: &Discretisation, viscosity: f64, options: &StokesletOptions) -> Result<DMatrix<f64>> {
+    let boundaries = prepare(d, viscosity, options)?;
+    crate::cancel::check()?;
+    let r = dense_scaled_resistance(d, &boundaries)?;
+    crate::cancel::check()?;
+    finish(d, viscosity, r)
+}
+
+fn prepare(d: &Discretisation, viscosity: f64, options: &StokesletOptions) -> Result<Boundaries> {
     check_positive("viscosity", viscosity)?;
     if d.is_empty() {
         return Err(CoreError::invalid("points", 0, "at least one point"));
     }
-    let boundaries = Boundaries::new(options)?;
     let n = d.len();
-    let np = d.pieces();
-    crate::cancel::check()?;
-    let g = scaled_grand_mobility(d, &boundaries);
-    crate::cancel::check()?;
-    // Rigid-body kinematics K (3N × 6n).
-    let mut k = DMatrix::zeros(3 * n, 6 * np);
-    let arm = |i: usize| v3(d.points[i]) - v3(d.references[d.piece[i]]);
+    if [d.epsilon.len(), d.weights.len(), d.tangents.len(), d.spin.len(), d.piece.len()].iter().any(|&l| l != n) {
+        return Err(CoreError::invalid("discretisation", "arrays of different lengths", "one entry per point in each"));
+    }
+    if let Some(&p) = d.piece.iter().find(|&&p| p >= d.pieces()) {
+        return Err(CoreError::invalid("piece", p, &format!("a piece index below {} (the reference points)", d.pieces())));
+    }
+    Boundaries::new(options)
+}
+
+/// Rigid-body kinematics K (3N × 6n) of the points about their pieces' reference points.
+fn kinematics(d: &Discretisation) -> DMatrix<f64> {
+    let n = d.len();
+    let mut k = DMatrix::zeros(3 * n, 6 * d.pieces());
     for i in 0..n {
         let p = d.piece[i];
-        let r = arm(i);
+        let r = v3(d.points[i]) - v3(d.references[p]);
         for a in 0..3 {
             k[(3 * i + a, 6 * p + a)] = 1.0;
         }
@@ -526,6 +559,14 @@ pub fn resistance(d: &Discretisation, viscosity: f64, options: &StokesletOptions
             }
         }
     }
+    k
+}
+
+/// Kᵀ (8πμ M)⁻¹ K by one dense nalgebra factor.
+fn dense_scaled_resistance(d: &Discretisation, boundaries: &Boundaries) -> Result<DMatrix<f64>> {
+    let g = scaled_grand_mobility(d, boundaries);
+    crate::cancel::check()?;
+    let k = kinematics(d);
     let x = match g.clone().cholesky() {
         Some(ch) => ch.solve(&k),
         None => g.lu().solve(&k).ok_or_else(|| {
@@ -536,11 +577,14 @@ pub fn resistance(d: &Discretisation, viscosity: f64, options: &StokesletOptions
             )
         })?,
     };
-    crate::cancel::check()?;
-    let mut r = k.transpose() * x;
+    Ok(k.transpose() * x)
+}
+
+/// 8πμ·`r` plus the local spin drag of filaments, symmetrised and checked.
+fn finish(d: &Discretisation, viscosity: f64, mut r: DMatrix<f64>) -> Result<DMatrix<f64>> {
     r *= 8.0 * PI * viscosity;
     // Local spin drag of filaments about their own centreline.
-    for i in 0..n {
+    for i in 0..d.len() {
         if d.spin[i] > 0.0 {
             let t = v3(d.tangents[i]);
             let p = d.piece[i];

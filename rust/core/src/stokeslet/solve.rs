@@ -1,0 +1,284 @@
+//! The dense solve behind [`super::resistance`]: R = Kᵀ M⁻¹ K = Yᵀ Y with M = L Lᵀ (Cholesky,
+//! faer) and Y = L⁻¹ K, and the reuse of leading blocks of L between evaluations.
+//!
+//! # Order and reuse
+//! The points are factored piece by piece, surface pieces (spheres) first, then the filament
+//! pieces in their given order. The leading block of a Cholesky factor is the factor of the
+//! leading block of the matrix, so when the first p pieces of a new evaluation are bitwise the
+//! same as those of an earlier one (same points, ε, reference points and boundaries), their
+//! block of L (and of Y) is taken from it, and only the rest is computed, as a Schur
+//! complement:
+//!
+//! ```text
+//! L₂₁ = M₂₁ L₁₁⁻ᵀ,   L₂₂ L₂₂ᵀ = M₂₂ − L₂₁ L₂₁ᵀ,   Y₂ = L₂₂⁻¹ (K₂ − L₂₁ Y₁),   R = Y₁ᵀY₁ + Y₂ᵀY₂
+//! ```
+//!
+//! This is the same math as one factor of the whole matrix (equal to round-off, tested). In the
+//! tail frame the body never moves, so its block is factored once; a joint that moves keeps every
+//! piece before it; a finite-difference Jacobian column keeps the pieces before its joint.
+//! Each thread keeps the last [`CACHE_ENTRIES`] factors (least recently used out).
+//!
+//! # Threads
+//! Called from a rayon worker (a sweep's pool, which already runs one point per thread) faer
+//! runs sequentially (`Par::Seq`); called from any other thread it uses rayon's global pool.
+//! The matrix assembly is a rayon parallel loop in both cases (on the pool of the caller).
+
+use super::Boundaries;
+use super::Discretisation;
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::cholesky::llt::factor::{cholesky_in_place, cholesky_in_place_scratch};
+use faer::linalg::matmul::matmul;
+use faer::linalg::matmul::triangular::{matmul as tri_matmul, BlockStructure};
+use faer::linalg::triangular_solve::solve_lower_triangular_in_place;
+use faer::prelude::{Reborrow, ReborrowMut};
+use faer::{Accum, MatMut, MatRef, Par};
+use nalgebra::{DMatrix, Vector3};
+use rayon::prelude::*;
+use std::cell::{Cell, RefCell};
+
+/// Factors kept per thread.
+pub const CACHE_ENTRIES: usize = 4;
+
+/// A factor of an earlier evaluation.
+struct Entry {
+    /// Boundaries the matrix was built with (bitwise key).
+    boundaries: Vec<u64>,
+    /// Per piece, in factor order: reference point, then (x, y, z, ε) of every point, as bits.
+    pieces: Vec<Vec<u64>>,
+    /// Point offset of each piece in factor order (pieces + 1 entries).
+    offsets: Vec<usize>,
+    /// Lower triangle of L (3N × 3N, column-major).
+    l: Vec<f64>,
+    /// Y = L⁻¹K (3N × 6n, column-major, pieces in factor order).
+    y: Vec<f64>,
+    /// Last use (for least-recently-used replacement).
+    used: u64,
+}
+
+#[derive(Default)]
+struct Cache {
+    entries: Vec<Entry>,
+    clock: u64,
+}
+
+thread_local! {
+    static CACHE: RefCell<Cache> = RefCell::new(Cache::default());
+    static LAST_REUSE: Cell<usize> = const { Cell::new(0) };
+}
+
+/// Points whose block of the factor the calling thread's last Cholesky evaluation took from an
+/// earlier one (0: factored from scratch).
+pub fn last_reuse() -> usize {
+    LAST_REUSE.with(|c| c.get())
+}
+
+/// Forget the factors kept on the calling thread (the next evaluation starts from scratch).
+pub fn clear_factor_cache() {
+    CACHE.with(|c| *c.borrow_mut() = Cache::default());
+}
+
+/// faer's parallelism for the calling thread (module docs).
+pub fn parallelism() -> Par {
+    if rayon::current_thread_index().is_some() {
+        Par::Seq
+    } else {
+        Par::rayon(0)
+    }
+}
+
+fn boundaries_key(b: &Boundaries) -> Vec<u64> {
+    let mut key = Vec::new();
+    for (p, q) in &b.walls {
+        key.extend(p.iter().chain(q.iter()).map(|v| v.to_bits()));
+    }
+    key.push(u64::MAX);
+    if let Some((c, a, r)) = &b.cylinder {
+        key.extend(c.iter().chain(a.iter()).map(|v| v.to_bits()));
+        key.push(r.to_bits());
+    }
+    key
+}
+
+/// Lower triangle of `m` ← the scaled grand mobility of the points from point `start` on: the
+/// columns of the points before `start` below row `start`, and the lower triangle of the rest.
+fn assemble(m: &mut [f64], n3: usize, pts: &[Vector3<f64>], eps: &[f64], start: usize, b: &Boundaries) {
+    let bounded = !b.walls.is_empty() || b.cylinder.is_some();
+    m.par_chunks_mut(3 * n3).enumerate().for_each(|(j, chunk)| {
+        let y = &pts[j];
+        let ej2 = eps[j] * eps[j];
+        for (i, x) in pts.iter().enumerate().skip(j.max(start)) {
+            let eps2 = 0.5 * (ej2 + eps[i] * eps[i]);
+            let g = if bounded {
+                // (M + Mᵀ)/2: the container's images are not reciprocal
+                (b.kernel(x, y, eps2) + b.kernel(y, x, eps2).transpose()) * 0.5
+            } else {
+                b.kernel(x, y, eps2)
+            };
+            for c in 0..3 {
+                for a in 0..3 {
+                    chunk[c * n3 + 3 * i + a] = g[(a, c)];
+                }
+            }
+        }
+    });
+}
+
+/// Rows of K (rigid-body kinematics about the reference point) for point `x` of a piece with
+/// reference `r`, written into column block `col` of the column-major `y` (n3 rows) at row `row`.
+fn write_kinematics(y: &mut [f64], n3: usize, row: usize, col: usize, x: &Vector3<f64>, r: &Vector3<f64>) {
+    let d = x - r;
+    // Ω × d = −[d]× Ω.
+    let skew = [[0.0, d[2], -d[1]], [-d[2], 0.0, d[0]], [d[1], -d[0], 0.0]];
+    for a in 0..3 {
+        y[(col + a) * n3 + row + a] = 1.0;
+        for c in 0..3 {
+            y[(col + 3 + c) * n3 + row + a] = skew[a][c];
+        }
+    }
+}
+
+/// R = Kᵀ M⁻¹ K / (8πμ)⁻¹ (6n × 6n, pieces in the order of `d`, before the 8πμ factor, the spin
+/// drag and the symmetrisation) by Cholesky; `None` when the grand mobility is not positive
+/// definite.
+pub(super) fn scaled_resistance(d: &Discretisation, b: &Boundaries) -> Option<DMatrix<f64>> {
+    let np = d.pieces();
+    // Points of each piece, surface pieces first.
+    let mut members: Vec<Vec<usize>> = vec![Vec::new(); np];
+    for (i, &p) in d.piece.iter().enumerate() {
+        members[p].push(i);
+    }
+    let surface = |p: usize| members[p].iter().all(|&i| d.spin[i] == 0.0 && d.tangents[i] == [0.0; 3]);
+    let mut order: Vec<usize> = (0..np).filter(|&p| !members[p].is_empty() && surface(p)).collect();
+    order.extend((0..np).filter(|&p| !members[p].is_empty() && !surface(p)));
+    let nf = order.len();
+    let mut offsets = vec![0usize];
+    let mut pts = Vec::with_capacity(d.len());
+    let mut eps = Vec::with_capacity(d.len());
+    let mut keys = Vec::with_capacity(nf);
+    for &p in &order {
+        let r = d.references[p];
+        let mut key: Vec<u64> = r.iter().map(|v| v.to_bits()).collect();
+        for &i in &members[p] {
+            let x = d.points[i];
+            key.extend(x.iter().map(|v| v.to_bits()));
+            key.push(d.epsilon[i].to_bits());
+            pts.push(Vector3::new(x[0], x[1], x[2]));
+            eps.push(d.epsilon[i]);
+        }
+        keys.push(key);
+        offsets.push(pts.len());
+    }
+    let n = pts.len();
+    let n3 = 3 * n;
+    let m6 = 6 * nf;
+    let bkey = boundaries_key(b);
+    let par = parallelism();
+
+    // The earlier factor sharing the most leading points (cache taken out of the thread-local
+    // while rayon runs: a stolen task on this thread may evaluate a resistance too).
+    let mut cache = CACHE.with(|c| std::mem::take(&mut *c.borrow_mut()));
+    let mut best: Option<(usize, usize)> = None; // (entry, pieces)
+    for (e, entry) in cache.entries.iter().enumerate() {
+        if entry.boundaries != bkey {
+            continue;
+        }
+        let p = entry.pieces.iter().zip(&keys).take_while(|(a, b)| a == b).count();
+        if p > 0 && best.map_or(true, |(be, bp)| {
+            offsets[p] > offsets[bp] || (offsets[p] == offsets[bp] && entry.used > cache.entries[be].used)
+        }) {
+            best = Some((e, p));
+        }
+    }
+    let p = best.map_or(0, |(_, p)| p);
+    let s = 3 * offsets[p];
+    let c6 = 6 * p;
+    LAST_REUSE.with(|c| c.set(s / 3));
+
+    let mut l = vec![0.0; n3 * n3];
+    let mut y = vec![0.0; n3 * m6];
+    if let Some((e, _)) = best {
+        let old = &cache.entries[e];
+        let on3 = 3 * old.offsets[old.offsets.len() - 1];
+        for j in 0..s {
+            l[j * n3 + j..j * n3 + s].copy_from_slice(&old.l[j * on3 + j..j * on3 + s]);
+        }
+        for j in 0..c6 {
+            y[j * n3..j * n3 + s].copy_from_slice(&old.y[j * on3..j * on3 + s]);
+        }
+        cache.clock += 1;
+        cache.entries[e].used = cache.clock;
+    }
+    assemble(&mut l, n3, &pts, &eps, s / 3, b);
+    for (q, &pc) in order.iter().enumerate().skip(p) {
+        let r = Vector3::from(d.references[pc]);
+        for i in offsets[q]..offsets[q + 1] {
+            write_kinematics(&mut y, n3, 3 * i, 6 * q, &pts[i], &r);
+        }
+    }
+
+    {
+        let lm = MatMut::from_column_major_slice_mut(&mut l, n3, n3);
+        let (l11, _, mut l21, mut l22) = lm.split_at_mut(s, s);
+        let ym = MatMut::from_column_major_slice_mut(&mut y, n3, m6);
+        let (y1, _, mut y2a, mut y2b) = ym.split_at_mut(s, c6);
+        if s > 0 {
+            // L₂₁ᵀ = L₁₁⁻¹ M₂₁ᵀ; M₂₂ − L₂₁ L₂₁ᵀ (lower); −L₂₁ Y₁
+            solve_lower_triangular_in_place(l11.rb(), l21.rb_mut().transpose_mut(), par);
+            tri_matmul(
+                l22.rb_mut(),
+                BlockStructure::TriangularLower,
+                Accum::Add,
+                l21.rb(),
+                BlockStructure::Rectangular,
+                l21.rb().transpose(),
+                BlockStructure::Rectangular,
+                -1.0,
+                par,
+            );
+            matmul(y2a.rb_mut(), Accum::Replace, l21.rb(), y1.rb(), -1.0, par);
+        }
+        let t = n3 - s;
+        let mut mem = MemBuffer::new(cholesky_in_place_scratch::<f64>(t, par, Default::default()));
+        let stack = MemStack::new(&mut mem);
+        if cholesky_in_place(l22.rb_mut(), Default::default(), par, stack, Default::default()).is_err() {
+            CACHE.with(|c| *c.borrow_mut() = cache);
+            return None;
+        }
+        if c6 > 0 {
+            solve_lower_triangular_in_place(l22.rb(), y2a.rb_mut(), par);
+        }
+        // each later piece's columns of K are zero above its own rows
+        for q in p..nf {
+            let r0 = 3 * offsets[q] - s;
+            let c0 = 6 * (q - p);
+            let lq = l22.rb().submatrix(r0, r0, t - r0, t - r0);
+            solve_lower_triangular_in_place(lq, y2b.rb_mut().submatrix_mut(r0, c0, t - r0, 6), par);
+        }
+    }
+    let ym = MatRef::from_column_major_slice(&y, n3, m6);
+    let mut rf = faer::Mat::<f64>::zeros(m6, m6);
+    matmul(rf.as_mut(), Accum::Replace, ym.transpose(), ym, 1.0, par);
+    let mut r = DMatrix::zeros(6 * np, 6 * np);
+    for (a, &pa) in order.iter().enumerate() {
+        for (c, &pc) in order.iter().enumerate() {
+            for u in 0..6 {
+                for v in 0..6 {
+                    r[(6 * pa + u, 6 * pc + v)] = rf[(6 * a + u, 6 * c + v)];
+                }
+            }
+        }
+    }
+
+    // Keep this factor, replacing the least recently used one.
+    cache.clock += 1;
+    let entry = Entry { boundaries: bkey, pieces: keys, offsets, l, y, used: cache.clock };
+    if p == nf {
+        // the same configuration as the entry it came from: nothing new to keep
+    } else if cache.entries.len() < CACHE_ENTRIES {
+        cache.entries.push(entry);
+    } else if let Some(old) = cache.entries.iter_mut().min_by_key(|e| e.used) {
+        *old = entry;
+    }
+    CACHE.with(|c| *c.borrow_mut() = cache);
+    Some(r)
+}
