@@ -1,7 +1,12 @@
 //! Regularized-Stokeslet benchmarks.
 //!
 //! - `stokeslet`: one resistance evaluation: the thesis tail with its body (with and without the
-//!   sphere's Richardson extrapolation) and the reference helix.
+//!   sphere's Richardson extrapolation) and the reference helix, from scratch (factor cache
+//!   cleared).
+//! - `stokeslet factor`: one [`resistance`] of the thesis tail with its body (400 sphere points,
+//!   no extrapolation) and of the tail alone: nalgebra's dense Cholesky ([`resistance_dense`]),
+//!   faer's from scratch, and faer's with everything but the last link reused (the last link
+//!   turned to a new angle each time, as its joint does).
 //! - `stokeslet thesis-flex steady`: the steady state of `thesis-flex` with local drag (the
 //!   baseline), with `hydrodynamics = "stokeslet"`, and with the body coupled.
 //! - `stokeslet bench-flex-cyl 20 rev`: `bench-flex-cyl` (walls, gravity, universal joints),
@@ -16,7 +21,8 @@ use flagellum_core::model::{Hydrodynamics, Model};
 use flagellum_core::points::run_point_overrides;
 use flagellum_core::steady::steady;
 use flagellum_core::stokeslet::{
-    discretise, helix_resistance, piece_resistance, thesis_tail_pieces, HelixModel, StokesletOptions,
+    clear_factor_cache, discretise, helix_resistance, piece_resistance, resistance, resistance_dense,
+    thesis_tail_pieces, HelixModel, RigidPiece, StokesletOptions,
 };
 use flagellum_core::{preset, simulate};
 use std::hint::black_box;
@@ -34,11 +40,17 @@ fn resistance(c: &mut Criterion) {
     let mut group = c.benchmark_group("stokeslet");
     group.sample_size(10);
     group.bench_function(format!("thesis_tail_with_body_{fine}+{coarse}_points"), |b| {
-        b.iter(|| piece_resistance(black_box(&pieces), 1e-3, &options).unwrap())
+        b.iter(|| {
+            clear_factor_cache();
+            piece_resistance(black_box(&pieces), 1e-3, &options).unwrap()
+        })
     });
     let no_extrapolation = StokesletOptions { sphere_extrapolation: false, ..options.clone() };
     group.bench_function(format!("thesis_tail_with_body_{fine}_points_no_extrapolation"), |b| {
-        b.iter(|| piece_resistance(black_box(&pieces), 1e-3, &no_extrapolation).unwrap())
+        b.iter(|| {
+            clear_factor_cache();
+            piece_resistance(black_box(&pieces), 1e-3, &no_extrapolation).unwrap()
+        })
     });
     let points = helix_resistance(&helix, 5e-3, 1e-3, HelixModel::Stokeslet, Handedness::Right, &options)
         .unwrap()
@@ -49,6 +61,57 @@ fn resistance(c: &mut Criterion) {
             helix_resistance(black_box(&helix), 5e-3, 1e-3, HelixModel::Stokeslet, Handedness::Right, &options).unwrap()
         })
     });
+    group.finish();
+}
+
+/// `pieces` with the last link turned by `angle` [rad] about the x axis through its start.
+fn turn_last(pieces: &[RigidPiece], angle: f64) -> Vec<RigidPiece> {
+    let mut out = pieces.to_vec();
+    if let Some(RigidPiece::Segment { centre, direction, length, radius }) = out.last().copied() {
+        let n = (direction[0].powi(2) + direction[1].powi(2) + direction[2].powi(2)).sqrt();
+        let half = [0.5 * length * direction[0] / n, 0.5 * length * direction[1] / n, 0.5 * length * direction[2] / n];
+        let start = [centre[0] - half[0], centre[1] - half[1], centre[2] - half[2]];
+        let (s, c) = angle.sin_cos();
+        let rot = |v: [f64; 3]| [v[0], c * v[1] - s * v[2], s * v[1] + c * v[2]];
+        let h = rot(half);
+        *out.last_mut().unwrap() = RigidPiece::Segment {
+            centre: [start[0] + h[0], start[1] + h[1], start[2] + h[2]],
+            direction: rot(direction),
+            length,
+            radius,
+        };
+    }
+    out
+}
+
+fn factor(c: &mut Criterion) {
+    let options = StokesletOptions { sphere_extrapolation: false, ..StokesletOptions::default() };
+    let with_body = thesis_tail_pieces(&Helix::REFERENCE, 0.5e-3, 1.118e-3, 8);
+    let tail = with_body[1..].to_vec();
+    let mut group = c.benchmark_group("stokeslet factor");
+    group.sample_size(10);
+    for (name, pieces) in [("thesis tail with body", with_body), ("thesis tail", tail)] {
+        let d = discretise(&pieces, &options).unwrap();
+        let n = d.len();
+        group.bench_function(format!("{name} {n} points nalgebra dense"), |b| {
+            b.iter(|| resistance_dense(black_box(&d), 1e-3, &options).unwrap())
+        });
+        group.bench_function(format!("{name} {n} points faer from scratch"), |b| {
+            b.iter(|| {
+                clear_factor_cache();
+                resistance(black_box(&d), 1e-3, &options).unwrap()
+            })
+        });
+        // a new angle each time (not one of the factors kept)
+        let mut k = 0usize;
+        group.bench_function(format!("{name} {n} points faer last link moved"), |b| {
+            b.iter(|| {
+                k += 1;
+                let moved = discretise(&turn_last(&pieces, 1e-3 * (k % 100) as f64), &options).unwrap();
+                resistance(black_box(&moved), 1e-3, &options).unwrap()
+            })
+        });
+    }
     group.finish();
 }
 
@@ -93,5 +156,5 @@ fn models(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, resistance, models);
+criterion_group!(benches, resistance, factor, models);
 criterion_main!(benches);

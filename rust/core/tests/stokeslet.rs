@@ -429,7 +429,7 @@ fn reused_factor_blocks_equal_the_dense_factor() {
         clear_factor_cache();
         let mut worst = 0.0f64;
         let mut reused = Vec::new();
-        for step in 0..4 {
+        for step in 0..7 {
             let first = (step * 3) % 8;
             let pieces = bent_tail(&mut rng, first);
             let d = discretise(&pieces, options).unwrap();

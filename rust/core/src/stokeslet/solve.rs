@@ -23,8 +23,7 @@
 //! runs sequentially (`Par::Seq`); called from any other thread it uses rayon's global pool.
 //! The matrix assembly is a rayon parallel loop in both cases (on the pool of the caller).
 
-use super::Boundaries;
-use super::Discretisation;
+use super::{kernel, Boundaries, Discretisation};
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::{cholesky_in_place, cholesky_in_place_scratch};
 use faer::linalg::matmul::matmul;
@@ -51,6 +50,8 @@ struct Entry {
     l: Vec<f64>,
     /// Y = L⁻¹K (3N × 6n, column-major, pieces in factor order).
     y: Vec<f64>,
+    /// R = YᵀY (6n × 6n, pieces in factor order).
+    r: faer::Mat<f64>,
     /// Last use (for least-recently-used replacement).
     used: u64,
 }
@@ -101,18 +102,29 @@ fn boundaries_key(b: &Boundaries) -> Vec<u64> {
 
 /// Lower triangle of `m` ← the scaled grand mobility of the points from point `start` on: the
 /// columns of the points before `start` below row `start`, and the lower triangle of the rest.
+///
+/// Free space and plane walls: the kernel is reciprocal (G(x, y) = G(y, x)ᵀ), so each pair is
+/// evaluated once, with the points' coordinates in each wall's frame computed once. With the
+/// container, whose nearest-plane images are not reciprocal, (G(x, y) + G(y, x)ᵀ)/2 as in
+/// [`super::scaled_grand_mobility`].
 fn assemble(m: &mut [f64], n3: usize, pts: &[Vector3<f64>], eps: &[f64], start: usize, b: &Boundaries) {
-    let bounded = !b.walls.is_empty() || b.cylinder.is_some();
+    let local: Vec<Vec<Vector3<f64>>> =
+        b.walls.iter().map(|(p, q)| pts.iter().map(|x| q * (x - p)).collect()).collect();
+    let kernel = |i: usize, j: usize, eps2: f64| {
+        let mut g = kernel::regularized_stokeslet(&(pts[i] - pts[j]), eps2);
+        for ((_, q), l) in b.walls.iter().zip(&local) {
+            g += q.transpose() * kernel::wall_image(&l[i], &l[j], eps2) * q;
+        }
+        g
+    };
     m.par_chunks_mut(3 * n3).enumerate().for_each(|(j, chunk)| {
-        let y = &pts[j];
         let ej2 = eps[j] * eps[j];
-        for (i, x) in pts.iter().enumerate().skip(j.max(start)) {
+        for i in j.max(start)..pts.len() {
             let eps2 = 0.5 * (ej2 + eps[i] * eps[i]);
-            let g = if bounded {
-                // (M + Mᵀ)/2: the container's images are not reciprocal
-                (b.kernel(x, y, eps2) + b.kernel(y, x, eps2).transpose()) * 0.5
+            let g = if b.cylinder.is_some() {
+                (b.kernel(&pts[i], &pts[j], eps2) + b.kernel(&pts[j], &pts[i], eps2).transpose()) * 0.5
             } else {
-                b.kernel(x, y, eps2)
+                kernel(i, j, eps2)
             };
             for c in 0..3 {
                 for a in 0..3 {
@@ -193,9 +205,50 @@ pub(super) fn scaled_resistance(d: &Discretisation, b: &Boundaries) -> Option<DM
     let s = 3 * offsets[p];
     let c6 = 6 * p;
     LAST_REUSE.with(|c| c.set(s / 3));
+    let permuted = |rf: &faer::Mat<f64>| {
+        let mut r = DMatrix::zeros(6 * np, 6 * np);
+        for (a, &pa) in order.iter().enumerate() {
+            for (c, &pc) in order.iter().enumerate() {
+                for u in 0..6 {
+                    for v in 0..6 {
+                        r[(6 * pa + u, 6 * pc + v)] = rf[(6 * a + u, 6 * c + v)];
+                    }
+                }
+            }
+        }
+        r
+    };
+    if let Some((e, _)) = best.filter(|&(e, p)| p == nf && cache.entries[e].pieces.len() == nf) {
+        // the same configuration again
+        cache.clock += 1;
+        cache.entries[e].used = cache.clock;
+        let r = permuted(&cache.entries[e].r);
+        CACHE.with(|c| *c.borrow_mut() = cache);
+        return Some(r);
+    }
 
-    let mut l = vec![0.0; n3 * n3];
-    let mut y = vec![0.0; n3 * m6];
+    // The buffers of the factor that this one will replace (no fresh pages for L; the part of
+    // L above the diagonal is never read).
+    let evict = if cache.entries.len() < CACHE_ENTRIES {
+        None
+    } else {
+        let keep = best.map(|(e, _)| e);
+        (0..cache.entries.len()).filter(|&e| Some(e) != keep).min_by_key(|&e| cache.entries[e].used)
+    };
+    let (mut l, mut y) = match evict {
+        Some(e) => {
+            let old = cache.entries.swap_remove(e);
+            if best.is_some_and(|(b, _)| b == cache.entries.len()) {
+                // swap_remove moved the best match into slot e
+                best = best.map(|(_, p)| (e, p));
+            }
+            (old.l, old.y)
+        }
+        None => (Vec::new(), Vec::new()),
+    };
+    l.resize(n3 * n3, 0.0);
+    y.clear();
+    y.resize(n3 * m6, 0.0);
     if let Some((e, _)) = best {
         let old = &cache.entries[e];
         let on3 = 3 * old.offsets[old.offsets.len() - 1];
@@ -258,23 +311,12 @@ pub(super) fn scaled_resistance(d: &Discretisation, b: &Boundaries) -> Option<DM
     let ym = MatRef::from_column_major_slice(&y, n3, m6);
     let mut rf = faer::Mat::<f64>::zeros(m6, m6);
     matmul(rf.as_mut(), Accum::Replace, ym.transpose(), ym, 1.0, par);
-    let mut r = DMatrix::zeros(6 * np, 6 * np);
-    for (a, &pa) in order.iter().enumerate() {
-        for (c, &pc) in order.iter().enumerate() {
-            for u in 0..6 {
-                for v in 0..6 {
-                    r[(6 * pa + u, 6 * pc + v)] = rf[(6 * a + u, 6 * c + v)];
-                }
-            }
-        }
-    }
+    let r = permuted(&rf);
 
     // Keep this factor, replacing the least recently used one.
     cache.clock += 1;
-    let entry = Entry { boundaries: bkey, pieces: keys, offsets, l, y, used: cache.clock };
-    if p == nf {
-        // the same configuration as the entry it came from: nothing new to keep
-    } else if cache.entries.len() < CACHE_ENTRIES {
+    let entry = Entry { boundaries: bkey, pieces: keys, offsets, l, y, r: rf, used: cache.clock };
+    if cache.entries.len() < CACHE_ENTRIES {
         cache.entries.push(entry);
     } else if let Some(old) = cache.entries.iter_mut().min_by_key(|e| e.used) {
         *old = entry;
