@@ -29,7 +29,7 @@ use std::hint::black_box;
 use std::sync::atomic::{AtomicBool, AtomicUsize};
 use std::sync::Arc;
 
-fn resistance(c: &mut Criterion) {
+fn one_resistance(c: &mut Criterion) {
     let helix = Helix::REFERENCE;
     let options = StokesletOptions::default();
     let pieces = thesis_tail_pieces(&helix, 0.5e-3, 1.118e-3, 8);
@@ -58,6 +58,7 @@ fn resistance(c: &mut Criterion) {
         .unwrap();
     group.bench_function(format!("reference_helix_{points}_points"), |b| {
         b.iter(|| {
+            clear_factor_cache();
             helix_resistance(black_box(&helix), 5e-3, 1e-3, HelixModel::Stokeslet, Handedness::Right, &options).unwrap()
         })
     });
@@ -156,5 +157,5 @@ fn models(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, resistance, factor, models);
+criterion_group!(benches, one_resistance, factor, models);
 criterion_main!(benches);

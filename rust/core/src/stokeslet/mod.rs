@@ -536,7 +536,11 @@ fn prepare(d: &Discretisation, viscosity: f64, options: &StokesletOptions) -> Re
         return Err(CoreError::invalid("discretisation", "arrays of different lengths", "one entry per point in each"));
     }
     if let Some(&p) = d.piece.iter().find(|&&p| p >= d.pieces()) {
-        return Err(CoreError::invalid("piece", p, &format!("a piece index below {} (the reference points)", d.pieces())));
+        return Err(CoreError::invalid(
+            "piece",
+            p,
+            &format!("a piece index below {} (the reference points)", d.pieces()),
+        ));
     }
     Boundaries::new(options)
 }

@@ -195,9 +195,11 @@ pub(super) fn scaled_resistance(d: &Discretisation, b: &Boundaries) -> Option<DM
             continue;
         }
         let p = entry.pieces.iter().zip(&keys).take_while(|(a, b)| a == b).count();
-        if p > 0 && best.map_or(true, |(be, bp)| {
-            offsets[p] > offsets[bp] || (offsets[p] == offsets[bp] && entry.used > cache.entries[be].used)
-        }) {
+        if p > 0
+            && best.map_or(true, |(be, bp)| {
+                offsets[p] > offsets[bp] || (offsets[p] == offsets[bp] && entry.used > cache.entries[be].used)
+            })
+        {
             best = Some((e, p));
         }
     }
