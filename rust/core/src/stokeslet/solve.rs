@@ -16,7 +16,8 @@
 //! This is the same math as one factor of the whole matrix (equal to round-off, tested). In the
 //! tail frame the body never moves, so its block is factored once; a joint that moves keeps every
 //! piece before it; a finite-difference Jacobian column keeps the pieces before its joint.
-//! Each thread keeps the last [`CACHE_ENTRIES`] factors (least recently used out).
+//! Each thread keeps the last [`CACHE_ENTRIES`] factors within [`CACHE_BYTES`] (least recently
+//! used out).
 //!
 //! # Threads
 //! Called from a rayon worker (a sweep's pool, which already runs one point per thread) faer
@@ -37,6 +38,11 @@ use std::cell::{Cell, RefCell};
 
 /// Factors kept per thread.
 pub const CACHE_ENTRIES: usize = 4;
+
+/// Memory the kept factors of one thread may take [bytes] (a factor larger than this is not
+/// kept: 3N × 3N doubles, 21 MB for the thesis tail with its 400-point body, 1.2 GB at
+/// [`super::MAX_POINTS`]).
+pub const CACHE_BYTES: usize = 256 << 20;
 
 /// A factor of an earlier evaluation.
 struct Entry {
@@ -318,10 +324,15 @@ pub(super) fn scaled_resistance(d: &Discretisation, b: &Boundaries) -> Option<DM
     // Keep this factor, replacing the least recently used one.
     cache.clock += 1;
     let entry = Entry { boundaries: bkey, pieces: keys, offsets, l, y, r: rf, used: cache.clock };
-    if cache.entries.len() < CACHE_ENTRIES {
+    let bytes = |e: &Entry| 8 * (e.l.capacity() + e.y.capacity());
+    if bytes(&entry) <= CACHE_BYTES {
+        while cache.entries.len() >= CACHE_ENTRIES
+            || cache.entries.iter().map(bytes).sum::<usize>() + bytes(&entry) > CACHE_BYTES
+        {
+            let Some(lru) = (0..cache.entries.len()).min_by_key(|&e| cache.entries[e].used) else { break };
+            cache.entries.swap_remove(lru);
+        }
         cache.entries.push(entry);
-    } else if let Some(old) = cache.entries.iter_mut().min_by_key(|e| e.used) {
-        *old = entry;
     }
     CACHE.with(|c| *c.borrow_mut() = cache);
     Some(r)
