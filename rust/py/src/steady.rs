@@ -4,7 +4,7 @@ use crate::errors::run;
 use crate::model::model_arg;
 use flagellum_core::steady::{continue_branch, steady as core_steady};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList, PyTuple};
+use pyo3::types::PyDict;
 
 /// Steady state of a model (a `CoreModel`, or model JSON) from its start position or `guess`;
 /// returns the result as JSON.
@@ -33,56 +33,35 @@ fn steady_state<'py>(
     full_spectrum: bool,
 ) -> PyResult<Bound<'py, PyAny>> {
     let model = model_arg(model)?;
-    let value = run(py, move || {
+    let (state, derivatives) = run(py, move || {
         let s = flagellum_core::steady::steady_with(&model, guess.as_deref(), full_spectrum)?;
-        let mut value = serde_json::to_value(&s)
-            .map_err(|e| flagellum_core::CoreError::Solver(format!("steady state to JSON: {e}")))?;
-        let derivatives = match sensitivities {
-            Some(paths) => {
-                let mut by_path = serde_json::Map::new();
-                for d in flagellum_core::sensitivity::sensitivities(&model, &s, &paths)? {
-                    let mut entry = serde_json::Map::new();
-                    for (name, v) in d.outputs {
-                        entry.insert(name, v.map_or(serde_json::Value::Null, serde_json::Value::from));
-                    }
-                    entry.insert("joint_angles".into(), serde_json::Value::from(d.joint_angles));
-                    by_path.insert(d.path, serde_json::Value::Object(entry));
-                }
-                serde_json::Value::Object(by_path)
-            }
-            None => serde_json::Value::Null,
+        let d = match sensitivities {
+            Some(paths) => Some(flagellum_core::sensitivity::sensitivities(&model, &s, &paths)?),
+            None => None,
         };
-        if let serde_json::Value::Object(map) = &mut value {
-            map.insert("sensitivities".into(), derivatives);
-        }
-        Ok(value)
+        Ok((s, d))
     })?;
-    steady_dict(py, &value)
-}
-
-/// The steady state's JSON as a dict, its (re, im) pairs (`eigenvalues`, `floquet_multipliers`)
-/// as tuples, the form `SteadyState` keeps them in.
-fn steady_dict<'py>(py: Python<'py>, value: &serde_json::Value) -> PyResult<Bound<'py, PyAny>> {
-    let serde_json::Value::Object(map) = value else {
-        return crate::model::to_py_object(py, value);
-    };
-    let dict = PyDict::new(py);
-    for (k, v) in map {
-        match (k.as_str(), v) {
-            ("eigenvalues" | "floquet_multipliers", serde_json::Value::Array(pairs)) => {
-                let list = PyList::empty(py);
-                for pair in pairs {
-                    let (re, im) = match pair.as_array().map(Vec::as_slice) {
-                        Some([re, im]) => (re.as_f64().unwrap_or(f64::NAN), im.as_f64().unwrap_or(f64::NAN)),
-                        _ => (f64::NAN, f64::NAN),
-                    };
-                    list.append(PyTuple::new(py, [re, im])?)?;
+    // straight into Python objects: (re, im) pairs become tuples, None stays None
+    let dict = pythonize::pythonize(py, &state)
+        .map_err(|e| crate::errors::InternalError::new_err(format!("steady state to Python: {e}")))?
+        .cast_into::<PyDict>()
+        .map_err(|_| crate::errors::InternalError::new_err("steady state to Python: not a dict"))?;
+    let by_path = match derivatives {
+        None => py.None().into_bound(py),
+        Some(list) => {
+            let by_path = PyDict::new(py);
+            for d in list {
+                let entry = PyDict::new(py);
+                for (name, v) in d.outputs {
+                    entry.set_item(name, v)?;
                 }
-                dict.set_item(k, list)?;
+                entry.set_item("joint_angles", d.joint_angles)?;
+                by_path.set_item(d.path, entry)?;
             }
-            _ => dict.set_item(k, crate::model::to_py_object(py, v)?)?,
+            by_path.into_any()
         }
-    }
+    };
+    dict.set_item("sensitivities", by_path)?;
     Ok(dict.into_any())
 }
 
