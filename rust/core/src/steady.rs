@@ -349,6 +349,11 @@ const STEADY_BODY_ITERATIONS: usize = 200;
 /// Newton iterations back; the other starts run their full course.
 pub const STALL_ITERATIONS: usize = 6;
 
+/// Joint coordinates from which the design-helix start may be given up early
+/// ([`STALL_ITERATIONS`]): below it the full run is cheap, and giving up sends some designs of
+/// the default grid to the slower fallbacks.
+pub const STALL_MIN_UNKNOWNS: usize = 64;
+
 fn newton_options(model: &Model) -> NewtonOptions {
     // joint rates scale with ω; converge to a tiny fraction of it
     let omega = model.drive.omega.abs().max(1e-12);
@@ -585,10 +590,15 @@ pub fn steady_with(model: &Model, guess: Option<&[f64]>, full_spectrum: bool) ->
     let mut best: Option<(&'static str, crate::nonlinear::NewtonResult)> = None;
     let mut evaluations = 0;
     for (name, x0) in candidates {
-        // the design helix is given up once it stalls (the start position comes next); every
-        // other start runs its full course
-        let options =
-            if name == "design" { NewtonOptions { stall_iterations: STALL_ITERATIONS, ..options } } else { options };
+        // on a long chain the design helix is given up once it stalls (the start position comes
+        // next); every other start, and every start of a short chain, runs its full course (a
+        // short chain's design start often converges after a slow phase, and its 40 iterations
+        // are cheap)
+        let options = if name == "design" && n >= STALL_MIN_UNKNOWNS {
+            NewtonOptions { stall_iterations: STALL_ITERATIONS, ..options }
+        } else {
+            options
+        };
         let r = newton_auto(|q: &[f64]| res.rates(q), |q: &[f64]| res.jacobian(q), &x0, &options)?;
         evaluations += r.evaluations;
         let better = match &best {

@@ -204,3 +204,18 @@ fn the_longest_chains_converge() {
         assert!(s.stable, "N = {n}");
     }
 }
+
+#[test]
+fn a_short_chain_keeps_its_slow_design_start() {
+    // a design of the default grid whose design-helix Newton run converges after a slow phase
+    // (it stalls for more than STALL_ITERATIONS iterations first): a short chain runs it to the
+    // end rather than falling back to the ω-homotopy
+    let mut m = flagellum_core::preset("thesis-flex").unwrap();
+    m.tail.taper = -0.1;
+    m.tail.n_links = 12;
+    m.drive.omega = 4.0 * std::f64::consts::PI;
+    m.validate().unwrap();
+    let s = steady(&m, None).unwrap();
+    assert!(s.converged && s.stable);
+    assert_eq!(s.started_from, "design");
+}
