@@ -558,7 +558,11 @@ class OptimizeResult:
 
 def _starts(spec: SearchSpec, problem: _Problem) -> list[np.ndarray]:
     """The base design's variable values first, then seeded uniform draws in the unit cube."""
-    first = np.array([v.unit(float(problem.base.get(v.path) or v.low)) for v in spec.variables])
+    values = [problem.base.get(v.path) for v in spec.variables]
+    # a field the base leaves unset starts at its lower bound (a value of 0 is a value)
+    first = np.array(
+        [v.unit(v.low if x is None else float(x)) for v, x in zip(spec.variables, values)]
+    )
     rng = np.random.default_rng(spec.seed)
     draws = [rng.uniform(0.0, 1.0, len(spec.variables)) for _ in range(spec.starts - 1)]
     return [first, *draws]
