@@ -443,6 +443,15 @@ class _Problem:
 
     def _log(self, ev: _Evaluation) -> None:
         ratios = [c.thrust_ratio() for c in ev.cases]
+        reasons = [
+            (
+                c.omega,
+                c.error
+                or ("a cycle (periodic)" if c.state and c.state.periodic else "not converged"),
+            )
+            for c in ev.cases
+            if not (c.fixed_point and c.rigid is not None)
+        ]
         row: dict[str, Any] = {
             "evaluation": len(self.log),
             "start": self.start[0],
@@ -463,11 +472,8 @@ class _Problem:
                 bool(c.state.stable) if c.fixed_point and c.state else None for c in ev.cases
             ],
             "warnings": list(dict.fromkeys(w for c in ev.cases for w in c.warnings)),
-            "message": "; ".join(
-                f"ω = {c.omega:g}: {c.error or ('periodic' if c.state and c.state.periodic else 'not converged')}"
-                for c in ev.cases
-                if not (c.fixed_point and c.rigid is not None)
-            ),
+            "message": "; ".join(f"ω = {w:g}: {why}" for w, why in reasons),
+            "_reasons": [why for _, why in reasons],
         }
         self.log.append(row)
 
@@ -696,8 +702,7 @@ def optimize(
         # what kept the designs out, most frequent first (one clause per distinct reason)
         reasons: dict[str, int] = {}
         for r in log:
-            for clause in filter(None, r["message"].split("; ")):
-                reason = clause.split(": ", 1)[-1]
+            for reason in r["_reasons"]:
                 reasons[reason] = reasons.get(reason, 0) + 1
         messages = [
             f"{n} case(s): {reason}" for reason, n in sorted(reasons.items(), key=lambda kv: -kv[1])
