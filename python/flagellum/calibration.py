@@ -320,22 +320,26 @@ def calibrate(
     y_flat = y.reshape(-1)
     cache: dict[bytes, tuple[np.ndarray, np.ndarray | None]] = {}
 
-    def evaluate(z: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+    def evaluate(z: np.ndarray, with_jacobian: bool) -> tuple[np.ndarray, np.ndarray | None]:
+        """Predictions at z, and their Jacobian when asked: least squares evaluates trial
+        points it may reject, so the Jacobian (two more runs per field with transients) is
+        computed only where it asks for one."""
         key = np.asarray(z).tobytes()
-        if key not in cache:
+        hit = cache.get(key)
+        if hit is None or (with_jacobian and hit[1] is None):
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", ValidityWarning)
                 cache.clear()
-                cache[key] = predictor.predict(np.asarray(z) * scale, with_jacobian=True)
+                cache[key] = predictor.predict(np.asarray(z) * scale, with_jacobian=with_jacobian)
         return cache[key]
 
     def residual(z: np.ndarray) -> np.ndarray:
-        pred, _ = evaluate(z)
+        pred, _ = evaluate(z, with_jacobian=False)
         out: np.ndarray = (pred - y_flat) * w
         return out
 
     def jacobian(z: np.ndarray) -> np.ndarray:
-        _, jac = evaluate(z)
+        _, jac = evaluate(z, with_jacobian=True)
         assert jac is not None
         out: np.ndarray = jac * w[:, None] * scale[None, :]
         return out
@@ -370,7 +374,7 @@ def calibrate(
         # not identifiable from these data: the fields move the outputs together
         stderr = {p: None for p in paths}
         correlation = [[None for _ in paths] for _ in paths]
-    pred, _ = evaluate(fit_result.x)
+    pred, _ = evaluate(fit_result.x, with_jacobian=False)
     rows = []
     for i, om in enumerate(omega):
         for j, name in enumerate(outputs):
