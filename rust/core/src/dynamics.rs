@@ -713,32 +713,62 @@ impl Assembly {
         }
         let assemble = || {
             let kin = self.kinematics(y)?;
-            let composite = suffix_sums(&self.level_terms(&kin).resistance);
-            let nb = self.body_free.len();
-            let motor_free = self.drive.torque_driven();
-            let free: Vec<usize> = (0..kin.cols.len()).filter(|&a| a != nb || motor_free).collect();
-            let mut mat = DMatrix::<f64>::zeros(free.len(), free.len());
-            for (j, &b) in free.iter().enumerate() {
-                let wb = composite[kin.cols[b].level] * kin.xi[b];
-                for (i, &a) in free.iter().enumerate().take(j + 1) {
-                    let value = kin.xi[a].dot(&wb);
-                    mat[(i, j)] = value;
-                    mat[(j, i)] = value;
-                }
-            }
-            if let Some(r_world) = self.body_world(&kin.wp) {
-                for (a, &ca) in self.body_free.iter().enumerate() {
-                    for (b, &cb) in self.body_free.iter().enumerate() {
-                        mat[(a, b)] += r_world[(ca, cb)];
-                    }
-                }
-            }
-            if let DriveLaw::Torque { damping, .. } = self.drive.law_at(f64::INFINITY) {
-                mat[(nb, nb)] += damping;
-            }
-            Ok(mat)
+            let terms = self.level_terms(&kin);
+            Ok(self.free_resistance_of(&kin, &terms))
         };
         Some(assemble())
+    }
+
+    /// The state rates (into `rates`), [`Assembly::joint_jacobian`] (into `jacobian`) and
+    /// [`Assembly::free_resistance`] (returned) at `y`, from one kinematics.
+    pub fn joint_linearization(
+        &self,
+        time: f64,
+        y: &[f64],
+        jacobian: &mut DMatrix<f64>,
+        rates: &mut [f64],
+    ) -> Option<std::result::Result<DMatrix<f64>, Stop>> {
+        if !self.analytic_jacobian_available() {
+            return None;
+        }
+        let mut linearize = || {
+            if !y.iter().all(|v| v.is_finite()) {
+                return Err(Stop { status: Status::NonFinite, message: format!("non-finite state at t = {time}") });
+            }
+            let kin = self.kinematics(y)?;
+            let terms = self.level_terms(&kin);
+            self.solve_at(time, y, &kin, &terms, Some(jacobian), true, rates, Solver::Recursive)?;
+            Ok(self.free_resistance_of(&kin, &terms))
+        };
+        Some(linearize())
+    }
+
+    /// M_ff of [`Assembly::free_resistance`] for the kinematics and level terms of one state.
+    fn free_resistance_of(&self, kin: &Kinematics, terms: &LevelTerms) -> DMatrix<f64> {
+        let composite = suffix_sums(&terms.resistance);
+        let nb = self.body_free.len();
+        let motor_free = self.drive.torque_driven();
+        let free: Vec<usize> = (0..kin.cols.len()).filter(|&a| a != nb || motor_free).collect();
+        let mut mat = DMatrix::<f64>::zeros(free.len(), free.len());
+        for (j, &b) in free.iter().enumerate() {
+            let wb = composite[kin.cols[b].level] * kin.xi[b];
+            for (i, &a) in free.iter().enumerate().take(j + 1) {
+                let value = kin.xi[a].dot(&wb);
+                mat[(i, j)] = value;
+                mat[(j, i)] = value;
+            }
+        }
+        if let Some(r_world) = self.body_world(&kin.wp) {
+            for (a, &ca) in self.body_free.iter().enumerate() {
+                for (b, &cb) in self.body_free.iter().enumerate() {
+                    mat[(a, b)] += r_world[(ca, cb)];
+                }
+            }
+        }
+        if let DriveLaw::Torque { damping, .. } = self.drive.law_at(f64::INFINITY) {
+            mat[(nb, nb)] += damping;
+        }
+        mat
     }
 
     /// The balance at (t, y): q̇ into `dydt`, with `readout` the forces and torques too, and with
@@ -770,6 +800,27 @@ impl Assembly {
         }
         let kin = self.kinematics(y)?;
         let terms = self.level_terms(&kin);
+        let (solution, omega) = self.solve_at(time, y, &kin, &terms, jacobian, frozen, dydt, solver)?;
+        if !readout {
+            return Ok(None);
+        }
+        self.read_out(time, &kin, &solution, omega, dydt).map(Some)
+    }
+
+    /// The balance at (t, y) for its kinematics: the solution and the motor rate, q̇ into `dydt`,
+    /// and with `jacobian` the exact joint Jacobian where it is available.
+    #[allow(clippy::too_many_arguments)]
+    fn solve_at(
+        &self,
+        time: f64,
+        y: &[f64],
+        kin: &Kinematics,
+        terms: &LevelTerms,
+        jacobian: Option<&mut DMatrix<f64>>,
+        frozen: bool,
+        dydt: &mut [f64],
+        solver: Solver,
+    ) -> std::result::Result<(Solution, f64), Stop> {
         let law = self.drive.law_at(time);
         let held = match law {
             DriveLaw::Rate(w) => w,
@@ -777,21 +828,18 @@ impl Assembly {
         };
         let solver = if self.hydrodynamics == Hydrodynamics::Stokeslet { Solver::Dense } else { solver };
         let mut solution = match solver {
-            Solver::Recursive => self.solve_recursive(time, y, &kin, &terms, held)?,
-            Solver::Dense => self.solve_dense(time, y, &kin, &terms, held, frozen)?,
+            Solver::Recursive => self.solve_recursive(time, y, kin, terms, held)?,
+            Solver::Dense => self.solve_dense(time, y, kin, terms, held, frozen)?,
         };
         let omega = match law {
             DriveLaw::Rate(w) => w,
             DriveLaw::Torque { torque, damping } => self.free_motor(time, &mut solution, torque, damping)?,
         };
         if let (Some(jac), true) = (jacobian, self.analytic_jacobian_available()) {
-            self.fill_joint_jacobian(time, y, &kin, &terms, &solution, jac)?;
+            self.fill_joint_jacobian(time, y, kin, terms, &solution, jac)?;
         }
         self.state_rates(time, y, &solution.u, omega, dydt)?;
-        if !readout {
-            return Ok(None);
-        }
-        self.read_out(time, &kin, &solution, omega, dydt).map(Some)
+        Ok((solution, omega))
     }
 
     /// Kinematics of one evaluation: the world pose, the generalized coordinates' twists and

@@ -376,6 +376,161 @@ where
     Ok(NewtonResult { residual: max_norm(&fx), x, iterations, converged, jacobian: jac, evaluations, history })
 }
 
+/// The linearization of a residual r(x) = S(x)⁻¹ h(x) at one x, for [`newton_split`]: r, its
+/// Jacobian J = ∂r/∂x, and the metric S (symmetric positive definite; for the joint dynamics the
+/// joint resistance, r the joint rates and h the generalized force).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Linearization {
+    /// r(x).
+    pub residual: Vec<f64>,
+    /// ∂r/∂x at x.
+    pub jacobian: DMatrix<f64>,
+    /// S(x).
+    pub metric: DMatrix<f64>,
+}
+
+/// Most iterations of the inner problem of [`newton_split`] per outer step.
+const SPLIT_INNER_ITERATIONS: usize = 60;
+/// Most halvings of an outer step of [`newton_split`] before it gives up.
+const SPLIT_HALVINGS: usize = 6;
+
+/// Newton's method for r(x) = S(x)⁻¹ h(x) = 0 where the generalized force splits into a smooth
+/// coupled part and an elementwise part, h(x) = D(x) + T(x) with Tᵢ = Tᵢ(xᵢ) (`diagonal(i, xᵢ)`
+/// gives Tᵢ and dTᵢ/dxᵢ): the restoring torques of the joint springs, whose odd powers (φ²³ in
+/// the thesis's law) or stops make plain Newton overshoot and crawl back even from starts close
+/// to the root.
+///
+/// Each outer step linearizes only the coupled part, D(x + d) ≈ D(x) + A d with
+/// A = S J − diag(T′(x)) (S J = ∂h/∂x at a root, where r = 0), and keeps T exact: the step d
+/// solves D(x) + A d + T(x + d) = 0, an n × n problem with a diagonal nonlinearity solved by an
+/// inner damped Newton iteration that costs no evaluation of r. Its first inner iterate is the
+/// plain Newton step −J⁻¹ r, so with linear T the outer step is Newton's; near the root the
+/// outer iteration converges quadratically (the neglected (∂S/∂x) r vanishes there). An outer
+/// step that does not decrease ‖r‖ is halved; after [`SPLIT_HALVINGS`] halvings, or when the inner
+/// problem cannot be reduced, the run stops unconverged (the caller's other solvers go on from
+/// there). Convergence tests are those of [`newton_with`]; the Jacobian returned is the exact J
+/// at the last iterate. `linearize` counts as one evaluation.
+pub fn newton_split<L, T>(mut linearize: L, diagonal: T, x0: &[f64], options: &NewtonOptions) -> Result<NewtonResult>
+where
+    L: FnMut(&[f64]) -> Result<Linearization>,
+    T: Fn(usize, f64) -> (f64, f64),
+{
+    let n = x0.len();
+    let mut x = x0.to_vec();
+    let mut lin = linearize(&x)?;
+    check_finite_vec("the residual at the initial guess", &lin.residual)?;
+    let mut evaluations = 1;
+    let mut iterations = 0;
+    let mut history = vec![max_norm(&lin.residual)];
+    let mut converged = n == 0 || history[0] < options.residual_tolerance;
+    while !converged && iterations < options.max_iterations {
+        crate::cancel::check()?;
+        iterations += 1;
+        let floor = roundoff_scale(&lin.jacobian, &x);
+        let r = DVector::from_column_slice(&lin.residual);
+        let h = &lin.metric * &r;
+        let mut a = &lin.metric * &lin.jacobian;
+        let mut coupled = h;
+        for i in 0..n {
+            let (t, dt) = diagonal(i, x[i]);
+            a[(i, i)] -= dt;
+            coupled[i] -= t;
+        }
+        let Some(step) = split_step(&coupled, &a, &diagonal, &x) else { break };
+        let previous = history[history.len() - 1];
+        let mut alpha = 1.0;
+        let mut accepted = None;
+        for _ in 0..=SPLIT_HALVINGS {
+            let trial: Vec<f64> = x.iter().zip(step.iter()).map(|(xi, si)| xi + alpha * si).collect();
+            evaluations += 1;
+            if let Ok(next) = linearize(&trial) {
+                let value = max_norm(&next.residual);
+                if value.is_finite() && (value < previous || value < options.residual_tolerance) {
+                    accepted = Some((trial, next, value));
+                    break;
+                }
+            }
+            alpha *= 0.5;
+        }
+        let Some((trial, next, value)) = accepted else {
+            converged = previous < floor;
+            break;
+        };
+        let step_norm = alpha * max_norm(step.as_slice());
+        x = trial;
+        lin = next;
+        history.push(value);
+        converged = value < options.residual_tolerance
+            || (step_norm < options.step_tolerance && value < 1e3 * options.residual_tolerance)
+            || at_floor(value, previous, floor);
+        if !converged && stalled(&history, options.stall_iterations, options.residual_tolerance) {
+            break;
+        }
+    }
+    Ok(NewtonResult {
+        residual: max_norm(&lin.residual),
+        x,
+        iterations,
+        converged,
+        jacobian: lin.jacobian,
+        evaluations,
+        history,
+    })
+}
+
+/// The step d of [`newton_split`]: D + A d + T(x + d) = 0 by damped Newton from d = 0 (its
+/// first iterate the plain Newton step), to 1e-10 of the initial residual or the round-off of
+/// its terms; None when not even the first iterate reduces it (A + diag T′ singular or no
+/// descent).
+fn split_step<T>(coupled: &DVector<f64>, a: &DMatrix<f64>, diagonal: &T, x: &[f64]) -> Option<DVector<f64>>
+where
+    T: Fn(usize, f64) -> (f64, f64),
+{
+    let n = x.len();
+    let value = |d: &DVector<f64>| -> DVector<f64> {
+        let mut v = coupled + a * d;
+        for i in 0..n {
+            v[i] += diagonal(i, x[i] + d[i]).0;
+        }
+        v
+    };
+    let mut d = DVector::zeros(n);
+    let mut fd = value(&d);
+    let scale = (0..n).map(|i| coupled[i].abs().max(diagonal(i, x[i]).0.abs())).fold(0.0_f64, f64::max);
+    let target = (1e-10 * max_norm(fd.as_slice())).max(64.0 * f64::EPSILON * scale);
+    let mut reduced = false;
+    for _ in 0..SPLIT_INNER_ITERATIONS {
+        if max_norm(fd.as_slice()) <= target {
+            break;
+        }
+        let mut m = a.clone();
+        for i in 0..n {
+            m[(i, i)] += diagonal(i, x[i] + d[i]).1;
+        }
+        let Some(s) = m.lu().solve(&(-&fd)) else { break };
+        if !s.iter().all(|v| v.is_finite()) {
+            break;
+        }
+        let merit = fd.norm_squared();
+        let mut alpha = 1.0;
+        let mut next = None;
+        for _ in 0..50 {
+            let trial = &d + alpha * &s;
+            let ft = value(&trial);
+            if ft.norm_squared() <= (1.0 - 1e-4 * alpha) * merit {
+                next = Some((trial, ft));
+                break;
+            }
+            alpha *= 0.5;
+        }
+        let Some((trial, ft)) = next else { break };
+        d = trial;
+        fd = ft;
+        reduced = true;
+    }
+    reduced.then_some(d)
+}
+
 /// Options of [`gmres`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GmresOptions {
@@ -1005,6 +1160,86 @@ mod tests {
         assert!(r.converged);
         assert!((r.x[0] - 2f64.sqrt()).abs() < 1e-12);
         assert!(r.iterations <= 10, "{}", r.iterations);
+    }
+
+    /// r = S(x)⁻¹ (D(x) + T(x)) on four coordinates: S SPD and x-dependent, D coupled and mildly
+    /// nonlinear, T the thesis's odd power −(x/m)²³; the root is `root` by construction.
+    #[allow(clippy::type_complexity)]
+    fn split_problem(root: [f64; 4]) -> (impl Fn(&[f64]) -> Vec<f64>, impl Fn(usize, f64) -> (f64, f64)) {
+        let m = [0.7, 1.7, 1.5, 1.3];
+        let torque = move |i: usize, x: f64| {
+            let u = x / m[i];
+            (-u.abs().powi(23) * u.signum(), -23.0 / m[i] * u.abs().powi(22))
+        };
+        let b = DMatrix::from_fn(4, 4, |i, j| if i == j { 3.0 } else { 0.5 });
+        let coupled = move |x: &[f64]| -> DVector<f64> {
+            let xv = DVector::from_column_slice(x);
+            let mut d = -(&b * &xv);
+            for i in 0..4 {
+                d[i] += 0.05 * x[(i + 1) % 4].sin();
+            }
+            d
+        };
+        let c = -coupled(&root) - DVector::from_fn(4, |i, _| torque(i, root[i]).0);
+        let metric = |x: &[f64]| DMatrix::from_fn(4, 4, |i, j| if i == j { 1.0 + 0.1 * x[i] * x[i] } else { 0.1 });
+        let residual = move |x: &[f64]| -> Vec<f64> {
+            let mut h = coupled(x) + &c;
+            for i in 0..4 {
+                h[i] += torque(i, x[i]).0;
+            }
+            metric(x).lu().solve(&h).unwrap().iter().copied().collect()
+        };
+        (residual, torque)
+    }
+
+    fn linearize_by_differences<F: Fn(&[f64]) -> Vec<f64>>(f: &F, x: &[f64]) -> Linearization {
+        let mut evaluations = 0;
+        let mut g = |y: &[f64]| Ok(f(y));
+        let jacobian = jacobian(&mut g, x, 1e-7, &mut evaluations).unwrap();
+        let metric = DMatrix::from_fn(4, 4, |i, j| if i == j { 1.0 + 0.1 * x[i] * x[i] } else { 0.1 });
+        Linearization { residual: f(x), jacobian, metric }
+    }
+
+    #[test]
+    fn split_newton_keeps_the_stiff_springs_exact() {
+        let root = [0.45, 0.9, 0.8, 0.7];
+        let (f, torque) = split_problem(root);
+        let options = NewtonOptions { residual_tolerance: 1e-12, ..NewtonOptions::default() };
+        let x0: Vec<f64> = root.iter().map(|v| v * 1.08).collect();
+        let split = newton_split(|x: &[f64]| Ok(linearize_by_differences(&f, x)), torque, &x0, &options).unwrap();
+        assert!(split.converged, "{:?}", split.history);
+        for (a, b) in split.x.iter().zip(&root) {
+            assert!((a - b).abs() < 1e-9, "{:?}", split.x);
+        }
+        // the plain iteration overshoots the φ²³ springs and crawls back
+        let plain = newton(|x: &[f64]| Ok(f(x)), &x0, &options).unwrap();
+        assert!(plain.converged);
+        assert!(split.iterations <= 4, "{}", split.iterations);
+        assert!(split.iterations < plain.iterations, "{} vs {}", split.iterations, plain.iterations);
+    }
+
+    #[test]
+    fn split_newton_on_linear_springs_is_newton() {
+        // affine D, linear T and a constant S: one step lands on the root
+        let a = DMatrix::from_row_slice(2, 2, &[-4.0, 1.0, 0.5, -3.0]);
+        let s = DMatrix::from_row_slice(2, 2, &[2.0, 0.3, 0.3, 1.0]);
+        let k = [2.0, 5.0];
+        let residual = |x: &[f64]| -> DVector<f64> {
+            let h = DVector::from_fn(2, |i, _| (&a * DVector::from_column_slice(x))[i] + 1.0 - k[i] * x[i]);
+            s.clone().lu().solve(&h).unwrap()
+        };
+        let jac = s.clone().lu().solve(&(&a - DMatrix::from_diagonal(&DVector::from_column_slice(&k)))).unwrap();
+        let linearize = |x: &[f64]| {
+            Ok(Linearization {
+                residual: residual(x).iter().copied().collect(),
+                jacobian: jac.clone(),
+                metric: s.clone(),
+            })
+        };
+        let diagonal = |i: usize, x: f64| (-k[i] * x, -k[i]);
+        let r = newton_split(linearize, diagonal, &[3.0, -2.0], &NewtonOptions::default()).unwrap();
+        assert!(r.converged && r.iterations == 1, "{} {:?}", r.iterations, r.history);
+        assert!(max_norm(residual(&r.x).as_slice()) < 1e-14);
     }
 
     #[test]

@@ -15,12 +15,14 @@
 //! (joint coordinates, body rates and joint rates: 2n + m) in the frame turning with the motor.
 
 use crate::dynamics::{Assembly, Evaluation};
+use crate::elastic::{spring_laws, SpringLaw};
 use crate::error::{CoreError, Result};
 use crate::integrate::Status;
 use crate::model::{BodySpec, Dof, Model, StartName, StartSpec};
 use crate::nonlinear::{
-    continuation_with, eigenvalues, is_stable_within, lyapunov_certificate, newton_auto, ContinuationEnd,
-    ContinuationOptions, NewtonOptions, EXACT_EIGENVALUE_TOLERANCE, FD_EIGENVALUE_TOLERANCE,
+    continuation_with, eigenvalues, is_stable_within, lyapunov_certificate, newton_auto, newton_split, ContinuationEnd,
+    ContinuationOptions, Linearization, NewtonOptions, NewtonResult, EXACT_EIGENVALUE_TOLERANCE,
+    FD_EIGENVALUE_TOLERANCE,
 };
 use crate::periodic::{estimate_period, periodic_orbit, PeriodicOrbit};
 use crate::state::StateLayout;
@@ -191,6 +193,8 @@ pub struct Residual {
     assembly: Assembly,
     base: Vec<f64>,
     time: f64,
+    /// The restoring law of each joint coordinate (empty without stiffness).
+    springs: Vec<SpringLaw>,
     /// Warnings of the validation.
     pub warnings: Vec<String>,
 }
@@ -205,7 +209,7 @@ impl Residual {
         let base = assembly.initial_state();
         // after any ramp the drive is at its full rate
         let time = model.drive.ramp_time.max(0.0) + 1.0;
-        Ok(Residual { assembly, base, time, warnings })
+        Ok(Residual { assembly, base, time, springs: spring_laws(model), warnings })
     }
 
     /// State vector for joint coordinates `q` (body at the origin, axis along z, θ = 0; with
@@ -367,6 +371,63 @@ impl Residual {
         }
     }
 
+    /// The joint rates, their exact Jacobian and the joint resistance at `q` from one balance
+    /// ([`Residual::joint_resistance`]), where the assembly has the exact Jacobian, else `None`.
+    pub fn linearization(&self, q: &[f64]) -> Result<Option<Linearization>> {
+        let y = self.state(q)?;
+        let n = y.len();
+        let mut full = nalgebra::DMatrix::<f64>::zeros(n, n);
+        let mut rates = vec![0.0; n];
+        let mff = match self.assembly.joint_linearization(self.time, &y, &mut full, &mut rates) {
+            None => return Ok(None),
+            Some(Err(stop)) => return Err(stop.into()),
+            Some(Ok(m)) => m,
+        };
+        let Some(metric) = schur_complement(mff, q.len()) else { return Ok(None) };
+        let joints = self.assembly.layout().joints();
+        let (m, j0) = (q.len(), joints.start);
+        Ok(Some(Linearization {
+            residual: rates[joints].to_vec(),
+            jacobian: full.view((j0, j0), (m, m)).into_owned(),
+            metric,
+        }))
+    }
+
+    /// Whether [`newton_split`] applies: every joint coordinate has its own restoring law, the
+    /// exact Jacobian exists (local drag, no inertia), and the chain is short enough for its
+    /// dense inner problem ([`SPLIT_MAX_UNKNOWNS`]).
+    fn split_applies(&self, n: usize) -> bool {
+        n > 0
+            && n <= SPLIT_MAX_UNKNOWNS
+            && self.springs.len() == n
+            && self.assembly.analytic_jacobian_available()
+            && !self.assembly.layout().inertia()
+    }
+
+    /// The fixed point from `x0`: [`newton_split`] with the springs' restoring torques kept exact
+    /// where it applies ([`Residual::split_applies`]), and where it does not or stops unconverged,
+    /// Newton with its line search from `x0` ([`newton_auto`]; the evaluations of both counted).
+    pub fn solve(&self, x0: &[f64], options: &NewtonOptions) -> Result<NewtonResult> {
+        let mut spent = 0;
+        if self.split_applies(x0.len()) {
+            let linearize =
+                |q: &[f64]| self.linearization(q)?.ok_or_else(|| CoreError::Solver("no exact Jacobian".into()));
+            let diagonal = |i: usize, x: f64| {
+                let law = &self.springs[i];
+                (law.torque(x), law.torque_derivative(x))
+            };
+            match newton_split(linearize, diagonal, x0, options) {
+                Ok(r) if r.converged => return Ok(r),
+                Ok(r) => spent = r.evaluations,
+                Err(CoreError::Interrupted) => return Err(CoreError::Interrupted),
+                Err(_) => spent = 1,
+            }
+        }
+        let mut r = newton_auto(|q: &[f64]| self.rates(q), |q: &[f64]| self.jacobian(q), x0, options)?;
+        r.evaluations += spent;
+        Ok(r)
+    }
+
     /// The resistance of the joint dynamics at `q` where the assembly has it
     /// ([`Assembly::free_resistance`]), else `None`: the free block M_ff with the free body
     /// coordinates eliminated, S = M_qq − M_qb M_bb⁻¹ M_bq (the Schur complement; M_qq at 0 DOF),
@@ -379,15 +440,7 @@ impl Residual {
             Some(Err(stop)) => return Err(stop.into()),
             Some(Ok(m)) => m,
         };
-        let nb = mff.nrows() - q.len();
-        let mqq = mff.view((nb, nb), (q.len(), q.len())).into_owned();
-        if nb == 0 {
-            return Ok(Some(mqq));
-        }
-        let mbb = mff.view((0, 0), (nb, nb)).into_owned();
-        let mbq = mff.view((0, nb), (nb, q.len())).into_owned();
-        let Some(x) = mbb.cholesky().map(|c| c.solve(&mbq)) else { return Ok(None) };
-        Ok(Some(mqq - mbq.transpose() * x))
+        Ok(schur_complement(mff, q.len()))
     }
 
     /// Start position of the model's joints.
@@ -399,6 +452,21 @@ impl Residual {
     pub fn assembly(&self) -> &Assembly {
         &self.assembly
     }
+}
+
+/// The joint block of the free resistance `mff` (free body coordinates first, then `n` joint
+/// coordinates) with the body coordinates eliminated: S = M_qq − M_qb M_bb⁻¹ M_bq; None when
+/// M_bb is not positive definite.
+fn schur_complement(mff: nalgebra::DMatrix<f64>, n: usize) -> Option<nalgebra::DMatrix<f64>> {
+    let nb = mff.nrows() - n;
+    if nb == 0 {
+        return Some(mff);
+    }
+    let mqq = mff.view((nb, nb), (n, n)).into_owned();
+    let mbb = mff.view((0, 0), (nb, nb)).into_owned();
+    let mbq = mff.view((0, nb), (nb, n)).into_owned();
+    let x = mbb.cholesky()?.solve(&mbq);
+    Some(mqq - mbq.transpose() * x)
 }
 
 /// Most fixed-point iterations for the steady body rates with inertia.
@@ -427,6 +495,10 @@ fn newton_options(model: &Model) -> NewtonOptions {
         stall_iterations: 0,
     }
 }
+
+/// Joint coordinates up to which [`Residual::solve`] uses [`newton_split`] (its inner problem is
+/// dense, with one LU factor per inner iteration).
+pub const SPLIT_MAX_UNKNOWNS: usize = 64;
 
 /// Unknowns up to which [`steady`] lists every eigenvalue (cheap there) instead of trying the
 /// Lyapunov certificate first.
@@ -694,7 +766,7 @@ pub fn steady_with(model: &Model, guess: Option<&[f64]>, full_spectrum: bool) ->
         } else {
             options
         };
-        let r = newton_auto(|q: &[f64]| res.rates(q), |q: &[f64]| res.jacobian(q), &x0, &options)?;
+        let r = res.solve(&x0, &options)?;
         evaluations += r.evaluations;
         let better = match &best {
             None => true,
@@ -719,12 +791,7 @@ pub fn steady_with(model: &Model, guess: Option<&[f64]>, full_spectrum: bool) ->
             let mut stage = model.clone();
             scale_drive(&mut stage, fraction);
             let stage_res = Residual::new(&stage)?;
-            let r = newton_auto(
-                |x: &[f64]| stage_res.rates(x),
-                |x: &[f64]| stage_res.jacobian(x),
-                &q,
-                &newton_options(&stage),
-            )?;
+            let r = stage_res.solve(&q, &newton_options(&stage))?;
             evaluations += r.evaluations;
             if !r.converged {
                 ok = false;
@@ -733,7 +800,7 @@ pub fn steady_with(model: &Model, guess: Option<&[f64]>, full_spectrum: bool) ->
             q = r.x;
         }
         if ok {
-            let r = newton_auto(|x: &[f64]| res.rates(x), |x: &[f64]| res.jacobian(x), &q, &options)?;
+            let r = res.solve(&q, &options)?;
             evaluations += r.evaluations;
             if r.converged || best.as_ref().map_or(true, |(_, b)| r.residual < b.residual) {
                 best = Some(("omega-homotopy", r));
@@ -768,7 +835,7 @@ pub fn steady_with(model: &Model, guess: Option<&[f64]>, full_spectrum: bool) ->
             };
             evaluations += sim.stats.rhs_evals;
             let Some(end) = sim.joint_angles.last().cloned() else { break };
-            let r = newton_auto(|q: &[f64]| res.rates(q), |q: &[f64]| res.jacobian(q), &end, &options)?;
+            let r = res.solve(&end, &options)?;
             evaluations += r.evaluations;
             let r_spectrum =
                 if r.converged { Some(stability(model, &res, &r.x, &r.jacobian, full_spectrum)?) } else { None };

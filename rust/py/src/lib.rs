@@ -7,6 +7,10 @@
 
 use pyo3::prelude::*;
 
+/// The extension's allocator (Python's own objects keep Python's).
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 mod analytic;
 mod design;
 mod errors;
