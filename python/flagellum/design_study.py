@@ -162,18 +162,19 @@ def families(system: _System, quick: bool = False) -> list[Family]:
             {**modulus, **taper, **profile},
         )
     )
-    # revolute joints only: with universal joints the stop acts on each bending axis alone (a
-    # square stop, not a round one), and the soft axis's kinks send most designs to the
-    # transient fallback (seconds a case)
-    out.append(
-        Family(
-            "stop-revolute",
-            "one material with a stiffening stop at a fraction of the design angle (revolute joints)",
-            "revolute",
-            {"tail.stiffness": section, "tail.joint": "revolute"},
-            {**modulus, **taper, **stop},
+    for joint in ("revolute", "universal"):
+        # with universal joints the stop acts on each bending axis alone: a square stop, not a
+        # round one
+        out.append(
+            Family(
+                f"stop-{joint}",
+                "one material with a stiffening stop at a fraction of the design angle "
+                f"({joint} joints{', a stop per bending axis' if joint == 'universal' else ''})",
+                joint,
+                {"tail.stiffness": section, "tail.joint": joint},
+                {**modulus, **taper, **stop},
+            )
         )
-    )
     return out
 
 

@@ -29,10 +29,17 @@
 //!   converge for this filament, is given up once it stalls; stability by the Lyapunov
 //!   certificate where it holds (N = 128), else every eigenvalue (N = 256: O(N³), what
 //!   dominates there, and why N = 512 and 1024 are not in the group).
+//! - `newton thesis-flex`: the fixed points of thesis-flex at 24 rates ω = 3…12 rad/s from the
+//!   design helix, by the split iteration that keeps the springs' restoring torques exact
+//!   (`Residual::solve`) against plain Newton with its line search (`newton_auto`) in the same
+//!   run; the assembly of each residual is outside the timed loop.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use flagellum_core::dynamics::Assembly;
 use flagellum_core::model::{DragLaw, IntegratorMethod, Model, StiffnessSpec};
+use flagellum_core::model::{StartName, StartSpec};
+use flagellum_core::nonlinear::{newton_auto, NewtonOptions};
+use flagellum_core::steady::Residual;
 use flagellum_core::{preset, simulate};
 
 /// The cylindrical filament of `bench-flex-cyl` in free space, N links, Lighthill drag, 0 DOF.
@@ -141,5 +148,47 @@ fn benches(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(core, benches, multibody);
+/// thesis-flex at 24 rates from ω = 3 to 12 rad/s: the residual, the design-helix start and the
+/// steady solver's options.
+fn newton_cases() -> Vec<(Residual, Vec<f64>, NewtonOptions)> {
+    (0..24)
+        .map(|k| {
+            let mut m = preset("thesis-flex").unwrap();
+            m.drive.omega = 3.0 + 9.0 * k as f64 / 23.0;
+            let mut design = m.clone();
+            design.tail.start = StartSpec::Named(StartName::Design);
+            let options = NewtonOptions {
+                residual_tolerance: 1e-9 * m.drive.omega,
+                step_tolerance: 1e-12,
+                max_iterations: 40,
+                fd_step: 1e-7,
+                stall_iterations: 0,
+            };
+            (Residual::new(&m).unwrap(), design.start_angles(), options)
+        })
+        .collect()
+}
+
+fn newton(c: &mut Criterion) {
+    let cases = newton_cases();
+    let mut group = c.benchmark_group("newton thesis-flex");
+    group.sample_size(20);
+    group.bench_function("plain newton, 24 rates", |b| {
+        b.iter(|| {
+            for (res, x0, options) in &cases {
+                black_box(newton_auto(|q: &[f64]| res.rates(q), |q: &[f64]| res.jacobian(q), x0, options).unwrap());
+            }
+        })
+    });
+    group.bench_function("split iteration, 24 rates", |b| {
+        b.iter(|| {
+            for (res, x0, options) in &cases {
+                black_box(res.solve(x0, options).unwrap());
+            }
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(core, benches, multibody, newton);
 criterion_main!(core);
