@@ -5,6 +5,8 @@ Each figure is reported next to a baseline measured in the same process, as a ra
 * steady state vs the 10-revolution transient that reaches the same answer (thesis-flex, 0 DOF);
 * sweep throughput with 2 threads vs 1 thread (parallel efficiency): the steady thesis-flex grid
   (ω = 3…12 rad/s) and a mixed grid (ω = 3…20 × stiffness ×0.5…4, some points need fallbacks);
+* the machine's own ceiling for that efficiency: the same steady sweep on 1 thread in two
+  processes at once against one alone (no shared state at all: what two cores give this work);
 * the analytic grids (rft and lighthill, thesis-rigid, ω × amplitude) on 1 and 2 threads;
 * the chunk path (overrides in and results out as columns, ``run_chunk``) vs the per-point path
   (one JSON text of overrides in and one dict out per point, the table built row by row), on the
@@ -79,6 +81,48 @@ print(next(int(l.split()[1]) for l in open("/proc/self/status") if l.startswith(
 """
 
 
+SWEEP_ALONE = r"""
+import sys, tempfile, time
+from pathlib import Path
+import flagellum
+n, start = int(sys.argv[1]), float(sys.argv[2])
+g = flagellum.Grid.from_dict({
+    "base": "thesis-flex", "mode": "steady", "dof": 0,
+    "axes": {"drive.omega": {"start": 3.0, "stop": 12.0, "num": n}},
+})
+with tempfile.TemporaryDirectory() as tmp:
+    flagellum.sweep(g, Path(tmp) / "warm", threads=1, progress=False)
+    while time.time() < start:
+        time.sleep(0.001)
+    best = 0.0
+    for i in range(3):
+        r = flagellum.sweep(g, Path(tmp) / f"o{i}", threads=1, progress=False)
+        best = max(best, r.points_per_second)
+print(best)
+"""
+
+
+def machine_ceiling(n: int) -> tuple[float, float]:
+    """Steady-sweep points per second of one 1-thread process alone, and the mean of two such
+    processes started together (each its best of 3; best of 2 tries of each)."""
+
+    def run(copies: int) -> list[float]:
+        start = time.time() + 3.0
+        procs = [
+            subprocess.Popen(
+                [sys.executable, "-c", SWEEP_ALONE, str(n), str(start)],
+                stdout=subprocess.PIPE,
+                text=True,
+            )
+            for _ in range(copies)
+        ]
+        return [float(p.communicate()[0]) for p in procs]
+
+    alone = max(run(1)[0] for _ in range(2))
+    together = max(sum(run(2)) / 2 for _ in range(2))
+    return alone, together
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -129,6 +173,12 @@ dof = 0
         steady_sweep_pps_1_thread=steady_rates[1],
         steady_sweep_pps_2_threads=steady_rates[2],
         steady_sweep_efficiency=steady_rates[2] / (2 * steady_rates[1]),
+    )
+    alone, together = machine_ceiling(n_steady)
+    out.update(
+        steady_sweep_pps_1_process_alone=alone,
+        steady_sweep_pps_each_of_2_processes=together,
+        machine_two_core_ceiling=together / alone,
     )
 
     n_omega = 50 if args.quick else 250

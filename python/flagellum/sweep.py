@@ -42,7 +42,7 @@ import sys
 import time
 import warnings
 import weakref
-from collections import Counter
+from collections import Counter, deque
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from concurrent.futures import Future, ThreadPoolExecutor
 from contextlib import contextmanager
@@ -1191,17 +1191,19 @@ def _sweep_locked(
             bar.update(stop - start)
             counts.update(chunk_counts)
         computed_points = 0
-        # shards are written on one background thread while the next chunk is computed
-        # (pyarrow writes without the GIL); at most one write is pending, and its error, if
-        # any, stops the sweep at the next chunk
-        writer = ThreadPoolExecutor(max_workers=1, thread_name_prefix="flagellum-shard-writer")
-        pending: Future[None] | None = None
+        # shards are written on background threads while the next chunks are computed
+        # (pyarrow writes without the GIL): as many writes pending as chunks in flight, so the
+        # chunks that finish together at the end are written together; a write's error stops
+        # the sweep at the next chunk
+        writers = LOCAL_CHUNKS_IN_FLIGHT
+        writer = ThreadPoolExecutor(max_workers=writers, thread_name_prefix="flagellum-shard-writer")
+        pending: deque[Future[None]] = deque()
         results = _run(client, grid, todo, threads, evaluator)
         try:
             for chunk, table in results:
-                if pending is not None:
-                    pending.result()
-                pending = writer.submit(_write_shard, out, chunk, table, token)
+                while len(pending) >= writers or (pending and pending[0].done()):
+                    pending.popleft().result()
+                pending.append(writer.submit(_write_shard, out, chunk, table, token))
                 statuses_here = pc.value_counts(table.column("status"))
                 counts.update(
                     {str(v["values"]): int(v["counts"]) for v in statuses_here.to_pylist()}
@@ -1209,8 +1211,8 @@ def _sweep_locked(
                 computed_points += table.num_rows
                 bar.update(table.num_rows)
                 bar.set_postfix(failed=failed_points(counts), refresh=False)
-            if pending is not None:
-                pending.result()
+            while pending:
+                pending.popleft().result()
         finally:
             # the chunks in flight stop, and a write in flight finishes (or fails and removes
             # its temporary file), before the lock is released

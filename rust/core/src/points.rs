@@ -524,6 +524,9 @@ fn thrust_ratio(model: &Model, force: f64) -> Cell {
     thread_local! {
         static RIGID: std::cell::RefCell<std::collections::HashMap<String, Option<f64>>> =
             Default::default();
+        // the last reference of this thread, compared field by field before any JSON is made
+        // (consecutive points of a sweep mostly share it)
+        static LAST: std::cell::RefCell<Option<(Model, Option<f64>)>> = const { std::cell::RefCell::new(None) };
     }
     let mut rigid = model.rigid_reference();
     // Stokes flow is linear: a rigid tail turned at a prescribed rate without gravity or inertia
@@ -536,21 +539,29 @@ fn thrust_ratio(model: &Model, force: f64) -> Cell {
     if linear {
         rigid.drive.omega = 1.0;
     }
-    let Ok(key) = serde_json::to_string(&rigid) else {
-        return Cell::Null;
-    };
-    let known = RIGID.with(|cache| cache.borrow().get(&key).copied());
-    let reference = match known {
+    let last = LAST.with(|last| last.borrow().as_ref().filter(|(m, _)| *m == rigid).map(|(_, value)| *value));
+    let reference = match last {
         Some(value) => value,
         None => {
-            let value = steady(&rigid, None).ok().filter(|s| s.converged).map(|s| s.propulsive_force);
-            RIGID.with(|cache| {
-                let mut cache = cache.borrow_mut();
-                if cache.len() >= KEPT_RIGID_REFERENCES {
-                    cache.clear();
+            let Ok(key) = serde_json::to_string(&rigid) else {
+                return Cell::Null;
+            };
+            let known = RIGID.with(|cache| cache.borrow().get(&key).copied());
+            let value = match known {
+                Some(value) => value,
+                None => {
+                    let value = steady(&rigid, None).ok().filter(|s| s.converged).map(|s| s.propulsive_force);
+                    RIGID.with(|cache| {
+                        let mut cache = cache.borrow_mut();
+                        if cache.len() >= KEPT_RIGID_REFERENCES {
+                            cache.clear();
+                        }
+                        cache.insert(key, value);
+                    });
+                    value
                 }
-                cache.insert(key, value);
-            });
+            };
+            LAST.with(|last| *last.borrow_mut() = Some((rigid, value)));
             value
         }
     };
