@@ -1196,7 +1196,9 @@ def _sweep_locked(
         # chunks that finish together at the end are written together; a write's error stops
         # the sweep at the next chunk
         writers = LOCAL_CHUNKS_IN_FLIGHT
-        writer = ThreadPoolExecutor(max_workers=writers, thread_name_prefix="flagellum-shard-writer")
+        writer = ThreadPoolExecutor(
+            max_workers=writers, thread_name_prefix="flagellum-shard-writer"
+        )
         pending: deque[Future[None]] = deque()
         results = _run(client, grid, todo, threads, evaluator)
         try:
