@@ -30,7 +30,7 @@ def design_study(output: Path, quick: bool, quiet: bool) -> None:
     over the operating range, and write the design page. Families: the thesis's tuned springs
     (not buildable: the reference), one material with taper (revolute and universal joints), one
     material with a power-law radius profile, and one material with a stiffening stop at a
-    fraction of the design angle. Systems: the thesis's reference micro-system and the 20× bench
+    fraction of the design angle (revolute and universal joints). Systems: the thesis's reference micro-system and the 20× bench
     tail. Each family's best design (or, without a feasible one, the closest) is checked at ±30 %
     viscosity, free to swim at 2 DOF, and with regularized Stokeslets. The figures need
     matplotlib. A full run takes tens of minutes on 2 cores.

@@ -127,7 +127,9 @@ where
     m.ok_or_else(|| CoreError::Solver("empty system".into()))
 }
 
-/// Forward-difference Jacobian of `f` at `x`, reusing f(x) = `fx` (n evaluations).
+/// Forward-difference Jacobian of `f` at `x`, reusing f(x) = `fx` (n evaluations); a column whose
+/// forward point `f` refuses (beyond the edge of the model: a link inside the body) is taken by
+/// the backward difference.
 pub fn jacobian_forward<F>(
     f: &mut F,
     x: &[f64],
@@ -142,9 +144,18 @@ where
     let mut m = DMatrix::zeros(fx.len(), n);
     let mut xp = x.to_vec();
     for j in 0..n {
-        let h = fd_step.sqrt() * 1e-1 * x[j].abs().max(1.0);
+        let mut h = fd_step.sqrt() * 1e-1 * x[j].abs().max(1.0);
         xp[j] = x[j] + h;
-        let fp = f(&xp)?;
+        let fp = match f(&xp) {
+            Ok(v) => v,
+            Err(CoreError::Interrupted) => return Err(CoreError::Interrupted),
+            Err(_) => {
+                h = -h;
+                xp[j] = x[j] + h;
+                *evaluations += 1;
+                f(&xp)?
+            }
+        };
         xp[j] = x[j];
         *evaluations += 1;
         for i in 0..fx.len() {

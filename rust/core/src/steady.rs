@@ -469,6 +469,21 @@ fn schur_complement(mff: nalgebra::DMatrix<f64>, n: usize) -> Option<nalgebra::D
     Some(mqq - mbq.transpose() * x)
 }
 
+/// A Newton run of [`steady`] from one start: its result, or `None` when it ran into the edge of
+/// the model (an iterate with the tail inside the body or a wall) or failed numerically — the
+/// next start goes on, and the first such error (kept in `failure`) is the answer only when no
+/// start gives one. An interruption or an invalid parameter ends the call.
+fn explored(run: Result<NewtonResult>, failure: &mut Option<CoreError>) -> Result<Option<NewtonResult>> {
+    match run {
+        Ok(r) => Ok(Some(r)),
+        Err(e @ (CoreError::ModelValidity(_) | CoreError::Solver(_))) => {
+            failure.get_or_insert(e);
+            Ok(None)
+        }
+        Err(e) => Err(e),
+    }
+}
+
 /// Most fixed-point iterations for the steady body rates with inertia.
 const STEADY_BODY_ITERATIONS: usize = 200;
 /// Most secant iterations for the steady motor rate of a torque drive with inertia.
@@ -754,6 +769,9 @@ pub fn steady_with(model: &Model, guess: Option<&[f64]>, full_spectrum: bool) ->
         }
     }
     let options = newton_options(model);
+    // the first error a start ran into (an iterate inside the body or a wall, a solver failure):
+    // the answer when no start gives one
+    let mut failure: Option<CoreError> = None;
     let mut best: Option<(&'static str, crate::nonlinear::NewtonResult)> = None;
     let mut evaluations = 0;
     for (name, x0) in candidates {
@@ -766,7 +784,10 @@ pub fn steady_with(model: &Model, guess: Option<&[f64]>, full_spectrum: bool) ->
         } else {
             options
         };
-        let r = res.solve(&x0, &options)?;
+        let r = match explored(res.solve(&x0, &options), &mut failure)? {
+            Some(r) => r,
+            None => continue,
+        };
         evaluations += r.evaluations;
         let better = match &best {
             None => true,
@@ -791,7 +812,10 @@ pub fn steady_with(model: &Model, guess: Option<&[f64]>, full_spectrum: bool) ->
             let mut stage = model.clone();
             scale_drive(&mut stage, fraction);
             let stage_res = Residual::new(&stage)?;
-            let r = stage_res.solve(&q, &newton_options(&stage))?;
+            let Some(r) = explored(stage_res.solve(&q, &newton_options(&stage)), &mut failure)? else {
+                ok = false;
+                break;
+            };
             evaluations += r.evaluations;
             if !r.converged {
                 ok = false;
@@ -800,10 +824,11 @@ pub fn steady_with(model: &Model, guess: Option<&[f64]>, full_spectrum: bool) ->
             q = r.x;
         }
         if ok {
-            let r = res.solve(&q, &options)?;
-            evaluations += r.evaluations;
-            if r.converged || best.as_ref().map_or(true, |(_, b)| r.residual < b.residual) {
-                best = Some(("omega-homotopy", r));
+            if let Some(r) = explored(res.solve(&q, &options), &mut failure)? {
+                evaluations += r.evaluations;
+                if r.converged || best.as_ref().map_or(true, |(_, b)| r.residual < b.residual) {
+                    best = Some(("omega-homotopy", r));
+                }
             }
         }
     }
@@ -835,7 +860,7 @@ pub fn steady_with(model: &Model, guess: Option<&[f64]>, full_spectrum: bool) ->
             };
             evaluations += sim.stats.rhs_evals;
             let Some(end) = sim.joint_angles.last().cloned() else { break };
-            let r = res.solve(&end, &options)?;
+            let Some(r) = explored(res.solve(&end, &options), &mut failure)? else { break };
             evaluations += r.evaluations;
             let r_spectrum =
                 if r.converged { Some(stability(model, &res, &r.x, &r.jacobian, full_spectrum)?) } else { None };
@@ -879,7 +904,7 @@ pub fn steady_with(model: &Model, guess: Option<&[f64]>, full_spectrum: bool) ->
         out.wall_time = clock.elapsed().as_secs_f64();
         return Ok(out);
     }
-    let (name, r) = best.ok_or_else(|| CoreError::Solver("no starting point".into()))?;
+    let (name, r) = best.ok_or_else(|| failure.unwrap_or_else(|| CoreError::Solver("no starting point".into())))?;
     let verdict = match best_spectrum {
         Some(v) => v,
         None => stability(model, &res, &r.x, &r.jacobian, full_spectrum)?,

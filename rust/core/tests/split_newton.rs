@@ -86,3 +86,26 @@ fn a_near_rigid_stop_converges_from_the_design_helix() {
         assert!(res.rates(&s.joint_angles).unwrap().iter().all(|r| r.abs() < 1e-9 * at.drive.omega));
     }
 }
+
+#[test]
+fn a_start_that_runs_into_the_body_gives_way_to_the_next() {
+    // a soft, strongly tapered section filament with Stokeslets at 6π rad/s: Newton from the
+    // design helix takes the tail's end into the body on its way, which used to end the whole
+    // call with "link 7 is inside the body"; the straight start converges
+    let base = preset("thesis-flex").unwrap();
+    let section = json!({"kind": "section", "youngs_modulus": 4601.21, "section": {"kind": "circular"}});
+    let mut m = with(&base, "tail.stiffness", section);
+    for (path, value) in [
+        ("tail.n_links", json!(12)),
+        ("tail.taper", json!(0.321846)),
+        ("tail.taper_exponent", json!(0.300055)),
+        ("drag.law", json!("design")),
+        ("hydrodynamics", json!("stokeslet")),
+        ("drive.omega", json!(6.0 * std::f64::consts::PI)),
+    ] {
+        m = with(&m, path, value);
+    }
+    let s = steady(&m, None).unwrap();
+    assert!(s.converged && s.stable, "{} after {} iterations", s.started_from, s.iterations);
+    assert!(s.propulsive_force > 0.0);
+}
