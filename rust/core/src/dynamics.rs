@@ -51,7 +51,10 @@ use crate::multibody::{
     Resistance, Twist, Wrench,
 };
 use crate::state::StateLayout;
-use crate::stokeslet::{piece_resistance, CoaxialCylinder, RigidPiece, StokesletOptions, Wall as StokesWall};
+use crate::stokeslet::{
+    piece_resistance, piece_resistance_derivative, CoaxialCylinder, PieceRotation, RigidPiece, StokesletOptions,
+    Wall as StokesWall,
+};
 use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, Vector3};
 use std::f64::consts::PI;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -78,10 +81,35 @@ struct CachedResistance {
     matrix: DMatrix<f64>,
 }
 
+/// When a cached Stokeslet resistance may stand in for the one at the configuration asked for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Reuse {
+    /// Within `solver.resistance_tolerance` of the cached joint angles (0: only at the very same
+    /// configuration).
+    Tolerance,
+    /// The integrator's right-hand side: the cached matrix whatever the distance when the
+    /// tolerance is positive (refreshed between steps by [`OdeSystem::step_accepted`]).
+    Step,
+    /// The cached matrix whatever the distance and the tolerance: the resistance held fixed while
+    /// the kinematics move (the held part of a Jacobian).
+    Held,
+    /// Only the matrix of this very configuration (computed unless it is the cached one).
+    Exact,
+}
+
+/// The world-frame Stokeslet resistance with walls or the container, at the configuration
+/// (position, orientation, motor angle, joints) it was computed for.
+#[derive(Debug, Clone)]
+struct CachedWorld {
+    configuration: Vec<f64>,
+    matrix: DMatrix<f64>,
+}
+
 /// Per-assembly cache of the Stokeslet resistance (interior mutability; `Send + Sync`).
 #[derive(Debug, Default)]
 struct ResistanceCache {
     entry: Mutex<Option<CachedResistance>>,
+    world: Mutex<Option<CachedWorld>>,
     evaluations: AtomicUsize,
     /// `evaluations` at the last accepted step of the integrator.
     seen: AtomicUsize,
@@ -90,8 +118,10 @@ struct ResistanceCache {
 impl Clone for ResistanceCache {
     fn clone(&self) -> Self {
         let entry = self.entry.lock().map(|e| e.clone()).unwrap_or(None);
+        let world = self.world.lock().map(|e| e.clone()).unwrap_or(None);
         ResistanceCache {
             entry: Mutex::new(entry),
+            world: Mutex::new(world),
             evaluations: AtomicUsize::new(self.evaluations.load(Ordering::Relaxed)),
             seen: AtomicUsize::new(self.seen.load(Ordering::Relaxed)),
         }
@@ -522,16 +552,24 @@ impl Assembly {
     /// The tail-frame 6n × 6n Stokeslet resistance of the drag pieces at joint coordinates `q`
     /// (cached; see the module docs).
     ///
-    /// `frozen` (the integrator's right-hand side): reuse the cached matrix whatever the
+    /// [`Reuse::Step`] (the integrator's right-hand side): reuse the cached matrix whatever the
     /// distance, so that f is smooth within a step; [`OdeSystem::step_accepted`] refreshes it
-    /// between steps. Otherwise reuse it only within `resistance_tolerance`. A tolerance of 0
-    /// recomputes at every evaluation (a rigid tail is computed once).
-    fn tail_resistance(&self, q: &[f64], frozen: bool) -> std::result::Result<DMatrix<f64>, Stop> {
+    /// between steps. [`Reuse::Tolerance`]: reuse it only within `resistance_tolerance`; a
+    /// tolerance of 0 recomputes at every new configuration (the same joint angles again reuse
+    /// it; a rigid tail is computed once). [`Reuse::Held`]: the cached matrix in any case.
+    fn tail_resistance(&self, q: &[f64], reuse: Reuse) -> std::result::Result<DMatrix<f64>, Stop> {
         let mut entry = self.cache.entry.lock().unwrap_or_else(|p| p.into_inner());
         if let Some(c) = entry.as_ref() {
             let tol = self.resistance_tolerance;
             let close = c.joints.len() == q.len()
-                && (q.is_empty() || (tol > 0.0 && (frozen || max_distance(&c.joints, q) < tol)));
+                && (q.is_empty()
+                    || c.joints == q
+                    || match reuse {
+                        Reuse::Held => true,
+                        Reuse::Exact => false,
+                        Reuse::Step => tol > 0.0,
+                        Reuse::Tolerance => tol > 0.0 && max_distance(&c.joints, q) < tol,
+                    });
             if close {
                 return Ok(c.matrix.clone());
             }
@@ -583,7 +621,14 @@ impl Assembly {
     /// plane walls (Ainley image systems) and the coaxial container (nearest tangent-plane
     /// images) of the model. Walls break the rotation invariance that the tail-frame cache relies
     /// on, so this is computed afresh at every evaluation.
-    fn world_resistance(&self, wp: &WorldPose) -> std::result::Result<DMatrix<f64>, Stop> {
+    fn world_resistance(&self, y: &[f64], wp: &WorldPose, reuse: Reuse) -> std::result::Result<DMatrix<f64>, Stop> {
+        let configuration: Vec<f64> = y[self.layout.configuration_range()].to_vec();
+        let mut world = self.cache.world.lock().unwrap_or_else(|p| p.into_inner());
+        if let Some(c) = world.as_ref() {
+            if c.configuration == configuration || (reuse == Reuse::Held && c.configuration.len() == configuration.len()) {
+                return Ok(c.matrix.clone());
+            }
+        }
         let pieces = self.stokeslet_pieces(&wp.crank_base, &wp.points, &wp.body_centre);
         let options = StokesletOptions {
             walls: self.model.walls.iter().map(|w| StokesWall { point: w.point, normal: w.normal }).collect(),
@@ -599,6 +644,7 @@ impl Assembly {
             message: format!("Stokeslet resistance with walls failed: {e}"),
         })?;
         self.cache.evaluations.fetch_add(1, Ordering::Relaxed);
+        *world = Some(CachedWorld { configuration, matrix: matrix.clone() });
         Ok(matrix)
     }
 
@@ -668,14 +714,14 @@ impl Assembly {
     /// O(N) recursion of [`Assembly::evaluate_vector`] is tested against.
     pub fn evaluate_dense(&self, time: f64, y: &[f64]) -> std::result::Result<Evaluation, Stop> {
         let mut rates = vec![0.0; y.len()];
-        let e = self.balance(time, y, None, false, &mut rates, true, Solver::Dense)?;
+        let e = self.balance(time, y, None, Reuse::Tolerance, &mut rates, true, Solver::Dense)?;
         Ok(e.expect("read-out requested"))
     }
 
     /// q̇ at (t, y) and the full balance.
     pub fn evaluate_vector(&self, time: f64, y: &[f64]) -> std::result::Result<Evaluation, Stop> {
         let mut rates = vec![0.0; y.len()];
-        let e = self.balance(time, y, None, false, &mut rates, true, Solver::Recursive)?;
+        let e = self.balance(time, y, None, Reuse::Tolerance, &mut rates, true, Solver::Recursive)?;
         Ok(e.expect("read-out requested"))
     }
 
@@ -685,21 +731,215 @@ impl Assembly {
         self.masses.is_none() && self.hydrodynamics == Hydrodynamics::Local
     }
 
+    /// Whether [`Assembly::joint_jacobian`] gives the exact joint Jacobian of the Stokeslet
+    /// balance: free space (no walls, no container), no inertia.
+    pub fn stokeslet_jacobian_available(&self) -> bool {
+        self.masses.is_none()
+            && self.hydrodynamics == Hydrodynamics::Stokeslet
+            && self.model.walls.is_empty()
+            && self.model.container.is_none()
+    }
+
     /// The exact Jacobian ∂q̇/∂q of the state rates in the joint columns (every row), written into
     /// `jacobian` (n × n, zeroed by the caller); `None` when it is not available for this model
-    /// ([`Assembly::analytic_jacobian_available`]). One balance plus O(N²) work and one
-    /// back-substitution per column, instead of one balance per column by finite differences.
+    /// ([`Assembly::analytic_jacobian_available`], [`Assembly::stokeslet_jacobian_available`]).
+    /// Local drag: one balance plus O(N²) work and one back-substitution per column, instead of
+    /// one balance per column by finite differences. Stokeslets: see
+    /// [`Assembly::stokeslet_joint_jacobian`].
     pub fn joint_jacobian(
         &self,
         time: f64,
         y: &[f64],
         jacobian: &mut DMatrix<f64>,
     ) -> Option<std::result::Result<(), Stop>> {
+        if self.stokeslet_jacobian_available() {
+            return Some(self.stokeslet_joint_jacobian(time, y, jacobian));
+        }
         if !self.analytic_jacobian_available() {
             return None;
         }
         let mut rates = vec![0.0; y.len()];
-        Some(self.balance(time, y, Some(jacobian), true, &mut rates, false, Solver::Recursive).map(|_| ()))
+        Some(self.balance(time, y, Some(jacobian), Reuse::Step, &mut rates, false, Solver::Recursive).map(|_| ()))
+    }
+
+    /// The joint Jacobian of the Stokeslet balance in free space, exact: with the resistance R at
+    /// exactly this configuration (one resistance, unless it is the cached one), q̇ = F(q, R(q))
+    /// and ∂q̇/∂q_c = ∂F/∂q_c at R held + ∂F/∂R · ∂R/∂q_c.
+    /// - R held (the kinematics J, the projection Jᵀ R J, the springs): central differences of the
+    ///   balance with the tail-frame R held fixed ([`Reuse::Held`]; no resistance computed);
+    /// - R's own change: M̃ ∂u = −Jᵀ (G ∂R_tail Gᵀ) J u, with (∂R_tail/∂q_c)(Gᵀ J u) from the
+    ///   resistance's analytic derivative ([`crate::stokeslet::piece_resistance_derivative`]: the
+    ///   links outboard of the coordinate's joint turn about its axis), one solve with the factor of
+    ///   the balance per column.
+    ///
+    /// Every row of the joint columns is written into `jac` (n × n, zeroed by the caller).
+    pub fn stokeslet_joint_jacobian(
+        &self,
+        time: f64,
+        y: &[f64],
+        jac: &mut DMatrix<f64>,
+    ) -> std::result::Result<(), Stop> {
+        self.stokeslet_jacobians(time, y, jac, None)
+    }
+
+    /// [`Assembly::stokeslet_joint_jacobian`] into `jac` and, with `held`, its part with the
+    /// resistance held ([`Assembly::held_joint_jacobian`] at this state) into `held` (both n × n,
+    /// zeroed by the caller).
+    pub fn stokeslet_jacobians(
+        &self,
+        time: f64,
+        y: &[f64],
+        jac: &mut DMatrix<f64>,
+        held_part: Option<&mut DMatrix<f64>>,
+    ) -> std::result::Result<(), Stop> {
+        if !y.iter().all(|v| v.is_finite()) {
+            return Err(Stop { status: Status::NonFinite, message: format!("non-finite state at t = {time}") });
+        }
+        let kin = self.kinematics(y)?;
+        let terms = self.level_terms(&kin);
+        let law = self.drive.law_at(time);
+        let held = match law {
+            DriveLaw::Rate(w) => w,
+            DriveLaw::Torque { .. } => 0.0,
+        };
+        let mut solution = self.solve_dense(time, y, &kin, &terms, held, Reuse::Exact)?;
+        if let DriveLaw::Torque { torque, damping } = law {
+            self.free_motor(time, &mut solution, torque, damping)?;
+        }
+        let layout = self.layout;
+        // 1. R held
+        let (mut yp, mut fp, mut fm) = (y.to_vec(), vec![0.0; y.len()], vec![0.0; y.len()]);
+        for slot in layout.joints() {
+            let h = HELD_STEP * y[slot].abs().max(1.0);
+            yp[slot] = y[slot] + h;
+            let plus = yp[slot];
+            self.balance(time, &yp, None, Reuse::Held, &mut fp, false, Solver::Dense)?;
+            yp[slot] = y[slot] - h;
+            let span = plus - yp[slot];
+            self.balance(time, &yp, None, Reuse::Held, &mut fm, false, Solver::Dense)?;
+            yp[slot] = y[slot];
+            for r in 0..y.len() {
+                jac[(r, slot)] = (fp[r] - fm[r]) / span;
+            }
+        }
+        if let Some(part) = held_part {
+            part.copy_from(jac);
+        }
+        // 2. R's own change, in the tail frame
+        let Some((jmat, _)) = solution.coupled.as_ref() else {
+            return Err(Stop { status: Status::NonFinite, message: "no Stokeslet resistance in the balance".into() });
+        };
+        let g = kin.wp.body_rotation * rot_z(-self.chain.hand * y[layout.motor()]);
+        let v_world = jmat * &solution.u;
+        let mut v_tail = vec![0.0; v_world.len()];
+        for k in 0..v_world.len() / 3 {
+            let w = g.transpose() * Vector3::new(v_world[3 * k], v_world[3 * k + 1], v_world[3 * k + 2]);
+            v_tail[3 * k..3 * k + 3].copy_from_slice(w.as_slice());
+        }
+        let pose = self.chain.pose(&y[layout.joints()]);
+        let pieces = self.stokeslet_pieces(&self.chain.attachment, &pose.points, &Vector3::zeros());
+        let rotations: Vec<PieceRotation> = pose
+            .axes
+            .iter()
+            .map(|ax| PieceRotation {
+                axis: ax.axis.into(),
+                point: pose.points[ax.joint].into(),
+                moved: (0..pieces.len()).map(|k| self.pieces.get(k).and_then(|p| p.link).is_some_and(|i| i >= ax.joint)).collect(),
+            })
+            .collect();
+        let dr = piece_resistance_derivative(
+            &pieces,
+            self.model.fluid.viscosity,
+            &StokesletOptions::default(),
+            &v_tail,
+            &rotations,
+        )
+        .map_err(|e| Stop { status: Status::NonFinite, message: format!("Stokeslet resistance derivative failed: {e}") })?;
+        let nb = self.body_free.len();
+        let n_act = jmat.ncols();
+        let free = |i: usize| if i < nb { i } else { i + 1 };
+        let mut rhs = DVector::<f64>::zeros(n_act - 1);
+        let mut col = DVector::<f64>::zeros(n_act - 1);
+        let mut d_world = DVector::<f64>::zeros(v_world.len());
+        for (c, slot) in layout.joints().enumerate() {
+            for k in 0..d_world.len() / 3 {
+                let w = g * Vector3::new(dr[c][3 * k], dr[c][3 * k + 1], dr[c][3 * k + 2]);
+                d_world.rows_mut(3 * k, 3).copy_from(&w);
+            }
+            let generalized = jmat.transpose() * &d_world;
+            for i in 0..n_act - 1 {
+                rhs[i] = -generalized[free(i)];
+            }
+            let Some(motor_rate) = solution.solve_with_motor(&rhs, -generalized[nb], nb, &mut col) else {
+                return Err(Stop {
+                    status: Status::NonFinite,
+                    message: format!("singular resistance matrix at t = {time}"),
+                });
+            };
+            self.add_rate_column(y, slot, &col, motor_rate, jac);
+        }
+        Ok(())
+    }
+
+    /// Adds to column `slot` of the state-rate Jacobian the rates of a change `col` of the free
+    /// generalized velocities (body rates, then the joints) and `motor_rate` of the motor's.
+    fn add_rate_column(&self, y: &[f64], slot: usize, col: &DVector<f64>, motor_rate: f64, jac: &mut DMatrix<f64>) {
+        let layout = &self.layout;
+        let nb = self.body_free.len();
+        jac[(layout.motor(), slot)] += motor_rate;
+        for (i, row) in layout.joints().enumerate() {
+            jac[(row, slot)] += col[nb + i];
+        }
+        let quat = &y[layout.orientation()];
+        let (qw, qv) = (quat[0], Vector3::new(quat[1], quat[2], quat[3]));
+        let (pos, ori) = (layout.position(), layout.orientation());
+        for (a, &bc) in self.body_free.iter().enumerate() {
+            if bc < 3 {
+                jac[(pos.start + bc, slot)] += col[a];
+            } else {
+                let ek = Vector3::ith(bc - 3, 1.0);
+                jac[(ori.start, slot)] += -0.5 * ek.dot(&qv) * col[a];
+                let dv = 0.5 * (qw * ek + ek.cross(&qv)) * col[a];
+                jac[(ori.start + 1, slot)] += dv.x;
+                jac[(ori.start + 2, slot)] += dv.y;
+                jac[(ori.start + 3, slot)] += dv.z;
+            }
+        }
+    }
+
+    /// The joint columns of the state-rate Jacobian with the Stokeslet resistance held (walls or
+    /// the container: the world-frame matrix; free space: the tail-frame one), by central
+    /// differences of the balance: every other dependence on the joints is in it, the
+    /// resistance's own change is not. With `at_state` the resistance held is the one of `y`
+    /// (computed unless it is the cached one): an approximate Jacobian for the W-method
+    /// (ROS34PW2) at no resistance beyond the one of the state; else the last one computed
+    /// ([`Assembly::held_rates`]).
+    pub fn held_joint_jacobian(
+        &self,
+        time: f64,
+        y: &[f64],
+        jac: &mut DMatrix<f64>,
+        at_state: bool,
+    ) -> std::result::Result<(), Stop> {
+        if at_state {
+            let mut f0 = vec![0.0; y.len()];
+            self.balance(time, y, None, Reuse::Exact, &mut f0, false, Solver::Dense)?;
+        }
+        let (mut yp, mut fp, mut fm) = (y.to_vec(), vec![0.0; y.len()], vec![0.0; y.len()]);
+        for slot in self.layout.joints() {
+            let h = HELD_STEP * y[slot].abs().max(1.0);
+            yp[slot] = y[slot] + h;
+            let plus = yp[slot];
+            self.balance(time, &yp, None, Reuse::Held, &mut fp, false, Solver::Dense)?;
+            yp[slot] = y[slot] - h;
+            let span = plus - yp[slot];
+            self.balance(time, &yp, None, Reuse::Held, &mut fm, false, Solver::Dense)?;
+            yp[slot] = y[slot];
+            for r in 0..y.len() {
+                jac[(r, slot)] = (fp[r] - fm[r]) / span;
+            }
+        }
+        Ok(())
     }
 
     /// The free block M_ff of the composite resistance at `y` (rows and columns: the free body
@@ -757,7 +997,7 @@ impl Assembly {
         time: f64,
         y: &[f64],
         jacobian: Option<&mut DMatrix<f64>>,
-        frozen: bool,
+        reuse: Reuse,
         dydt: &mut [f64],
         readout: bool,
         solver: Solver,
@@ -778,7 +1018,7 @@ impl Assembly {
         let solver = if self.hydrodynamics == Hydrodynamics::Stokeslet { Solver::Dense } else { solver };
         let mut solution = match solver {
             Solver::Recursive => self.solve_recursive(time, y, &kin, &terms, held)?,
-            Solver::Dense => self.solve_dense(time, y, &kin, &terms, held, frozen)?,
+            Solver::Dense => self.solve_dense(time, y, &kin, &terms, held, reuse)?,
         };
         let omega = match law {
             DriveLaw::Rate(w) => w,
@@ -997,7 +1237,7 @@ impl Assembly {
         kin: &Kinematics,
         terms: &LevelTerms,
         omega: f64,
-        frozen: bool,
+        reuse: Reuse,
     ) -> std::result::Result<Solution, Stop> {
         let (cols, xi) = (&kin.cols, &kin.xi);
         let nb = self.body_free.len();
@@ -1023,7 +1263,7 @@ impl Assembly {
                 q_gen[b] += xb.dot(&weight[cols[b].level]);
             }
         }
-        let coupled = if stokeslet { Some(self.add_stokeslet(y, kin, frozen, &mut mat)?) } else { None };
+        let coupled = if stokeslet { Some(self.add_stokeslet(y, kin, reuse, &mut mat)?) } else { None };
         if let Some(r_world) = &self.body_world(&kin.wp) {
             if !(stokeslet && self.model.couple_body) {
                 for (a, &ca) in self.body_free.iter().enumerate() {
@@ -1080,14 +1320,14 @@ impl Assembly {
         &self,
         y: &[f64],
         kin: &Kinematics,
-        frozen: bool,
+        reuse: Reuse,
         mat: &mut DMatrix<f64>,
     ) -> std::result::Result<(DMatrix<f64>, DMatrix<f64>), Stop> {
         let (wp, cols, states) = (&kin.wp, &kin.cols, &kin.states);
         let np = self.pieces.len();
         let n_act = cols.len();
         let r_world = if self.model.walls.is_empty() && self.model.container.is_none() {
-            let r_tail = self.tail_resistance(&y[self.layout.joints()], frozen)?;
+            let r_tail = self.tail_resistance(&y[self.layout.joints()], reuse)?;
             let g = wp.body_rotation * rot_z(-self.chain.hand * y[self.layout.motor()]);
             let mut r_world = r_tail;
             let blocks = r_world.nrows() / 3;
@@ -1099,7 +1339,7 @@ impl Assembly {
             }
             r_world
         } else {
-            self.world_resistance(wp)?
+            self.world_resistance(y, wp, reuse)?
         };
         let mut jac = DMatrix::<f64>::zeros(r_world.nrows(), n_act);
         for k in 0..np {
@@ -1373,7 +1613,14 @@ impl Assembly {
     /// integrator step, [`OdeSystem::rates`] instead keeps the cached resistance frozen and
     /// refreshes it only between steps.
     pub fn rates_refreshed(&self, time: f64, state: &[f64], dydt: &mut [f64]) -> std::result::Result<(), Stop> {
-        self.balance(time, state, None, false, dydt, false, Solver::Recursive).map(|_| ())
+        self.balance(time, state, None, Reuse::Tolerance, dydt, false, Solver::Recursive).map(|_| ())
+    }
+
+    /// q̇ at (t, y) into `dydt` with the Stokeslet resistance held at the last one computed,
+    /// whatever the configuration (the model of [`crate::stokeslet::newton`]); the balance with a
+    /// fresh resistance when none has been computed yet.
+    pub fn held_rates(&self, time: f64, state: &[f64], dydt: &mut [f64]) -> std::result::Result<(), Stop> {
+        self.balance(time, state, None, Reuse::Held, dydt, false, Solver::Dense).map(|_| ())
     }
 
     /// A spherical body must not contain any point of a link or the crank's end (the crank
@@ -1422,7 +1669,7 @@ impl OdeSystem for Assembly {
         self.layout.dimension()
     }
     fn rates(&self, time: f64, state: &[f64], dydt: &mut [f64]) -> std::result::Result<(), Stop> {
-        self.balance(time, state, None, true, dydt, false, Solver::Recursive).map(|_| ())
+        self.balance(time, state, None, Reuse::Step, dydt, false, Solver::Recursive).map(|_| ())
     }
     fn step_accepted(&self, _time: f64, state: &[f64]) -> bool {
         if self.hydrodynamics != Hydrodynamics::Stokeslet || self.resistance_tolerance <= 0.0 {
@@ -1437,7 +1684,7 @@ impl OdeSystem for Assembly {
         };
         if stale {
             // An error is reported by the next evaluation.
-            let _ = self.tail_resistance(q, false);
+            let _ = self.tail_resistance(q, Reuse::Tolerance);
         }
         let count = self.resistance_evals();
         self.cache.seen.swap(count, Ordering::Relaxed) != count
@@ -1474,7 +1721,20 @@ impl OdeSystem for Assembly {
         state: &[f64],
         jacobian: &mut DMatrix<f64>,
     ) -> Option<std::result::Result<Vec<usize>, Stop>> {
-        self.joint_jacobian(time, state, jacobian).map(|r| r.map(|()| self.layout.joints().collect()))
+        let joints = || self.layout.joints().collect();
+        match self.hydrodynamics {
+            Hydrodynamics::Local => self.joint_jacobian(time, state, jacobian).map(|r| r.map(|()| joints())),
+            // with walls or the container every difference column would be a new resistance: the
+            // W-method takes the joint columns with the resistance held
+            Hydrodynamics::Stokeslet
+                if self.method == IntegratorMethod::Ros34pw2
+                    && self.masses.is_none()
+                    && (!self.model.walls.is_empty() || self.model.container.is_some()) =>
+            {
+                Some(self.held_joint_jacobian(time, state, jacobian, true).map(|()| joints()))
+            }
+            Hydrodynamics::Stokeslet => None,
+        }
     }
     /// The velocity slots (with inertia) weighted by [`Assembly::velocity_error_weight`].
     fn error_weights(&self) -> Vec<f64> {
@@ -1640,6 +1900,10 @@ fn cholesky_solve_in_place(l: &[f64], n: usize, x: &mut [f64]) {
         x[i] = v / l[i * n + i];
     }
 }
+
+/// Relative step of the central differences with the Stokeslet resistance held
+/// ([`Assembly::stokeslet_joint_jacobian`]): truncation O(h²) ≈ 1e-10, round-off ≈ 1e-16/h.
+const HELD_STEP: f64 = 1e-5;
 
 fn max_distance(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)

@@ -399,6 +399,50 @@ impl Residual {
     pub fn assembly(&self) -> &Assembly {
         &self.assembly
     }
+
+    /// The fixed point from `x0` by Newton's method: [`newton_auto`] with [`Residual::jacobian`];
+    /// with Stokeslets in free space (no inertia) the iteration that linearizes the resistance
+    /// alone ([`crate::stokeslet::newton`]), a few resistances in all.
+    pub fn newton(&self, x0: &[f64], options: &NewtonOptions) -> Result<crate::nonlinear::NewtonResult> {
+        if self.assembly.stokeslet_jacobian_available() {
+            return crate::stokeslet::newton::newton_resistance_linearized(self, x0, options);
+        }
+        newton_auto(|q: &[f64]| self.rates(q), |q: &[f64]| self.jacobian(q), x0, options)
+    }
+
+    /// The joint block of a full state-rate Jacobian.
+    fn joint_block(&self, full: &nalgebra::DMatrix<f64>) -> nalgebra::DMatrix<f64> {
+        let j0 = self.assembly.layout().joints().start;
+        let m = self.assembly.layout().joint_count();
+        full.view((j0, j0), (m, m)).into_owned()
+    }
+}
+
+/// The Stokeslet residual in the parts [`crate::stokeslet::newton`] linearizes.
+impl crate::stokeslet::newton::LinearizedResidual for Residual {
+    fn residual(&self, q: &[f64]) -> Result<Vec<f64>> {
+        self.rates(q)
+    }
+    fn jacobians(&self, q: &[f64]) -> Result<(nalgebra::DMatrix<f64>, nalgebra::DMatrix<f64>)> {
+        let y = self.state(q)?;
+        let n = y.len();
+        let (mut exact, mut held) = (nalgebra::DMatrix::zeros(n, n), nalgebra::DMatrix::zeros(n, n));
+        self.assembly.stokeslet_jacobians(self.time, &y, &mut exact, Some(&mut held))?;
+        Ok((self.joint_block(&exact), self.joint_block(&held)))
+    }
+    fn held_residual(&self, q: &[f64]) -> Result<Vec<f64>> {
+        let y = self.state(q)?;
+        let mut dydt = vec![0.0; y.len()];
+        self.assembly.held_rates(self.time, &y, &mut dydt)?;
+        Ok(dydt[self.assembly.layout().joints()].to_vec())
+    }
+    fn held_jacobian(&self, q: &[f64]) -> Result<nalgebra::DMatrix<f64>> {
+        let y = self.state(q)?;
+        let n = y.len();
+        let mut full = nalgebra::DMatrix::zeros(n, n);
+        self.assembly.held_joint_jacobian(self.time, &y, &mut full, false)?;
+        Ok(self.joint_block(&full))
+    }
 }
 
 /// Most fixed-point iterations for the steady body rates with inertia.
@@ -694,7 +738,7 @@ pub fn steady_with(model: &Model, guess: Option<&[f64]>, full_spectrum: bool) ->
         } else {
             options
         };
-        let r = newton_auto(|q: &[f64]| res.rates(q), |q: &[f64]| res.jacobian(q), &x0, &options)?;
+        let r = res.newton(&x0, &options)?;
         evaluations += r.evaluations;
         let better = match &best {
             None => true,
@@ -719,12 +763,7 @@ pub fn steady_with(model: &Model, guess: Option<&[f64]>, full_spectrum: bool) ->
             let mut stage = model.clone();
             scale_drive(&mut stage, fraction);
             let stage_res = Residual::new(&stage)?;
-            let r = newton_auto(
-                |x: &[f64]| stage_res.rates(x),
-                |x: &[f64]| stage_res.jacobian(x),
-                &q,
-                &newton_options(&stage),
-            )?;
+            let r = stage_res.newton(&q, &newton_options(&stage))?;
             evaluations += r.evaluations;
             if !r.converged {
                 ok = false;
@@ -733,7 +772,7 @@ pub fn steady_with(model: &Model, guess: Option<&[f64]>, full_spectrum: bool) ->
             q = r.x;
         }
         if ok {
-            let r = newton_auto(|x: &[f64]| res.rates(x), |x: &[f64]| res.jacobian(x), &q, &options)?;
+            let r = res.newton(&q, &options)?;
             evaluations += r.evaluations;
             if r.converged || best.as_ref().map_or(true, |(_, b)| r.residual < b.residual) {
                 best = Some(("omega-homotopy", r));
@@ -768,7 +807,7 @@ pub fn steady_with(model: &Model, guess: Option<&[f64]>, full_spectrum: bool) ->
             };
             evaluations += sim.stats.rhs_evals;
             let Some(end) = sim.joint_angles.last().cloned() else { break };
-            let r = newton_auto(|q: &[f64]| res.rates(q), |q: &[f64]| res.jacobian(q), &end, &options)?;
+            let r = res.newton(&end, &options)?;
             evaluations += r.evaluations;
             let r_spectrum =
                 if r.converged { Some(stability(model, &res, &r.x, &r.jacobian, full_spectrum)?) } else { None };

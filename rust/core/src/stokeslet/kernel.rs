@@ -81,3 +81,22 @@ pub fn wall_image(x: &Vector3<f64>, y: &Vector3<f64>, eps2: f64) -> Matrix3<f64>
     }
     g
 }
+
+/// The directional derivative of [`regularized_stokeslet`] applied to a force: (d/ds) 8πμ G(x +
+/// s δx) f at s = 0. With s² = r² + ε², 8πμ G = f(s²) I + g(s²) x xᵀ, f = (s² + ε²)/s³, g = 1/s³:
+/// f′ ds² f + g′ ds² (x·f) x + g [(x·f) δx + (δx·f) x], ds² = 2 x·δx.
+pub fn regularized_stokeslet_derivative(
+    x: &Vector3<f64>,
+    eps2: f64,
+    dx: &Vector3<f64>,
+    force: &Vector3<f64>,
+) -> Vector3<f64> {
+    let s2 = x.norm_squared() + eps2;
+    let inv3 = 1.0 / (s2 * s2.sqrt());
+    let inv5 = inv3 / s2;
+    let ds2 = 2.0 * x.dot(dx);
+    let fp = inv3 - 1.5 * (s2 + eps2) * inv5;
+    let gp = -1.5 * inv5;
+    let xf = x.dot(force);
+    force * (fp * ds2) + x * (gp * ds2 * xf) + (dx * xf + x * dx.dot(force)) * inv3
+}

@@ -44,13 +44,14 @@
 
 pub mod helix;
 pub mod kernel;
+pub mod newton;
 pub mod solve;
 
 pub use helix::{helix_resistance, HelixModel, HelixResistance};
 pub use solve::{clear_factor_cache, last_reuse};
 
 use crate::error::{check_positive, CoreError, Result};
-use nalgebra::{DMatrix, Matrix3, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use rayon::prelude::*;
 use std::f64::consts::PI;
 
@@ -625,6 +626,99 @@ pub fn piece_resistance(pieces: &[RigidPiece], viscosity: f64, options: &Stokesl
     let coarse_options = StokesletOptions { sphere_points: options.sphere_points / 4, ..options.clone() };
     let coarse = resistance(&discretise(pieces, &coarse_options)?, viscosity, &coarse_options)?;
     Ok(fine * 2.0 - coarse)
+}
+
+/// A rotation of some of the pieces about an axis, for [`piece_resistance_derivative`]: per unit
+/// angle, every point x of a piece with `moved[piece]` moves with a × (x − p) (a = `axis`, a unit
+/// vector for a derivative per radian; p = `point`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PieceRotation {
+    /// Rotation axis a.
+    pub axis: [f64; 3],
+    /// A point p of the axis [m].
+    pub point: [f64; 3],
+    /// Which pieces turn (one entry per piece).
+    pub moved: Vec<bool>,
+}
+
+/// The derivative of [`piece_resistance`] along each of `rotations`, applied to the piece twists
+/// `v` (6n: [V_k; Ω_k] per piece): (∂R/∂α_c) v, free space only.
+///
+/// Exact (no finite differences): with w = M⁻¹ K v the point forces of the motion v, ∂(Kᵀ M⁻¹ K) v
+/// = ∂Kᵀ w + Kᵀ M⁻¹ (∂K v − ∂M w), from the Cholesky factor of this configuration (the one
+/// [`piece_resistance`] just kept on this thread, or a new one) and the analytic derivative of
+/// the regularized Stokeslet; plus the turning of the filaments' spin drag, and 2 ∂R(N) − ∂R(N/4)
+/// with the sphere's Richardson extrapolation. The cost of all the rotations together is a
+/// fraction of one resistance.
+pub fn piece_resistance_derivative(
+    pieces: &[RigidPiece],
+    viscosity: f64,
+    options: &StokesletOptions,
+    v: &[f64],
+    rotations: &[PieceRotation],
+) -> Result<Vec<DVector<f64>>> {
+    check_positive("viscosity", viscosity)?;
+    if !options.walls.is_empty() || options.cylinder.is_some() {
+        return Err(CoreError::invalid(
+            "walls",
+            format!("{} walls, container {}", options.walls.len(), options.cylinder.is_some()),
+            "free space (no walls, no container) for the resistance derivative",
+        ));
+    }
+    let np = pieces.len();
+    if v.len() != 6 * np {
+        return Err(CoreError::invalid("v", v.len(), &format!("6 × {np} piece twist components")));
+    }
+    if let Some(r) = rotations.iter().find(|r| r.moved.len() != np) {
+        return Err(CoreError::invalid("rotations.moved", r.moved.len(), &format!("{np} entries, one per piece")));
+    }
+    let d = discretise(pieces, options)?;
+    let fine = derivative(&d, viscosity, options, v, rotations)?;
+    let has_sphere = pieces.iter().any(|p| matches!(p, RigidPiece::Sphere { .. }));
+    if !(has_sphere && options.sphere_extrapolation) {
+        return Ok(fine);
+    }
+    let coarse_options = StokesletOptions { sphere_points: options.sphere_points / 4, ..options.clone() };
+    let coarse = derivative(&discretise(pieces, &coarse_options)?, viscosity, &coarse_options, v, rotations)?;
+    Ok(fine.into_iter().zip(coarse).map(|(f, c)| f * 2.0 - c).collect())
+}
+
+/// [`piece_resistance_derivative`] of one discretisation (no extrapolation).
+fn derivative(
+    d: &Discretisation,
+    viscosity: f64,
+    options: &StokesletOptions,
+    v: &[f64],
+    rotations: &[PieceRotation],
+) -> Result<Vec<DVector<f64>>> {
+    let boundaries = prepare(d, viscosity, options)?;
+    crate::cancel::check()?;
+    let scaled = solve::scaled_derivative(d, &boundaries, v, rotations).ok_or_else(|| {
+        CoreError::Solver("the grand mobility is not positive definite: no resistance derivative".into())
+    })?;
+    let mut out = Vec::with_capacity(rotations.len());
+    for (rot, s) in rotations.iter().zip(scaled) {
+        let mut r = DVector::from_vec(s) * (8.0 * PI * viscosity);
+        let axis = v3(rot.axis);
+        // the spin drag μ s t tᵀ turns with its filament: μ s (δt tᵀ + t δtᵀ) Ω, δt = a × t
+        for i in 0..d.len() {
+            let p = d.piece[i];
+            if d.spin[i] > 0.0 && rot.moved[p] {
+                let t = v3(d.tangents[i]);
+                let dt = axis.cross(&t);
+                let w = Vector3::new(v[6 * p + 3], v[6 * p + 4], v[6 * p + 5]);
+                let m = (dt * t.dot(&w) + t * dt.dot(&w)) * (viscosity * d.spin[i]);
+                for a in 0..3 {
+                    r[6 * p + 3 + a] += m[a];
+                }
+            }
+        }
+        if r.iter().any(|x| !x.is_finite()) {
+            return Err(CoreError::Solver("the resistance derivative is not finite".into()));
+        }
+        out.push(r);
+    }
+    Ok(out)
 }
 
 /// The thesis tail with its body (SPEC §1–2), for benchmarks and examples: a sphere of radius

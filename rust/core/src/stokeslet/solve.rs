@@ -155,10 +155,19 @@ fn write_kinematics(y: &mut [f64], n3: usize, row: usize, col: usize, x: &Vector
     }
 }
 
-/// R = Kᵀ M⁻¹ K / (8πμ)⁻¹ (6n × 6n, pieces in the order of `d`, before the 8πμ factor, the spin
-/// drag and the symmetrisation) by Cholesky; `None` when the grand mobility is not positive
-/// definite.
-pub(super) fn scaled_resistance(d: &Discretisation, b: &Boundaries) -> Option<DMatrix<f64>> {
+/// The points of a discretisation in factor order (surface pieces first, then the filament
+/// pieces in their given order) and the bitwise key of each piece.
+struct Layout {
+    /// Pieces (indices of the discretisation) in factor order.
+    order: Vec<usize>,
+    /// Point offset of each piece in factor order (pieces + 1 entries).
+    offsets: Vec<usize>,
+    pts: Vec<Vector3<f64>>,
+    eps: Vec<f64>,
+    keys: Vec<Vec<u64>>,
+}
+
+fn layout(d: &Discretisation) -> Layout {
     let np = d.pieces();
     // Points of each piece, surface pieces first.
     let mut members: Vec<Vec<usize>> = vec![Vec::new(); np];
@@ -168,11 +177,10 @@ pub(super) fn scaled_resistance(d: &Discretisation, b: &Boundaries) -> Option<DM
     let surface = |p: usize| members[p].iter().all(|&i| d.spin[i] == 0.0 && d.tangents[i] == [0.0; 3]);
     let mut order: Vec<usize> = (0..np).filter(|&p| !members[p].is_empty() && surface(p)).collect();
     order.extend((0..np).filter(|&p| !members[p].is_empty() && !surface(p)));
-    let nf = order.len();
     let mut offsets = vec![0usize];
     let mut pts = Vec::with_capacity(d.len());
     let mut eps = Vec::with_capacity(d.len());
-    let mut keys = Vec::with_capacity(nf);
+    let mut keys = Vec::with_capacity(order.len());
     for &p in &order {
         let r = d.references[p];
         let mut key: Vec<u64> = r.iter().map(|v| v.to_bits()).collect();
@@ -186,6 +194,16 @@ pub(super) fn scaled_resistance(d: &Discretisation, b: &Boundaries) -> Option<DM
         keys.push(key);
         offsets.push(pts.len());
     }
+    Layout { order, offsets, pts, eps, keys }
+}
+
+/// R = Kᵀ M⁻¹ K / (8πμ)⁻¹ (6n × 6n, pieces in the order of `d`, before the 8πμ factor, the spin
+/// drag and the symmetrisation) by Cholesky; `None` when the grand mobility is not positive
+/// definite.
+pub(super) fn scaled_resistance(d: &Discretisation, b: &Boundaries) -> Option<DMatrix<f64>> {
+    let np = d.pieces();
+    let Layout { order, offsets, pts, eps, keys } = layout(d);
+    let nf = order.len();
     let n = pts.len();
     let n3 = 3 * n;
     let m6 = 6 * nf;
@@ -336,4 +354,134 @@ pub(super) fn scaled_resistance(d: &Discretisation, b: &Boundaries) -> Option<DM
     }
     CACHE.with(|c| *c.borrow_mut() = cache);
     Some(r)
+}
+
+/// (∂R̃/∂α) v for each of `rotations` (R̃ = Kᵀ M⁻¹ K of [`scaled_resistance`], before the 8πμ
+/// factor and the spin drag; `v` and the results in the piece order of `d`), in free space,
+/// from the factor of this very configuration: a kept one, or one computed (and kept) here.
+/// `None` with boundaries or when the grand mobility is not positive definite.
+///
+/// With w = M⁻¹ K v (the point forces of the motion v), ∂(Kᵀ M⁻¹ K) v = ∂Kᵀ w + Kᵀ M⁻¹ (∂K v −
+/// ∂M w), and Kᵀ M⁻¹ b = Yᵀ L⁻¹ b: per rotation one product of ∂M with w (the kernel's
+/// directional derivative over the pairs with a moved point), and for all of them together one
+/// triangular solve and one product with Yᵀ.
+pub(super) fn scaled_derivative(
+    d: &Discretisation,
+    b: &Boundaries,
+    v: &[f64],
+    rotations: &[super::PieceRotation],
+) -> Option<Vec<Vec<f64>>> {
+    if !b.walls.is_empty() || b.cylinder.is_some() {
+        return None;
+    }
+    let lay = layout(d);
+    let bkey = boundaries_key(b);
+    let find = |cache: &Cache| {
+        cache.entries.iter().position(|e| e.boundaries == bkey && e.pieces.len() == lay.keys.len() && e.pieces == lay.keys)
+    };
+    if CACHE.with(|c| find(&c.borrow())).is_none() {
+        scaled_resistance(d, b)?;
+    }
+    let mut cache = CACHE.with(|c| std::mem::take(&mut *c.borrow_mut()));
+    let result = find(&cache).map(|e| {
+        cache.clock += 1;
+        cache.entries[e].used = cache.clock;
+        derivative_with(&cache.entries[e], &lay, d, v, rotations)
+    });
+    CACHE.with(|c| *c.borrow_mut() = cache);
+    result
+}
+
+fn derivative_with(
+    entry: &Entry,
+    lay: &Layout,
+    d: &Discretisation,
+    v: &[f64],
+    rotations: &[super::PieceRotation],
+) -> Vec<Vec<f64>> {
+    let n = lay.pts.len();
+    let n3 = 3 * n;
+    let nf = lay.order.len();
+    let m6 = 6 * nf;
+    let nr = rotations.len();
+    let par = parallelism();
+    let l = MatRef::from_column_major_slice(&entry.l, n3, n3);
+    let y = MatRef::from_column_major_slice(&entry.y, n3, m6);
+    let mut owner = vec![0usize; n];
+    for a in 0..nf {
+        owner[lay.offsets[a]..lay.offsets[a + 1]].iter_mut().for_each(|o| *o = a);
+    }
+    let vf: Vec<f64> = (0..m6).map(|k| v[6 * lay.order[k / 6] + k % 6]).collect();
+    // w = M⁻¹ K v = L⁻ᵀ (Y v)
+    let mut w = faer::Mat::<f64>::zeros(n3, 1);
+    matmul(w.as_mut(), Accum::Replace, y, MatRef::from_column_major_slice(&vf, m6, 1), 1.0, par);
+    faer::linalg::triangular_solve::solve_upper_triangular_in_place(l.transpose(), w.as_mut(), par);
+    let wv: Vec<Vector3<f64>> = (0..n).map(|i| Vector3::new(w[(3 * i, 0)], w[(3 * i + 1, 0)], w[(3 * i + 2, 0)])).collect();
+    let centre = |a: usize| {
+        let r = d.references[lay.order[a]];
+        Vector3::new(r[0], r[1], r[2])
+    };
+    let omega = |a: usize| Vector3::new(vf[6 * a + 3], vf[6 * a + 4], vf[6 * a + 5]);
+    let mut bmat = faer::Mat::<f64>::zeros(n3, nr);
+    let mut torques = vec![vec![0.0; m6]; nr];
+    for (c, rot) in rotations.iter().enumerate() {
+        let axis = Vector3::from(rot.axis);
+        let p = Vector3::from(rot.point);
+        let moved: Vec<bool> = lay.order.iter().map(|&pc| rot.moved[pc]).collect();
+        let dx: Vec<Vector3<f64>> = (0..n)
+            .map(|i| if moved[owner[i]] { axis.cross(&(lay.pts[i] - p)) } else { Vector3::zeros() })
+            .collect();
+        // b = ∂K v − ∂M w
+        let rows: Vec<Vector3<f64>> = (0..n)
+            .into_par_iter()
+            .map(|i| {
+                let mi = moved[owner[i]];
+                let mut acc = Vector3::zeros();
+                if mi {
+                    let a = owner[i];
+                    acc += omega(a).cross(&axis.cross(&(lay.pts[i] - centre(a))));
+                }
+                let ei2 = lay.eps[i] * lay.eps[i];
+                for j in 0..n {
+                    if !mi && !moved[owner[j]] {
+                        continue;
+                    }
+                    let eps2 = 0.5 * (ei2 + lay.eps[j] * lay.eps[j]);
+                    let del = dx[i] - dx[j];
+                    acc -= kernel::regularized_stokeslet_derivative(&(lay.pts[i] - lay.pts[j]), eps2, &del, &wv[j]);
+                }
+                acc
+            })
+            .collect();
+        for (i, r) in rows.iter().enumerate() {
+            for k in 0..3 {
+                bmat[(3 * i + k, c)] = r[k];
+            }
+        }
+        // ∂Kᵀ w: the moments of the point forces about the centre turn with the piece
+        for i in 0..n {
+            let a = owner[i];
+            if moved[a] {
+                let m = axis.cross(&(lay.pts[i] - centre(a))).cross(&wv[i]);
+                for k in 0..3 {
+                    torques[c][6 * a + 3 + k] += m[k];
+                }
+            }
+        }
+    }
+    solve_lower_triangular_in_place(l, bmat.as_mut(), par);
+    let mut out = faer::Mat::<f64>::zeros(m6, nr);
+    matmul(out.as_mut(), Accum::Replace, y.transpose(), bmat.as_ref(), 1.0, par);
+    let np = d.pieces();
+    (0..nr)
+        .map(|c| {
+            let mut r = vec![0.0; 6 * np];
+            for (a, &pa) in lay.order.iter().enumerate() {
+                for u in 0..6 {
+                    r[6 * pa + u] = out[(6 * a + u, c)] + torques[c][6 * a + u];
+                }
+            }
+            r
+        })
+        .collect()
 }
