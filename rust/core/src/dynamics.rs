@@ -110,6 +110,9 @@ struct CachedWorld {
 struct ResistanceCache {
     entry: Mutex<Option<CachedResistance>>,
     world: Mutex<Option<CachedWorld>>,
+    /// With walls or the container in a transient: the resistance at the last accepted steps,
+    /// turned into the tail frame, with their times (at most [`EXTRAPOLATION_NODES`]).
+    history: Mutex<Vec<(f64, DMatrix<f64>)>>,
     evaluations: AtomicUsize,
     /// `evaluations` at the last accepted step of the integrator.
     seen: AtomicUsize,
@@ -119,9 +122,11 @@ impl Clone for ResistanceCache {
     fn clone(&self) -> Self {
         let entry = self.entry.lock().map(|e| e.clone()).unwrap_or(None);
         let world = self.world.lock().map(|e| e.clone()).unwrap_or(None);
+        let history = self.history.lock().map(|e| e.clone()).unwrap_or_default();
         ResistanceCache {
             entry: Mutex::new(entry),
             world: Mutex::new(world),
+            history: Mutex::new(history),
             evaluations: AtomicUsize::new(self.evaluations.load(Ordering::Relaxed)),
             seen: AtomicUsize::new(self.seen.load(Ordering::Relaxed)),
         }
@@ -646,6 +651,66 @@ impl Assembly {
         self.cache.evaluations.fetch_add(1, Ordering::Relaxed);
         *world = Some(CachedWorld { configuration, matrix: matrix.clone() });
         Ok(matrix)
+    }
+
+    /// The rotation from the tail frame to the world, G = B·Rz(−hθ).
+    fn tail_rotation(&self, y: &[f64], wp: &WorldPose) -> Matrix3<f64> {
+        wp.body_rotation * rot_z(-self.chain.hand * y[self.layout.motor()])
+    }
+
+    /// Whether the transient's right-hand side extrapolates the resistance with walls or the
+    /// container ([`Assembly::extrapolated_world`]): ROS34PW2 (a W-method) and a positive
+    /// `solver.resistance_tolerance`, without inertia.
+    fn extrapolates(&self) -> bool {
+        (!self.model.walls.is_empty() || self.model.container.is_some())
+            && self.method == IntegratorMethod::Ros34pw2
+            && self.resistance_tolerance > 0.0
+            && self.masses.is_none()
+    }
+
+    /// The world-frame resistance with walls or the container for the integrator's stages: the
+    /// exact ones of the last accepted steps ([`OdeSystem::step_accepted`]), in the tail frame
+    /// R̂ = Gᵀ R G, extrapolated to `time` by the polynomial through them (quadratic through the
+    /// last three: error O(h³), the order of ROS34PW2's local error per unit time), turned back
+    /// with this state's G. R̂ changes only as the tail moves relative to the walls (and with the
+    /// joints), slowly and smoothly. The first call of a run, and a time outside the step after
+    /// the last accepted one (at most a period/8 on), compute it.
+    fn extrapolated_world(&self, time: f64, y: &[f64], wp: &WorldPose) -> std::result::Result<DMatrix<f64>, Stop> {
+        let g = self.tail_rotation(y, wp);
+        {
+            let history = self.cache.history.lock().unwrap_or_else(|p| p.into_inner());
+            // within one step of the last accepted one (a run that starts over computes afresh)
+            let span = self.model.period() / 8.0;
+            if history.last().is_some_and(|(t, _)| time >= *t && time <= *t + span) {
+                let mut r_tail = DMatrix::<f64>::zeros(history[0].1.nrows(), history[0].1.ncols());
+                for (i, (ti, ri)) in history.iter().enumerate() {
+                    let w: f64 = history
+                        .iter()
+                        .enumerate()
+                        .filter(|(j, _)| *j != i)
+                        .map(|(_, (tj, _))| (time - tj) / (ti - tj))
+                        .product();
+                    r_tail += ri * w;
+                }
+                return Ok(rotate_blocks(&r_tail, &g));
+            }
+        }
+        let r = self.world_resistance(y, wp, Reuse::Exact)?;
+        self.record_history(time, &r, &g);
+        Ok(r)
+    }
+
+    /// Keeps the world resistance `r` at `time` (tail rotation `g`) for the extrapolation.
+    fn record_history(&self, time: f64, r: &DMatrix<f64>, g: &Matrix3<f64>) {
+        let mut history = self.cache.history.lock().unwrap_or_else(|p| p.into_inner());
+        let r_tail = rotate_blocks(r, &g.transpose());
+        if history.last().is_some_and(|(t, _)| *t >= time) {
+            history.retain(|(t, _)| *t < time);
+        }
+        history.push((time, r_tail));
+        if history.len() > EXTRAPOLATION_NODES {
+            history.remove(0);
+        }
     }
 
     /// Number of joint coordinates.
@@ -1263,7 +1328,7 @@ impl Assembly {
                 q_gen[b] += xb.dot(&weight[cols[b].level]);
             }
         }
-        let coupled = if stokeslet { Some(self.add_stokeslet(y, kin, reuse, &mut mat)?) } else { None };
+        let coupled = if stokeslet { Some(self.add_stokeslet(time, y, kin, reuse, &mut mat)?) } else { None };
         if let Some(r_world) = &self.body_world(&kin.wp) {
             if !(stokeslet && self.model.couple_body) {
                 for (a, &ca) in self.body_free.iter().enumerate() {
@@ -1318,6 +1383,7 @@ impl Assembly {
     /// (and of the body when it is coupled); returns J and the world-frame R.
     fn add_stokeslet(
         &self,
+        time: f64,
         y: &[f64],
         kin: &Kinematics,
         reuse: Reuse,
@@ -1328,16 +1394,9 @@ impl Assembly {
         let n_act = cols.len();
         let r_world = if self.model.walls.is_empty() && self.model.container.is_none() {
             let r_tail = self.tail_resistance(&y[self.layout.joints()], reuse)?;
-            let g = wp.body_rotation * rot_z(-self.chain.hand * y[self.layout.motor()]);
-            let mut r_world = r_tail;
-            let blocks = r_world.nrows() / 3;
-            for k in 0..blocks {
-                for l in 0..blocks {
-                    let block = r_world.fixed_view::<3, 3>(3 * k, 3 * l).into_owned();
-                    r_world.fixed_view_mut::<3, 3>(3 * k, 3 * l).copy_from(&(g * block * g.transpose()));
-                }
-            }
-            r_world
+            rotate_blocks(&r_tail, &self.tail_rotation(y, wp))
+        } else if reuse == Reuse::Step && self.extrapolates() {
+            self.extrapolated_world(time, y, wp)?
         } else {
             self.world_resistance(y, wp, reuse)?
         };
@@ -1671,8 +1730,20 @@ impl OdeSystem for Assembly {
     fn rates(&self, time: f64, state: &[f64], dydt: &mut [f64]) -> std::result::Result<(), Stop> {
         self.balance(time, state, None, Reuse::Step, dydt, false, Solver::Recursive).map(|_| ())
     }
-    fn step_accepted(&self, _time: f64, state: &[f64]) -> bool {
+    fn step_accepted(&self, time: f64, state: &[f64]) -> bool {
         if self.hydrodynamics != Hydrodynamics::Stokeslet || self.resistance_tolerance <= 0.0 {
+            return false;
+        }
+        if self.extrapolates() {
+            // the exact resistance of the new step's start, for f there and the extrapolation
+            let wp = self.world_pose(state);
+            if let Ok(r) = self.world_resistance(state, &wp, Reuse::Exact) {
+                self.record_history(time, &r, &self.tail_rotation(state, &wp));
+            }
+            // (an error is reported by the next evaluation)
+            return true;
+        }
+        if !self.model.walls.is_empty() || self.model.container.is_some() {
             return false;
         }
         let q = &state[self.layout.joints()];
@@ -1900,6 +1971,22 @@ fn cholesky_solve_in_place(l: &[f64], n: usize, x: &mut [f64]) {
         x[i] = v / l[i * n + i];
     }
 }
+
+/// `blockdiag(G) m blockdiag(G)ᵀ` over the 3 × 3 blocks of `m`.
+fn rotate_blocks(m: &DMatrix<f64>, g: &Matrix3<f64>) -> DMatrix<f64> {
+    let mut out = m.clone();
+    let blocks = m.nrows() / 3;
+    for k in 0..blocks {
+        for l in 0..blocks {
+            let block = m.fixed_view::<3, 3>(3 * k, 3 * l).into_owned();
+            out.fixed_view_mut::<3, 3>(3 * k, 3 * l).copy_from(&(g * block * g.transpose()));
+        }
+    }
+    out
+}
+
+/// Accepted steps whose resistance the transient with walls extrapolates from (quadratic).
+const EXTRAPOLATION_NODES: usize = 3;
 
 /// Relative step of the central differences with the Stokeslet resistance held
 /// ([`Assembly::stokeslet_joint_jacobian`]): truncation O(h²) ≈ 1e-10, round-off ≈ 1e-16/h.

@@ -220,3 +220,30 @@ fn steady_state_and_spectrum_equal_the_difference_path_with_fewer_resistances() 
         println!("{name}: stable {}, leading eigenvalue {:?}", st.stable, st.eigenvalues.first());
     }
 }
+
+#[test]
+fn wall_transient_with_the_extrapolated_resistance_ends_where_recomputing_does() {
+    let mut model = stokeslet_preset("bench-flex-cyl");
+    model.solver.revolutions = 2.0;
+    let fast = simulate(&model).unwrap();
+    model.solver.resistance_tolerance = 0.0;
+    let exact = simulate(&model).unwrap();
+    let rtol = model.solver.rtol.unwrap_or(1e-6);
+    println!(
+        "bench-flex-cyl 2 rev: extrapolated {} resistances, {} steps; recomputed {} resistances, {} steps",
+        fast.stats.resistance_evals, fast.stats.steps, exact.stats.resistance_evals, exact.stats.steps
+    );
+    assert_eq!(fast.status, exact.status);
+    assert!(3 * fast.stats.resistance_evals < exact.stats.resistance_evals);
+    let (qf, qe) = (fast.joint_angles.last().unwrap(), exact.joint_angles.last().unwrap());
+    let scale = qe.iter().fold(0.0_f64, |m, q| m.max(q.abs()));
+    let dq = qf.iter().zip(qe).fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()));
+    let worst = |a: &[f64], b: &[f64]| {
+        let s = b.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max) / s
+    };
+    let (ef, em) = (worst(&fast.propulsive_force, &exact.propulsive_force), worst(&fast.motor_torque, &exact.motor_torque));
+    println!("final joint angles: max |Δq| = {dq:.2e} rad of {scale:.3e}; thrust {ef:.2e}, torque {em:.2e} over the run");
+    assert!(dq < 3.0 * rtol * scale, "{dq:e}");
+    assert!(ef < 3.0 * rtol && em < 3.0 * rtol, "{ef:e} {em:e}");
+}
