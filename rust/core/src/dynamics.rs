@@ -113,6 +113,8 @@ struct ResistanceCache {
     /// With walls or the container in a transient: the resistance at the last accepted steps,
     /// turned into the tail frame, with their times (at most [`EXTRAPOLATION_NODES`]).
     history: Mutex<Vec<(f64, DMatrix<f64>)>>,
+    /// Accepted steps between exact resistances of the extrapolation, and steps since the last.
+    refresh: Mutex<(usize, usize)>,
     evaluations: AtomicUsize,
     /// `evaluations` at the last accepted step of the integrator.
     seen: AtomicUsize,
@@ -127,6 +129,7 @@ impl Clone for ResistanceCache {
             entry: Mutex::new(entry),
             world: Mutex::new(world),
             history: Mutex::new(history),
+            refresh: Mutex::new(self.refresh.lock().map(|r| *r).unwrap_or((1, 0))),
             evaluations: AtomicUsize::new(self.evaluations.load(Ordering::Relaxed)),
             seen: AtomicUsize::new(self.seen.load(Ordering::Relaxed)),
         }
@@ -677,27 +680,34 @@ impl Assembly {
     /// the last accepted one (at most a period/8 on), compute it.
     fn extrapolated_world(&self, time: f64, y: &[f64], wp: &WorldPose) -> std::result::Result<DMatrix<f64>, Stop> {
         let g = self.tail_rotation(y, wp);
-        {
-            let history = self.cache.history.lock().unwrap_or_else(|p| p.into_inner());
-            // within one step of the last accepted one (a run that starts over computes afresh)
-            let span = self.model.period() / 8.0;
-            if history.last().is_some_and(|(t, _)| time >= *t && time <= *t + span) {
-                let mut r_tail = DMatrix::<f64>::zeros(history[0].1.nrows(), history[0].1.ncols());
-                for (i, (ti, ri)) in history.iter().enumerate() {
-                    let w: f64 = history
-                        .iter()
-                        .enumerate()
-                        .filter(|(j, _)| *j != i)
-                        .map(|(_, (tj, _))| (time - tj) / (ti - tj))
-                        .product();
-                    r_tail += ri * w;
-                }
-                return Ok(rotate_blocks(&r_tail, &g));
-            }
+        if let Some(r_tail) = self.extrapolated_tail(time) {
+            return Ok(rotate_blocks(&r_tail, &g));
         }
         let r = self.world_resistance(y, wp, Reuse::Exact)?;
         self.record_history(time, &r, &g);
         Ok(r)
+    }
+
+    /// The tail-frame resistance at `time` by the polynomial through the kept ones; `None`
+    /// without them or outside the span after the last ([`Assembly::extrapolated_world`]).
+    fn extrapolated_tail(&self, time: f64) -> Option<DMatrix<f64>> {
+        let history = self.cache.history.lock().unwrap_or_else(|p| p.into_inner());
+        // a few steps on from the last accepted one at most (a run that starts over computes afresh)
+        let span = EXTRAPOLATION_MAX_INTERVAL as f64 * self.model.period() / 8.0;
+        if !history.last().is_some_and(|(t, _)| time >= *t && time <= *t + span) {
+            return None;
+        }
+        let mut r_tail = DMatrix::<f64>::zeros(history[0].1.nrows(), history[0].1.ncols());
+        for (i, (ti, ri)) in history.iter().enumerate() {
+            let w: f64 = history
+                .iter()
+                .enumerate()
+                .filter(|(j, _)| *j != i)
+                .map(|(_, (tj, _))| (time - tj) / (ti - tj))
+                .product();
+            r_tail += ri * w;
+        }
+        Some(r_tail)
     }
 
     /// Keeps the world resistance `r` at `time` (tail rotation `g`) for the extrapolation.
@@ -1735,10 +1745,36 @@ impl OdeSystem for Assembly {
             return false;
         }
         if self.extrapolates() {
-            // the exact resistance of the new step's start, for f there and the extrapolation
+            let (interval, since) = {
+                let mut refresh = self.cache.refresh.lock().unwrap_or_else(|p| p.into_inner());
+                refresh.1 += 1;
+                *refresh
+            };
+            if since < interval.max(1) {
+                return false;
+            }
+            // the exact resistance of the new step's start, for f there and the extrapolation;
+            // its distance from the extrapolated one sets the next interval
             let wp = self.world_pose(state);
+            let g = self.tail_rotation(state, &wp);
             if let Ok(r) = self.world_resistance(state, &wp, Reuse::Exact) {
-                self.record_history(time, &r, &self.tail_rotation(state, &wp));
+                let predicted = self.extrapolated_tail(time);
+                self.record_history(time, &r, &g);
+                let mut refresh = self.cache.refresh.lock().unwrap_or_else(|p| p.into_inner());
+                refresh.1 = 0;
+                if let Some(p) = predicted {
+                    let exact = rotate_blocks(&r, &g.transpose());
+                    let scale = exact.amax();
+                    let error = (p - &exact).amax() / scale;
+                    let target = EXTRAPOLATION_SHARE * self.model.solver.rtol.unwrap_or(self.method.default_rtol());
+                    refresh.0 = if error > target {
+                        1
+                    } else if error < 0.1 * target {
+                        (refresh.0.max(1) + 1).min(EXTRAPOLATION_MAX_INTERVAL)
+                    } else {
+                        refresh.0.max(1)
+                    };
+                }
             }
             // (an error is reported by the next evaluation)
             return true;
@@ -1987,6 +2023,14 @@ fn rotate_blocks(m: &DMatrix<f64>, g: &Matrix3<f64>) -> DMatrix<f64> {
 
 /// Accepted steps whose resistance the transient with walls extrapolates from (quadratic).
 const EXTRAPOLATION_NODES: usize = 3;
+
+/// The extrapolated resistance may differ from the exact one by this fraction of the run's
+/// `rtol` (max-norm, relative) at the step where it is next computed; below a tenth of it the
+/// interval between exact ones grows by a step, above it falls back to every step.
+const EXTRAPOLATION_SHARE: f64 = 0.1;
+
+/// Most accepted steps between exact resistances of the extrapolation.
+const EXTRAPOLATION_MAX_INTERVAL: usize = 4;
 
 /// Relative step of the central differences with the Stokeslet resistance held
 /// ([`Assembly::stokeslet_joint_jacobian`]): truncation O(h²) ≈ 1e-10, round-off ≈ 1e-16/h.

@@ -247,3 +247,29 @@ fn wall_transient_with_the_extrapolated_resistance_ends_where_recomputing_does()
     assert!(dq < 3.0 * rtol * scale, "{dq:e}");
     assert!(ef < 3.0 * rtol && em < 3.0 * rtol, "{ef:e} {em:e}");
 }
+
+#[test]
+fn wall_image_in_world_axes_equals_the_wall_frame_form() {
+    use flagellum_core::stokeslet::kernel::{wall_image, wall_image_world};
+    let normals: [Vector3<f64>; 3] =
+        [Vector3::new(1.0, 0.0, 0.0), Vector3::new(0.3, -0.5, 0.8).normalize(), Vector3::new(0.0, 0.0, -1.0)];
+    let point = Vector3::new(0.2, -0.1, 0.05);
+    for n in normals {
+        // a frame with rows e₁, e₂, n
+        let trial = if n.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
+        let e1 = (trial - n * n.dot(&trial)).normalize();
+        let e2 = n.cross(&e1);
+        let q = nalgebra::Matrix3::from_rows(&[e1.transpose(), e2.transpose(), n.transpose()]);
+        for k in 0..20 {
+            let s = k as f64;
+            // both points on the fluid side
+            let x = point + n * (0.05 + 0.01 * s) + e1 * (0.3 * (s * 0.7).sin()) + e2 * (0.2 * (s * 1.3).cos());
+            let y = point + n * (0.02 + 0.02 * (s * 0.4).cos().abs()) + e1 * (0.1 * s.cos()) - e2 * (0.05 * s);
+            let eps2 = 1e-4 * (1.0 + s);
+            let frame = q.transpose() * wall_image(&(q * (x - point)), &(q * (y - point)), eps2) * q;
+            let world = wall_image_world(&x, &y, &point, &n, eps2);
+            let err = (world - frame).norm() / frame.norm();
+            assert!(err < 1e-12, "{err:e}");
+        }
+    }
+}

@@ -100,3 +100,41 @@ pub fn regularized_stokeslet_derivative(
     let xf = x.dot(force);
     force * (fp * ds2) + x * (gp * ds2 * xf) + (dx * xf + x * dx.dot(force)) * inv3
 }
+
+/// [`wall_image`] in world axes, for the no-slip plane through `point` with unit normal `normal`
+/// into the fluid: Qᵀ G_img(Qx, Qy) Q for any rotation Q that takes `normal` to e₃, without
+/// forming Q. With h = n·(y − p), the image point y* = y − 2h n, X = x − y*, X₃ = n·X and the
+/// reflection Δ = I − 2nnᵀ (ΔX = X − 2X₃n), every term of [`wall_image`] is the identity or an
+/// outer product of X, ΔX and n.
+pub fn wall_image_world(
+    x: &Vector3<f64>,
+    y: &Vector3<f64>,
+    point: &Vector3<f64>,
+    normal: &Vector3<f64>,
+    eps2: f64,
+) -> Matrix3<f64> {
+    let n = normal;
+    let h = n.dot(&(y - point));
+    let big_x = x - y + n * (2.0 * h);
+    let x3 = n.dot(&big_x);
+    let dx = big_x - n * (2.0 * x3);
+    let r2 = big_x.norm_squared();
+    let re2 = r2 + eps2;
+    let re = re2.sqrt();
+    let inv3 = 1.0 / (re2 * re);
+    let inv5 = inv3 / re2;
+    let nn = n * n.transpose();
+    let delta = Matrix3::identity() - nn * 2.0;
+    // isotropic and Δ parts
+    let identity = -(r2 + 2.0 * eps2) * inv3 + 6.0 * h * eps2 * x3 * inv5;
+    let reflection = -6.0 * h * h * eps2 * inv5 + 2.0 * h * h * inv3 - 2.0 * h * x3 * inv3;
+    let mut g = Matrix3::identity() * identity + delta * reflection;
+    g -= big_x * big_x.transpose() * inv3;
+    // X (ΔX)ᵀ: potential dipole and doublet
+    g += big_x * dx.transpose() * ((-6.0 * h * h + 6.0 * h * x3) * inv5);
+    // n (ΔX)ᵀ, X nᵀ, n Xᵀ
+    g += n * dx.transpose() * (2.0 * h * (r2 + 4.0 * eps2) * inv5);
+    g += big_x * n.transpose() * (2.0 * h * inv3);
+    g -= n * big_x.transpose() * (6.0 * h * eps2 * inv5);
+    g
+}

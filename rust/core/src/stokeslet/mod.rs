@@ -427,9 +427,7 @@ impl Boundaries {
         y: &Vector3<f64>,
         eps2: f64,
     ) -> Matrix3<f64> {
-        let xl = q * (x - p);
-        let yl = q * (y - p);
-        q.transpose() * kernel::wall_image(&xl, &yl, eps2) * q
+        kernel::wall_image_world(x, y, p, &q.row(2).transpose(), eps2)
     }
 
     /// 8πμ × the velocity at `x` per unit force at `y` with blob ε² = `eps2`, walls included.

@@ -84,6 +84,10 @@ pub fn clear_factor_cache() {
     CACHE.with(|c| *c.borrow_mut() = Cache::default());
 }
 
+/// Orders 3N of the grand mobility below which its factor is computed on the calling thread
+/// alone: the threads' synchronisation costs more than they save there.
+pub const SEQUENTIAL_BELOW: usize = 1200;
+
 /// faer's parallelism for the calling thread (module docs).
 pub fn parallelism() -> Par {
     if rayon::current_thread_index().is_some() {
@@ -110,16 +114,15 @@ fn boundaries_key(b: &Boundaries) -> Vec<u64> {
 /// columns of the points before `start` below row `start`, and the lower triangle of the rest.
 ///
 /// Free space and plane walls: the kernel is reciprocal (G(x, y) = G(y, x)ᵀ), so each pair is
-/// evaluated once, with the points' coordinates in each wall's frame computed once. With the
+/// evaluated once (the wall images in world axes, [`kernel::wall_image_world`]). With the
 /// container, whose nearest-plane images are not reciprocal, (G(x, y) + G(y, x)ᵀ)/2 as in
 /// [`super::scaled_grand_mobility`].
 fn assemble(m: &mut [f64], n3: usize, pts: &[Vector3<f64>], eps: &[f64], start: usize, b: &Boundaries) {
-    let local: Vec<Vec<Vector3<f64>>> =
-        b.walls.iter().map(|(p, q)| pts.iter().map(|x| q * (x - p)).collect()).collect();
+    let normals: Vec<Vector3<f64>> = b.walls.iter().map(|(_, q)| q.row(2).transpose()).collect();
     let kernel = |i: usize, j: usize, eps2: f64| {
         let mut g = kernel::regularized_stokeslet(&(pts[i] - pts[j]), eps2);
-        for ((_, q), l) in b.walls.iter().zip(&local) {
-            g += q.transpose() * kernel::wall_image(&l[i], &l[j], eps2) * q;
+        for ((p, _), n) in b.walls.iter().zip(&normals) {
+            g += kernel::wall_image_world(&pts[i], &pts[j], p, n, eps2);
         }
         g
     };
@@ -208,7 +211,7 @@ pub(super) fn scaled_resistance(d: &Discretisation, b: &Boundaries) -> Option<DM
     let n3 = 3 * n;
     let m6 = 6 * nf;
     let bkey = boundaries_key(b);
-    let par = parallelism();
+    let par = if n3 < SEQUENTIAL_BELOW { Par::Seq } else { parallelism() };
 
     // The earlier factor sharing the most leading points (cache taken out of the thread-local
     // while rayon runs: a stolen task on this thread may evaluate a resistance too).
