@@ -673,11 +673,11 @@ impl Assembly {
 
     /// The world-frame resistance with walls or the container for the integrator's stages: the
     /// exact ones of the last accepted steps ([`OdeSystem::step_accepted`]), in the tail frame
-    /// R̂ = Gᵀ R G, extrapolated to `time` by the polynomial through them (quadratic through the
-    /// last three: error O(h³), the order of ROS34PW2's local error per unit time), turned back
-    /// with this state's G. R̂ changes only as the tail moves relative to the walls (and with the
-    /// joints), slowly and smoothly. The first call of a run, and a time outside the step after
-    /// the last accepted one (at most a period/8 on), compute it.
+    /// R̂ = Gᵀ R G, extrapolated to `time` by the polynomial through them (cubic through the last
+    /// four: error O(h⁴)), turned back with this state's G. R̂ changes only as the tail moves
+    /// relative to the walls (and with the joints), slowly and smoothly. The first call of a run,
+    /// and a time before the last accepted step or more than [`EXTRAPOLATION_MAX_INTERVAL`] × a
+    /// period/8 (the longest step) after it, compute it.
     fn extrapolated_world(&self, time: f64, y: &[f64], wp: &WorldPose) -> std::result::Result<DMatrix<f64>, Stop> {
         let g = self.tail_rotation(y, wp);
         if let Some(r_tail) = self.extrapolated_tail(time) {
@@ -2021,13 +2021,15 @@ fn rotate_blocks(m: &DMatrix<f64>, g: &Matrix3<f64>) -> DMatrix<f64> {
     out
 }
 
-/// Accepted steps whose resistance the transient with walls extrapolates from (quadratic).
-const EXTRAPOLATION_NODES: usize = 3;
+/// Accepted steps whose resistance the transient with walls extrapolates from (cubic: error
+/// O(h⁴), below the O(h³) local error of ROS34PW2).
+const EXTRAPOLATION_NODES: usize = 4;
 
 /// The extrapolated resistance may differ from the exact one by this fraction of the run's
-/// `rtol` (max-norm, relative) at the step where it is next computed; below a tenth of it the
-/// interval between exact ones grows by a step, above it falls back to every step.
-const EXTRAPOLATION_SHARE: f64 = 0.1;
+/// `rtol` (max-norm of the difference over that of the matrix) at the step where it is next
+/// computed; below a tenth of it the interval between exact ones grows by a step, above it
+/// falls back to every step.
+const EXTRAPOLATION_SHARE: f64 = 1.0;
 
 /// Most accepted steps between exact resistances of the extrapolation.
 const EXTRAPOLATION_MAX_INTERVAL: usize = 4;
