@@ -7,8 +7,12 @@
 //!   no extrapolation) and of the tail alone: nalgebra's dense Cholesky ([`resistance_dense`]),
 //!   faer's from scratch, and faer's with everything but the last link reused (the last link
 //!   turned to a new angle each time, as its joint does).
+//! - `stokeslet derivative`: the thesis tail's resistance (its last link moved) against the
+//!   derivative of the resistance along its 8 joints at that configuration (the factor kept).
 //! - `stokeslet thesis-flex steady`: the steady state of `thesis-flex` with local drag (the
-//!   baseline), with `hydrodynamics = "stokeslet"`, and with the body coupled.
+//!   baseline), with `hydrodynamics = "stokeslet"`, and with the body coupled; and the previous
+//!   path of both (Newton with forward-difference Jacobians, the resistance recomputed at every
+//!   point, from the design angles: the Newton solve and its final Jacobian only).
 //! - `stokeslet bench-flex-cyl 20 rev`: `bench-flex-cyl` (walls, gravity, universal joints),
 //!   20 revolutions, local and Stokeslet drag.
 //! - `stokeslet steady sweep`: 20 points of a `thesis-flex` Stokeslet steady sweep over
@@ -18,11 +22,13 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use flagellum_core::analytic::rft::Handedness;
 use flagellum_core::design::Helix;
 use flagellum_core::model::{Hydrodynamics, Model};
+use flagellum_core::model::{StartName, StartSpec};
+use flagellum_core::nonlinear::{newton_auto, NewtonOptions};
 use flagellum_core::points::run_point_overrides;
-use flagellum_core::steady::steady;
+use flagellum_core::steady::{steady, Residual};
 use flagellum_core::stokeslet::{
-    clear_factor_cache, discretise, helix_resistance, piece_resistance, resistance, resistance_dense,
-    thesis_tail_pieces, HelixModel, RigidPiece, StokesletOptions,
+    clear_factor_cache, discretise, helix_resistance, piece_resistance, piece_resistance_derivative, resistance,
+    resistance_dense, thesis_tail_pieces, HelixModel, PieceRotation, RigidPiece, StokesletOptions,
 };
 use flagellum_core::{preset, simulate};
 use std::hint::black_box;
@@ -116,6 +122,55 @@ fn factor(c: &mut Criterion) {
     group.finish();
 }
 
+fn derivative(c: &mut Criterion) {
+    let options = StokesletOptions::default();
+    let tail = thesis_tail_pieces(&Helix::REFERENCE, 0.5e-3, 1.118e-3, 8)[1..].to_vec();
+    let n = tail.len();
+    let v: Vec<f64> = (0..6 * n).map(|k| ((k * 37 % 11) as f64 - 5.0) * if k % 6 < 3 { 1e-3 } else { 1.0 }).collect();
+    // one rotation per joint: the links from k on about the axis across link k − 1's end
+    let rotations: Vec<PieceRotation> = (1..n)
+        .map(|k| {
+            let RigidPiece::Segment { centre, direction, length, .. } = tail[k] else { unreachable!() };
+            let d = nalgebra::Vector3::from(direction).normalize();
+            let start = nalgebra::Vector3::from(centre) - d * (0.5 * length);
+            PieceRotation {
+                axis: d.cross(&nalgebra::Vector3::x()).normalize().into(),
+                point: start.into(),
+                moved: (0..n).map(|j| j >= k).collect(),
+            }
+        })
+        .collect();
+    let mut group = c.benchmark_group("stokeslet derivative");
+    group.sample_size(10);
+    let mut k = 0usize;
+    group.bench_function("thesis tail resistance, last link moved", |b| {
+        b.iter(|| {
+            k += 1;
+            piece_resistance(black_box(&turn_last(&tail, 1e-3 * (k % 100) as f64)), 1e-3, &options).unwrap()
+        })
+    });
+    piece_resistance(&tail, 1e-3, &options).unwrap();
+    group.bench_function(format!("thesis tail derivative along {} joints", rotations.len()), |b| {
+        b.iter(|| piece_resistance_derivative(black_box(&tail), 1e-3, &options, &v, &rotations).unwrap())
+    });
+    group.finish();
+}
+
+/// The previous steady path: Newton with forward-difference Jacobians from the design angles.
+fn difference_newton(model: &Model) -> flagellum_core::nonlinear::NewtonResult {
+    let res = Residual::new(model).unwrap();
+    let mut design = model.clone();
+    design.tail.start = StartSpec::Named(StartName::Design);
+    let options = NewtonOptions {
+        residual_tolerance: 1e-9 * model.rate_scale(),
+        step_tolerance: 1e-12,
+        max_iterations: 40,
+        fd_step: 1e-7,
+        stall_iterations: 0,
+    };
+    newton_auto(|q: &[f64]| res.rates(q), |_: &[f64]| Ok(None), &design.start_angles(), &options).unwrap()
+}
+
 fn with_stokeslets(mut m: Model) -> Model {
     m.hydrodynamics = Hydrodynamics::Stokeslet;
     m
@@ -131,6 +186,8 @@ fn models(c: &mut Criterion) {
     group.bench_function("local", |b| b.iter(|| steady(black_box(&local), None).unwrap()));
     group.bench_function("stokeslet", |b| b.iter(|| steady(black_box(&stokes), None).unwrap()));
     group.bench_function("stokeslet couple_body", |b| b.iter(|| steady(black_box(&coupled), None).unwrap()));
+    group.bench_function("stokeslet previous path", |b| b.iter(|| difference_newton(black_box(&stokes))));
+    group.bench_function("stokeslet couple_body previous path", |b| b.iter(|| difference_newton(black_box(&coupled))));
     group.finish();
 
     let mut cyl = preset("bench-flex-cyl").unwrap();
@@ -157,5 +214,5 @@ fn models(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, one_resistance, factor, models);
+criterion_group!(benches, one_resistance, factor, derivative, models);
 criterion_main!(benches);

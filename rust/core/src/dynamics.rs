@@ -31,12 +31,16 @@
 //! wrench on piece k is −Σ_l R_kl J_l u. By default the body keeps its exact block-diagonal
 //! resistance, uncoupled; with `couple_body` a spherical body's surface points are part of the
 //! same resistance (body–tail interaction included). With walls or the container, R includes
-//! their image systems and is computed at every evaluation. In free space R is computed in the
+//! their image systems; a ROS34PW2 transient computes it at accepted steps and extrapolates it to
+//! the stages in between ([`Assembly::extrapolated_world`]), every other evaluation computes it
+//! at each new configuration. In free space R is computed in the
 //! tail frame (body frame before the motor rotation), where the configuration depends only on
 //! the joint angles, and rotated to the world, R_world = G R Gᵀ with G = blockdiag(B·Rz(−hθ)).
 //! It is cached per assembly and recomputed when a joint angle has moved by more than
 //! `solver.resistance_tolerance` from the angles of the cached matrix
-//! ([`Assembly::resistance_evals`] counts the computations).
+//! ([`Assembly::resistance_evals`] counts the computations). In free space the joint Jacobian
+//! is exact ([`Assembly::stokeslet_joint_jacobian`]: the resistance's analytic derivative);
+//! with walls the W-method takes it with the resistance held ([`Assembly::held_joint_jacobian`]).
 
 use crate::drag::{sphere_resistance, Boundary, DragGradient, LinkResistance, PieceDrag};
 use crate::elastic::{spring_laws, SpringLaw};
@@ -535,7 +539,7 @@ impl Assembly {
         assembly.method =
             model.solver.method.resolved(assembly.n_joint > 0 && assembly.analytic_jacobian_available() && free_space);
         // Refuse a start pose inside the body, and a wall that is too close already at the start.
-        if let Err(stop) = assembly.evaluate_vector(0.0, &assembly.initial_state()) {
+        if let Err(stop) = assembly.check_start() {
             if stop.status == Status::BodyContact {
                 return Err(CoreError::invalid(
                     "tail.start",
@@ -550,6 +554,22 @@ impl Assembly {
             return Err(stop.into());
         }
         Ok((assembly, warnings))
+    }
+
+    /// The start state can be evaluated: the balance there, or with Stokeslets in free space the
+    /// pose (body contact) and the discretisation of the pieces (their number of points) without
+    /// the resistance itself, which the first evaluation computes (a steady solve starts
+    /// elsewhere).
+    fn check_start(&self) -> std::result::Result<(), Stop> {
+        let y = self.initial_state();
+        if !self.stokeslet_jacobian_available() {
+            return self.evaluate_vector(0.0, &y).map(|_| ());
+        }
+        let kin = self.kinematics(&y)?;
+        let pieces = self.stokeslet_pieces(&kin.wp.crank_base, &kin.wp.points, &kin.wp.body_centre);
+        crate::stokeslet::discretise(&pieces, &StokesletOptions::default())
+            .map(|_| ())
+            .map_err(|e| Stop { status: Status::NonFinite, message: format!("Stokeslet resistance failed: {e}") })
     }
 
     /// Number of Stokeslet resistance computations so far (0 for local hydrodynamics).
@@ -633,7 +653,9 @@ impl Assembly {
         let configuration: Vec<f64> = y[self.layout.configuration_range()].to_vec();
         let mut world = self.cache.world.lock().unwrap_or_else(|p| p.into_inner());
         if let Some(c) = world.as_ref() {
-            if c.configuration == configuration || (reuse == Reuse::Held && c.configuration.len() == configuration.len()) {
+            if c.configuration == configuration
+                || (reuse == Reuse::Held && c.configuration.len() == configuration.len())
+            {
                 return Ok(c.matrix.clone());
             }
         }
@@ -919,7 +941,9 @@ impl Assembly {
             .map(|ax| PieceRotation {
                 axis: ax.axis.into(),
                 point: pose.points[ax.joint].into(),
-                moved: (0..pieces.len()).map(|k| self.pieces.get(k).and_then(|p| p.link).is_some_and(|i| i >= ax.joint)).collect(),
+                moved: (0..pieces.len())
+                    .map(|k| self.pieces.get(k).and_then(|p| p.link).is_some_and(|i| i >= ax.joint))
+                    .collect(),
             })
             .collect();
         let dr = piece_resistance_derivative(
@@ -929,7 +953,10 @@ impl Assembly {
             &v_tail,
             &rotations,
         )
-        .map_err(|e| Stop { status: Status::NonFinite, message: format!("Stokeslet resistance derivative failed: {e}") })?;
+        .map_err(|e| Stop {
+            status: Status::NonFinite,
+            message: format!("Stokeslet resistance derivative failed: {e}"),
+        })?;
         let nb = self.body_free.len();
         let n_act = jmat.ncols();
         let free = |i: usize| if i < nb { i } else { i + 1 };

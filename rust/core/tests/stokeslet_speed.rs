@@ -61,7 +61,8 @@ fn resistance_derivative_matches_central_differences() {
         let n = pieces.len();
         let options = StokesletOptions::default();
         // a twist per piece that excites every block
-        let v: Vec<f64> = (0..6 * n).map(|k| ((k * 37 % 11) as f64 - 5.0) * if k % 6 < 3 { 1e-3 } else { 1.0 }).collect();
+        let v: Vec<f64> =
+            (0..6 * n).map(|k| ((k * 37 % 11) as f64 - 5.0) * if k % 6 < 3 { 1e-3 } else { 1.0 }).collect();
         let first = n - 8; // the crank's index
         let axis_of = |k: usize| match pieces[k] {
             RigidPiece::Segment { direction, .. } => Vector3::from(direction).normalize(),
@@ -74,14 +75,15 @@ fn resistance_derivative_matches_central_differences() {
             RigidPiece::Sphere { centre, .. } => Vector3::from(centre),
         };
         // link 3 and all after it turn about an axis across link 2's end; every link about the crank's
-        let rotations: Vec<PieceRotation> = [(first + 4, axis_of(first + 3).cross(&Vector3::x())), (first + 1, axis_of(first))]
-            .iter()
-            .map(|&(k0, axis)| PieceRotation {
-                axis: axis.normalize().into(),
-                point: start_of(k0).into(),
-                moved: (0..n).map(|k| k >= k0).collect(),
-            })
-            .collect();
+        let rotations: Vec<PieceRotation> =
+            [(first + 4, axis_of(first + 3).cross(&Vector3::x())), (first + 1, axis_of(first))]
+                .iter()
+                .map(|&(k0, axis)| PieceRotation {
+                    axis: axis.normalize().into(),
+                    point: start_of(k0).into(),
+                    moved: (0..n).map(|k| k >= k0).collect(),
+                })
+                .collect();
         let exact = piece_resistance_derivative(&pieces, 1e-3, &options, &v, &rotations).unwrap();
         let vv = DVector::from_column_slice(&v);
         for (r, d) in rotations.iter().zip(&exact) {
@@ -165,7 +167,8 @@ fn newton_options(model: &Model) -> NewtonOptions {
 
 #[test]
 fn steady_state_and_spectrum_equal_the_difference_path_with_fewer_resistances() {
-    for (name, model) in [("thesis-flex", stokeslet_preset("thesis-flex")), ("bench-flex-cyl free space", bench_free_space())]
+    for (name, model) in
+        [("thesis-flex", stokeslet_preset("thesis-flex")), ("bench-flex-cyl free space", bench_free_space())]
     {
         let mut design = model.clone();
         design.tail.start = StartSpec::Named(StartName::Design);
@@ -242,8 +245,11 @@ fn wall_transient_with_the_extrapolated_resistance_ends_where_recomputing_does()
         let s = b.iter().fold(0.0f64, |m, x| m.max(x.abs()));
         a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max) / s
     };
-    let (ef, em) = (worst(&fast.propulsive_force, &exact.propulsive_force), worst(&fast.motor_torque, &exact.motor_torque));
-    println!("final joint angles: max |Δq| = {dq:.2e} rad of {scale:.3e}; thrust {ef:.2e}, torque {em:.2e} over the run");
+    let (ef, em) =
+        (worst(&fast.propulsive_force, &exact.propulsive_force), worst(&fast.motor_torque, &exact.motor_torque));
+    println!(
+        "final joint angles: max |Δq| = {dq:.2e} rad of {scale:.3e}; thrust {ef:.2e}, torque {em:.2e} over the run"
+    );
     assert!(dq < 3.0 * rtol * scale, "{dq:e}");
     assert!(ef < 3.0 * rtol && em < 3.0 * rtol, "{ef:e} {em:e}");
 }

@@ -380,7 +380,10 @@ pub(super) fn scaled_derivative(
     let lay = layout(d);
     let bkey = boundaries_key(b);
     let find = |cache: &Cache| {
-        cache.entries.iter().position(|e| e.boundaries == bkey && e.pieces.len() == lay.keys.len() && e.pieces == lay.keys)
+        cache
+            .entries
+            .iter()
+            .position(|e| e.boundaries == bkey && e.pieces.len() == lay.keys.len() && e.pieces == lay.keys)
     };
     if CACHE.with(|c| find(&c.borrow())).is_none() {
         scaled_resistance(d, b)?;
@@ -419,7 +422,8 @@ fn derivative_with(
     let mut w = faer::Mat::<f64>::zeros(n3, 1);
     matmul(w.as_mut(), Accum::Replace, y, MatRef::from_column_major_slice(&vf, m6, 1), 1.0, par);
     faer::linalg::triangular_solve::solve_upper_triangular_in_place(l.transpose(), w.as_mut(), par);
-    let wv: Vec<Vector3<f64>> = (0..n).map(|i| Vector3::new(w[(3 * i, 0)], w[(3 * i + 1, 0)], w[(3 * i + 2, 0)])).collect();
+    let wv: Vec<Vector3<f64>> =
+        (0..n).map(|i| Vector3::new(w[(3 * i, 0)], w[(3 * i + 1, 0)], w[(3 * i + 2, 0)])).collect();
     let centre = |a: usize| {
         let r = d.references[lay.order[a]];
         Vector3::new(r[0], r[1], r[2])
@@ -431,9 +435,8 @@ fn derivative_with(
         let axis = Vector3::from(rot.axis);
         let p = Vector3::from(rot.point);
         let moved: Vec<bool> = lay.order.iter().map(|&pc| rot.moved[pc]).collect();
-        let dx: Vec<Vector3<f64>> = (0..n)
-            .map(|i| if moved[owner[i]] { axis.cross(&(lay.pts[i] - p)) } else { Vector3::zeros() })
-            .collect();
+        let dx: Vec<Vector3<f64>> =
+            (0..n).map(|i| if moved[owner[i]] { axis.cross(&(lay.pts[i] - p)) } else { Vector3::zeros() }).collect();
         // b = ∂K v − ∂M w
         let rows: Vec<Vector3<f64>> = (0..n)
             .into_par_iter()
