@@ -12,7 +12,9 @@
 //! - `stokeslet thesis-flex steady`: the steady state of `thesis-flex` with local drag (the
 //!   baseline), with `hydrodynamics = "stokeslet"`, and with the body coupled; and the previous
 //!   path of both (Newton with forward-difference Jacobians, the resistance recomputed at every
-//!   point, from the design angles: the Newton solve and its final Jacobian only).
+//!   point, from the design angles: the Newton solve and its final Jacobian only). Each
+//!   iteration starts with the factor cache cleared (it would otherwise hold the configurations
+//!   of the previous iteration).
 //! - `stokeslet bench-flex-cyl 20 rev`: `bench-flex-cyl` (walls, gravity, universal joints),
 //!   20 revolutions, local and Stokeslet drag.
 //! - `stokeslet steady sweep`: 20 points of a `thesis-flex` Stokeslet steady sweep over
@@ -184,10 +186,21 @@ fn models(c: &mut Criterion) {
     let mut group = c.benchmark_group("stokeslet thesis-flex steady");
     group.sample_size(10);
     group.bench_function("local", |b| b.iter(|| steady(black_box(&local), None).unwrap()));
-    group.bench_function("stokeslet", |b| b.iter(|| steady(black_box(&stokes), None).unwrap()));
-    group.bench_function("stokeslet couple_body", |b| b.iter(|| steady(black_box(&coupled), None).unwrap()));
-    group.bench_function("stokeslet previous path", |b| b.iter(|| difference_newton(black_box(&stokes))));
-    group.bench_function("stokeslet couple_body previous path", |b| b.iter(|| difference_newton(black_box(&coupled))));
+    // each from scratch: the kept factors of the previous iteration would be its configurations
+    let cold = |f: &dyn Fn()| {
+        clear_factor_cache();
+        f()
+    };
+    group.bench_function("stokeslet", |b| b.iter(|| cold(&|| drop(steady(black_box(&stokes), None).unwrap()))));
+    group.bench_function("stokeslet couple_body", |b| {
+        b.iter(|| cold(&|| drop(steady(black_box(&coupled), None).unwrap())))
+    });
+    group.bench_function("stokeslet previous path", |b| {
+        b.iter(|| cold(&|| drop(difference_newton(black_box(&stokes)))))
+    });
+    group.bench_function("stokeslet couple_body previous path", |b| {
+        b.iter(|| cold(&|| drop(difference_newton(black_box(&coupled)))))
+    });
     group.finish();
 
     let mut cyl = preset("bench-flex-cyl").unwrap();

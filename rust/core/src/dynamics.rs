@@ -822,6 +822,17 @@ impl Assembly {
         Ok(e.expect("read-out requested"))
     }
 
+    /// [`Assembly::evaluate_vector`] at an output of a transient, (t, y) on the trajectory
+    /// between the last accepted step and the next: with walls or the container and the
+    /// resistance extrapolated ([`Assembly::extrapolated_world`]) the read-out takes the
+    /// integrator's resistance instead of computing one; otherwise the same.
+    pub fn evaluate_output(&self, time: f64, y: &[f64]) -> std::result::Result<Evaluation, Stop> {
+        let reuse = if self.extrapolates() { Reuse::Step } else { Reuse::Tolerance };
+        let mut rates = vec![0.0; y.len()];
+        let e = self.balance(time, y, None, reuse, &mut rates, true, Solver::Recursive)?;
+        Ok(e.expect("read-out requested"))
+    }
+
     /// Whether [`Assembly::joint_jacobian`] is exact for this model: local drag (walls, the
     /// container and gravity included) without inertia.
     pub fn analytic_jacobian_available(&self) -> bool {

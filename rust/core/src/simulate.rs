@@ -154,7 +154,7 @@ fn run(assembly: &Assembly, warnings: Vec<String>) -> Simulation {
     let layout = assembly.layout();
     let start = Instant::now();
     let outcome = integrate(assembly, 0.0, &y0, &times, &options, |t, y| {
-        let e: Evaluation = match assembly.evaluate_vector(t, y) {
+        let e: Evaluation = match assembly.evaluate_output(t, y) {
             Ok(e) => e,
             Err(stop) => {
                 record_failure.get_or_insert(stop.message);

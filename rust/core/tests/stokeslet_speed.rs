@@ -197,6 +197,7 @@ fn steady_state_and_spectrum_equal_the_difference_path_with_fewer_resistances() 
              (the stability Jacobian included); max |Δq| = {dq:.2e} rad",
             r_old.iterations, r_new.iterations
         );
+        println!("{name}: residual history of the new path {:?}", r_new.history);
         assert!(dq < 1e-7, "{name}: the same fixed point: {dq:e}");
         assert!(new_count * 3 < old_count, "{name}: {new_count} against {old_count} resistances");
         // spectra: the new exact Jacobian against central differences with R recomputed at the
