@@ -251,7 +251,7 @@ fn wall_transient_with_the_extrapolated_resistance_ends_where_recomputing_does()
     println!(
         "final joint angles: max |Δq| = {dq:.2e} rad of {scale:.3e}; thrust {ef:.2e}, torque {em:.2e} over the run"
     );
-    assert!(dq < 3.0 * rtol * scale, "{dq:e}");
+    assert!(dq < rtol * scale, "the final joint angles within rtol: {dq:e}");
     assert!(ef < 3.0 * rtol && em < 3.0 * rtol, "{ef:e} {em:e}");
 }
 
