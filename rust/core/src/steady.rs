@@ -406,7 +406,7 @@ impl Residual {
 
     /// The fixed point from `x0`: [`newton_split`] with the springs' restoring torques kept exact
     /// where it applies ([`Residual::split_applies`]), and where it does not or stops unconverged,
-    /// Newton with its line search from `x0` ([`newton_auto`]; the evaluations of both counted).
+    /// [`Residual::newton`] from `x0` (the evaluations of both counted).
     pub fn solve(&self, x0: &[f64], options: &NewtonOptions) -> Result<NewtonResult> {
         let mut spent = 0;
         if self.split_applies(x0.len()) {
@@ -423,7 +423,7 @@ impl Residual {
                 Err(_) => spent = 1,
             }
         }
-        let mut r = newton_auto(|q: &[f64]| self.rates(q), |q: &[f64]| self.jacobian(q), x0, options)?;
+        let mut r = self.newton(x0, options)?;
         r.evaluations += spent;
         Ok(r)
     }
@@ -451,6 +451,50 @@ impl Residual {
     /// The assembly.
     pub fn assembly(&self) -> &Assembly {
         &self.assembly
+    }
+
+    /// The fixed point from `x0` by Newton's method: [`newton_auto`] with [`Residual::jacobian`];
+    /// with Stokeslets in free space (no inertia) the iteration that linearizes the resistance
+    /// alone ([`crate::stokeslet::newton`]), a few resistances in all.
+    pub fn newton(&self, x0: &[f64], options: &NewtonOptions) -> Result<crate::nonlinear::NewtonResult> {
+        if self.assembly.stokeslet_jacobian_available() {
+            return crate::stokeslet::newton::newton_resistance_linearized(self, x0, options);
+        }
+        newton_auto(|q: &[f64]| self.rates(q), |q: &[f64]| self.jacobian(q), x0, options)
+    }
+
+    /// The joint block of a full state-rate Jacobian.
+    fn joint_block(&self, full: &nalgebra::DMatrix<f64>) -> nalgebra::DMatrix<f64> {
+        let j0 = self.assembly.layout().joints().start;
+        let m = self.assembly.layout().joint_count();
+        full.view((j0, j0), (m, m)).into_owned()
+    }
+}
+
+/// The Stokeslet residual in the parts [`crate::stokeslet::newton`] linearizes.
+impl crate::stokeslet::newton::LinearizedResidual for Residual {
+    fn residual(&self, q: &[f64]) -> Result<Vec<f64>> {
+        self.rates(q)
+    }
+    fn jacobians(&self, q: &[f64]) -> Result<(nalgebra::DMatrix<f64>, nalgebra::DMatrix<f64>)> {
+        let y = self.state(q)?;
+        let n = y.len();
+        let (mut exact, mut held) = (nalgebra::DMatrix::zeros(n, n), nalgebra::DMatrix::zeros(n, n));
+        self.assembly.stokeslet_jacobians(self.time, &y, &mut exact, Some(&mut held))?;
+        Ok((self.joint_block(&exact), self.joint_block(&held)))
+    }
+    fn held_residual(&self, q: &[f64]) -> Result<Vec<f64>> {
+        let y = self.state(q)?;
+        let mut dydt = vec![0.0; y.len()];
+        self.assembly.held_rates(self.time, &y, &mut dydt)?;
+        Ok(dydt[self.assembly.layout().joints()].to_vec())
+    }
+    fn held_jacobian(&self, q: &[f64]) -> Result<nalgebra::DMatrix<f64>> {
+        let y = self.state(q)?;
+        let n = y.len();
+        let mut full = nalgebra::DMatrix::zeros(n, n);
+        self.assembly.held_joint_jacobian(self.time, &y, &mut full, false)?;
+        Ok(self.joint_block(&full))
     }
 }
 
