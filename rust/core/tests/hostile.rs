@@ -244,23 +244,36 @@ fn the_fallback_message_is_generated_from_the_schedule() {
 }
 
 #[test]
-fn a_slowly_settling_tail_is_found_by_the_longer_transient() {
-    // tapered 16-link thesis tails that settle only after 17 revolutions: beyond the first
-    // 12-revolution segment, within the doubling budget
+fn a_slowly_settling_tail_has_the_state_a_long_transient_reaches() {
+    // tapered 16-link thesis tails that settle only after 17 revolutions (Newton with the springs
+    // kept exact converges from the design helix), and the rectangular silicone tail in free space,
+    // from whose starts Newton does not converge, so that the transient fallback finds the answer:
+    // each the state a 40-revolution transient ends on
+    let mut cases = Vec::new();
     for (taper, omega) in [(-0.3, 8.52685), (0.5, 5.83422)] {
         let mut m = preset("thesis-flex").unwrap();
         m.tail.taper = taper;
         m.tail.n_links = 16;
         m.drive.omega = omega;
+        cases.push((format!("thesis-flex, taper {taper}, ω = {omega}"), m, None));
+    }
+    let mut rec = preset("bench-flex-rec").unwrap();
+    rec.walls.clear();
+    rec.gravity = None;
+    rec.tail.n_links = 12;
+    rec.drive.omega = 6.0;
+    cases.push(("bench-flex-rec in free space, ω = 6".to_string(), rec, Some("transient")));
+    for (name, mut m, path) in cases {
         let s = steady(&m, None).unwrap();
-        assert!(s.converged, "taper {taper}, ω = {omega}: residual {:e}", s.residual);
-        assert_eq!(s.started_from, "transient");
-        // the same state a long transient reaches
+        assert!(s.converged && s.stable, "{name}: residual {:e}", s.residual);
+        if let Some(path) = path {
+            assert_eq!(s.started_from, path, "{name}");
+        }
         m.solver.revolutions = 40.0;
         let sim = simulate(&m).unwrap();
         let end = sim.joint_angles.last().unwrap();
         let gap = end.iter().zip(&s.joint_angles).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
-        assert!(gap < 1e-3, "taper {taper}: {gap} rad from the transient's end");
+        assert!(gap < 1e-3, "{name}: {gap} rad from the transient's end");
     }
 }
 
