@@ -648,7 +648,8 @@ impl Assembly {
     /// The world-frame 6n × 6n Stokeslet resistance of the drag pieces at the pose `wp`, with the
     /// plane walls (Ainley image systems) and the coaxial container (nearest tangent-plane
     /// images) of the model. Walls break the rotation invariance that the tail-frame cache relies
-    /// on, so this is computed afresh at every evaluation.
+    /// on, so this is computed afresh at each new configuration (the last one is kept, and
+    /// [`Reuse::Held`] keeps it while the kinematics move).
     fn world_resistance(&self, y: &[f64], wp: &WorldPose, reuse: Reuse) -> std::result::Result<DMatrix<f64>, Stop> {
         let configuration: Vec<f64> = y[self.layout.configuration_range()].to_vec();
         let mut world = self.cache.world.lock().unwrap_or_else(|p| p.into_inner());

@@ -647,8 +647,9 @@ pub enum Hydrodynamics {
     /// default the body keeps its own exact resistance (6πμR, 8πμR³ for a sphere, or
     /// `body.matrix`), uncoupled from the tail; with `couple_body = true` a spherical body's
     /// surface points join the same resistance, so body and tail interact. Plane `walls` and the
-    /// `container` enter by image systems (then the resistance is recomputed at every
-    /// evaluation); `drag.law`, `drag.scale` and `drag.application` are not used. In free space
+    /// `container` enter by image systems (a transient then computes the resistance exactly at
+    /// accepted steps and extrapolates it to the stages between them, within the run's rtol;
+    /// docs/stokeslet.md); `drag.law`, `drag.scale` and `drag.application` are not used. In free space
     /// the resistance is cached in the body frame and recomputed when a joint angle moves by
     /// `solver.resistance_tolerance`.
     Stokeslet,
@@ -757,8 +758,10 @@ pub struct SolverSpec {
     pub output_per_revolution: usize,
     /// Steady-state tolerance on joint angles over one revolution [rad].
     pub steady_tolerance: f64,
-    /// `hydrodynamics = "stokeslet"`: the cached resistance is reused while every joint angle is
-    /// within this of the angles it was computed at [rad]; 0 recomputes at every evaluation.
+    /// `hydrodynamics = "stokeslet"`: in free space the cached resistance is reused while every
+    /// joint angle is within this of the angles it was computed at [rad]; with walls or the
+    /// container a positive value lets a transient extrapolate it between exact ones; 0 computes
+    /// it at every new configuration.
     pub resistance_tolerance: f64,
     /// Integration formula of transient runs.
     pub method: IntegratorMethod,
