@@ -916,21 +916,8 @@ impl Assembly {
             self.free_motor(time, &mut solution, torque, damping)?;
         }
         let layout = self.layout;
-        // 1. R held
-        let (mut yp, mut fp, mut fm) = (y.to_vec(), vec![0.0; y.len()], vec![0.0; y.len()]);
-        for slot in layout.joints() {
-            let h = HELD_STEP * y[slot].abs().max(1.0);
-            yp[slot] = y[slot] + h;
-            let plus = yp[slot];
-            self.balance(time, &yp, None, Reuse::Held, &mut fp, false, Solver::Dense)?;
-            yp[slot] = y[slot] - h;
-            let span = plus - yp[slot];
-            self.balance(time, &yp, None, Reuse::Held, &mut fm, false, Solver::Dense)?;
-            yp[slot] = y[slot];
-            for r in 0..y.len() {
-                jac[(r, slot)] = (fp[r] - fm[r]) / span;
-            }
-        }
+        // 1. R held: the one of y, just computed
+        self.held_joint_jacobian(time, y, jac, false)?;
         if let Some(part) = held_part {
             part.copy_from(jac);
         }
