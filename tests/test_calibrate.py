@@ -139,3 +139,48 @@ def test_bad_input_names_the_parameter(kwargs: dict, name: str) -> None:
     args = {"data": {"omega": [6.0], "propulsive_force": [1e-9]}, **kwargs}
     with pytest.raises(flagellum.InvalidParameterError, match=f"`{name}"):
         calibrate("thesis-flex", **args)
+
+
+# the same filament in its tank (walls, gravity): no fixed point in the turning frame, so each
+# row is predicted by a transient; short runs keep the test quick
+TANK = flagellum.Model.preset("bench-flex-cyl").replace({"solver.revolutions": 4.0})
+TANK_OMEGA = np.array([0.5, 1.0]) * float(TANK.get("drive.omega"))
+
+
+def test_transient_batches_equal_single_runs() -> None:
+    from flagellum.calibration import transient_outputs
+
+    points = [{"drive.omega": float(w)} for w in TANK_OMEGA] + [
+        {"drive.omega": float(TANK_OMEGA[0]), "tail.stiffness.youngs_modulus": 2 * E0}
+    ]
+    outputs = ["propulsive_force", "motor_torque"]
+    batch = transient_outputs(TANK, points, outputs, threads=2)
+    for point, row in zip(points, batch):
+        s = flagellum.simulate(TANK.replace(point)).summary
+        assert row.tolist() == [s.propulsive_force, s.motor_torque]
+
+
+def test_recovers_the_modulus_from_transients_on_any_thread_count() -> None:
+    """Transient data made at 1.5 E: the fit (method simulate, central differences of runs)
+    recovers it from the nominal E, and one thread and two give the same fit bit for bit."""
+    truth = TANK.replace({"tail.stiffness.youngs_modulus": 1.5 * E0})
+    data: dict[str, list[float]] = {"omega": [], "propulsive_force": []}
+    for w in TANK_OMEGA:
+        data["omega"].append(float(w))
+        data["propulsive_force"].append(
+            flagellum.simulate(truth, omega=float(w)).summary.propulsive_force
+        )
+    fit = ["tail.stiffness.youngs_modulus"]
+    one = calibrate(TANK, data, fit=fit, threads=1)
+    two = calibrate(TANK, data, fit=fit, threads=2)
+    assert one.method == "simulate" and one.status == "ok"
+    assert one.parameters[fit[0]] == pytest.approx(1.5 * E0, rel=1e-3)
+    assert one.parameters == two.parameters and one.residuals == two.residuals
+
+
+@pytest.mark.parametrize("threads", [0, True, 2.5, 10**6])
+def test_bad_thread_counts_are_refused(threads: object) -> None:
+    with pytest.raises(flagellum.InvalidParameterError, match="`threads`"):
+        calibrate(
+            TANK, {"omega": [1.0], "propulsive_force": [1e-3]}, fit=["drag.scale"], threads=threads
+        )  # type: ignore[arg-type]

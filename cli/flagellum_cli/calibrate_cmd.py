@@ -8,7 +8,18 @@ from typing import Any
 
 import click
 
+from flagellum.grid import MAX_THREADS
 from flagellum_cli.common import emit, handle_errors, output_file
+
+
+def _check_threads(ctx: click.Context, param: click.Parameter, value: int | None) -> int | None:
+    if value is not None and not 1 <= value <= MAX_THREADS:
+        raise click.BadParameter(
+            f"{value} is out of range: expected 1 to {MAX_THREADS}; omit it for all cores",
+            ctx=ctx,
+            param=param,
+        )
+    return value
 
 
 def _bounds(items: tuple[str, ...]) -> dict[str, tuple[float, float]]:
@@ -61,6 +72,14 @@ def _bounds(items: tuple[str, ...]) -> dict[str, tuple[float, float]]:
     "transient; auto picks steady where the set-up allows it.",
 )
 @click.option(
+    "--threads",
+    type=int,
+    default=None,
+    callback=_check_threads,
+    help=f"Threads for the transients of a prediction, 1 to {MAX_THREADS} [default: all cores]; "
+    "steady predictions run one after another.",
+)
+@click.option(
     "-o",
     "--output",
     type=click.Path(dir_okay=False, path_type=Path),
@@ -75,6 +94,7 @@ def calibrate(
     fit: tuple[str, ...],
     bounds: tuple[str, ...],
     method: str,
+    threads: int | None,
     output: Path | None,
     as_json: bool,
 ) -> None:
@@ -94,7 +114,7 @@ def calibrate(
 
     dest = output_file(output)
     try:
-        result = cal.calibrate(model, data, list(fit), _bounds(bounds), method)
+        result = cal.calibrate(model, data, list(fit), _bounds(bounds), method, threads)
         if dest is not None:
             text = result.model_toml()
             dest.write(lambda f: f.write(text.encode()), binary_file=True)

@@ -14,13 +14,16 @@ The fit minimizes χ² = Σ ((prediction − measurement)/σ)² over the chosen 
 is weighted by the RMS of its own values (a relative fit) and the standard errors are scaled by
 √(χ²/dof), the usual estimate when the measurement errors are unknown. The Jacobian of the steady
 predictions is the core's steady-state sensitivities (implicit function theorem); of transient
-predictions, central differences of two runs. Standard errors and correlations come from
+predictions, central differences of two runs; the transients of one prediction (every row, and
+the runs of its differences) go to the core as one batch on ``threads`` threads. Standard errors and correlations come from
 (JᵀJ)⁻¹ at the optimum (the linearized covariance).
 """
 
 from __future__ import annotations
 
+import json
 import math
+import os
 import time
 import warnings
 from collections.abc import Mapping, Sequence
@@ -33,10 +36,17 @@ import numpy as np
 
 from flagellum.errors import InvalidParameterError, ModelValidityError, SolverError, ValidityWarning
 from flagellum.model import Model
-from flagellum.simulation import resolve_model, simulate
+from flagellum.simulation import resolve_model
 from flagellum.steady import steady
 
-__all__ = ["CALIBRATION_OUTPUTS", "Calibration", "calibrate", "model_toml"]
+__all__ = [
+    "CALIBRATION_OUTPUTS",
+    "Calibration",
+    "calibrate",
+    "model_toml",
+    "transient_outputs",
+    "transient_rows",
+]
 
 CALIBRATION_OUTPUTS: tuple[str, ...] = (
     "propulsive_force",
@@ -139,15 +149,16 @@ class Calibration:
 
 class _Predictor:
     def __init__(
-        self, model: Model, paths: list[str], omega: np.ndarray, outputs: list[str], method: str
+        self,
+        model: Model,
+        paths: list[str],
+        omega: np.ndarray,
+        outputs: list[str],
+        method: str,
+        threads: int | None,
     ):
-        self.model, self.paths, self.omega, self.outputs, self.method = (
-            model,
-            paths,
-            omega,
-            outputs,
-            method,
-        )
+        self.model, self.paths, self.omega, self.outputs = model, paths, omega, outputs
+        self.method, self.threads = method, threads
         self.calls = 0
 
     def at(self, values: np.ndarray) -> Model:
@@ -162,9 +173,9 @@ class _Predictor:
         n, k = len(self.omega), len(self.paths)
         pred = np.empty((n, len(self.outputs)))
         jac = np.empty((n, len(self.outputs), k)) if with_jacobian else None
-        for i, w in enumerate(self.omega):
-            mi = m.replace({"drive.omega": float(w)})
-            if self.method == "steady":
+        if self.method == "steady":
+            for i, w in enumerate(self.omega):
+                mi = m.replace({"drive.omega": float(w)})
                 s = steady(mi, sensitivities=self.paths if with_jacobian else None)
                 if not s.converged or s.periodic:
                     raise SolverError(
@@ -183,24 +194,70 @@ class _Predictor:
                     if jac is not None:
                         assert s.sensitivities is not None
                         jac[i, j] = [s.sensitivities[p][name] or 0.0 for p in self.paths]
-            else:
-                pred[i] = self._summary(mi)
+        else:
+            points: list[dict[str, float]] = []
+            steps = [1e-4 * (abs(float(v)) or 1.0) for v in values]
+            for w in self.omega:
+                point = {"drive.omega": float(w)}
+                points.append(point)
                 if jac is not None:
-                    for c, (p, v) in enumerate(zip(self.paths, values)):
-                        h = 1e-4 * (abs(v) or 1.0)
-                        up = self._summary(mi.replace({p: float(v + h)}))
-                        dn = self._summary(mi.replace({p: float(v - h)}))
+                    for p, v, h in zip(self.paths, values, steps):
+                        points.append({**point, p: float(v + h)})
+                        points.append({**point, p: float(v - h)})
+            runs = transient_outputs(m, points, self.outputs, self.threads)
+            stride = 1 + 2 * k if jac is not None else 1
+            for i in range(n):
+                pred[i] = runs[i * stride]
+                if jac is not None:
+                    for c, h in enumerate(steps):
+                        up, dn = runs[i * stride + 1 + 2 * c], runs[i * stride + 2 + 2 * c]
                         jac[i, :, c] = (up - dn) / (2 * h)
         return pred.reshape(-1), None if jac is None else jac.reshape(n * len(self.outputs), k)
 
-    def _summary(self, m: Model) -> np.ndarray:
-        sim = simulate(m)
-        if not sim.finished:
-            raise SolverError(f"the transient failed ({sim.status}: {sim.message})")
-        vals = [getattr(sim.summary, name) for name in self.outputs]
-        if any(v is None for v in vals):
-            raise _bad("data", self.outputs, "outputs the model defines")
-        return np.array(vals, dtype=float)
+
+_FINISHED = ("ok", "not_steady", "stalled")
+"""The statuses of a transient that reached its end time (``Simulation.finished``)."""
+
+
+def transient_rows(
+    model: Model, points: Sequence[Mapping[str, float]], threads: int | None = None
+) -> list[dict[str, Any]]:
+    """One transient of ``model`` per point ({dotted path: value} changes of it), run by the core
+    as one batch on ``threads`` threads (None: every core; Ctrl-C stops it): a summary dict per
+    point, with ``status`` and ``message``, in the order of ``points``."""
+    from flagellum import _core
+
+    if not points:
+        return []
+    texts = [json.dumps(dict(p)) for p in points]
+    n = (os.cpu_count() or 1) if threads is None else threads
+    return list(_core.run_point_overrides("simulate", model.to_json(), texts, n))
+
+
+def transient_outputs(
+    model: Model,
+    points: Sequence[Mapping[str, float]],
+    outputs: Sequence[str],
+    threads: int | None = None,
+) -> np.ndarray:
+    """The summary ``outputs`` (rows: points, columns: outputs) of one transient of ``model`` per
+    point, each point a {dotted path: value} change of it; the runs go to the core as one batch
+    on ``threads`` threads (None: every core) and Ctrl-C stops them. A run that does not reach its
+    end time raises :class:`SolverError` naming the point; an output the model does not define
+    (a held body's speed) raises :class:`InvalidParameterError`."""
+    rows = transient_rows(model, points, threads)
+    out = np.empty((len(points), len(outputs)))
+    for r, (point, row) in enumerate(zip(points, rows)):
+        if row["status"] not in _FINISHED:
+            raise SolverError(
+                f"the transient at {dict(point)} failed ({row['status']}: {row['message']})"
+            )
+        for j, name in enumerate(outputs):
+            value = row.get(name)
+            if value is None:
+                raise _bad("data", name, "outputs the model defines (a held body has no speed)")
+            out[r, j] = value
+    return out
 
 
 def calibrate(
@@ -209,11 +266,13 @@ def calibrate(
     fit: Sequence[str],
     bounds: Mapping[str, tuple[float, float]] | None = None,
     method: str = "auto",
+    threads: int | None = None,
 ) -> Calibration:
     """Fit the float fields ``fit`` (dotted paths) of ``model`` to the measured outputs in
     ``data`` (see the module docs). ``bounds`` {path: (low, high)} limits a field (default: its
     registry range, and for a positive field 1e-3…1e3 × its value). ``method`` is ``steady``,
-    ``simulate`` or ``auto`` (steady where the set-up allows it)."""
+    ``simulate`` or ``auto`` (steady where the set-up allows it). ``threads`` runs the transients
+    of a prediction in parallel (None: every core; steady predictions run one after another)."""
     try:
         from scipy.optimize import least_squares
     except ImportError:  # pragma: no cover
@@ -221,8 +280,10 @@ def calibrate(
             "invalid parameter `calibrate`: calibration needs scipy; install it with pip install './[full]'"
         ) from None
     from flagellum import _core
+    from flagellum.sweep import _check_threads
 
     clock = time.perf_counter()
+    threads = _check_threads(threads)
     m = resolve_model(model)
     if isinstance(fit, str) or not isinstance(fit, Sequence) or not fit:
         raise _bad("fit", fit, "a non-empty list of dotted field paths")
@@ -314,7 +375,7 @@ def calibrate(
             method = "steady"
         except ModelValidityError:
             method = "simulate"
-    predictor = _Predictor(m, paths, omega, outputs, method)
+    predictor = _Predictor(m, paths, omega, outputs, method, threads)
     scale = np.array([abs(v) or 1.0 for v in x0])
     w = 1.0 / sigma.reshape(-1)
     y_flat = y.reshape(-1)

@@ -12,11 +12,14 @@ Sections:
   ``bench-flex-rec``: Shell Tellus 100, container walls, gravity; transients), converted to the
   small system by similitude (thesis §5.1), against the fits of the measured thrust (Table B.1,
   whose average scatter is 4.7 %, 13.3 % and 13.6 %), at each model level: centroid Cox (the
-  presets' default), integrated Lighthill, and (not with ``quick``) the rigid tail with
-  regularized Stokeslets and the flexible tails with their inertia. The rectangular tail also
-  at both local levels with the ribbon drag section (``drag.section = "ribbon"``: the drag of
-  its 2.5 × 1.25 mm section's slender-body equivalent radius, 1.093 mm, instead of the preset's
-  1.2 mm cylinder of equal surface area; docs/model.md), its springs the same.
+  presets' default), integrated Lighthill and, not with ``quick``, regularized Stokeslets with
+  the walls' images and gravity (the held body apart from the tail, in its exact-sphere block),
+  the same with the body's surface coupled to the tail (``couple_body``; at 2π and 5π, each
+  transient of a flexible tail taking 1–2 minutes), and the flexible tails with their inertia.
+  The rectangular tail also at both local levels with the ribbon drag section
+  (``drag.section = "ribbon"``: the drag of its 2.5 × 1.25 mm section's slender-body equivalent
+  radius, 1.093 mm, instead of the preset's 1.2 mm cylinder of equal surface area;
+  docs/model.md), its springs the same.
 
 * **convergence** — the thesis tail's thrust and taper effect (the thrust change from taper −0.5
   to +0.5) at ω = 4π against the number of links N, per drag law, each against the finest chain
@@ -37,14 +40,14 @@ Sections:
 * **held-out** (not with ``quick``) — the two flexible tails are the same silicone: its Young's
   modulus calibrated on one tail (``flagellum.calibrate`` on the Table B.1 fit at 2π…7π, σ the
   fit's average scatter) predicts the other; calibrated on 2π…4π it predicts 5π…7π; at each
-  local model level and with the filament's inertia (``inertia = true``, centroid Cox drag as
-  in the presets; its transients are what make this level slow, minutes for the cylindrical
-  tail). The rectangular tail's springs are E·I/L at E = 2.6 MPa in its preset, so its fitted
-  stiffness scale times 2.6 MPa is its modulus; it is calibrated also with the ribbon drag
-  section (then its section law's modulus itself). Not at the nonlocal level: one transient of
-  a flexible bench tail with regularized Stokeslets takes 20–60 s (22 s and 59 s at ω = 4π
-  here), a calibration some hundred of them (three runs per rate and Gauss–Newton step, six
-  rates), and fewer rates would leave half a held-out split of one or two points.
+  local model level, with the filament's inertia (``inertia = true``, centroid Cox drag as in
+  the presets) and with regularized Stokeslets (walls, gravity; the transients of a prediction
+  run in parallel, about 5 s each). The rectangular tail's springs are E·I/L at E = 2.6 MPa in
+  its preset, so its fitted stiffness scale times 2.6 MPa is its modulus; it is calibrated also
+  with the ribbon drag section (then its section law's modulus itself). The Stokeslet level's
+  calibrated models are run once more with the body's surface coupled (at 2π and 5π): the body
+  is left out of the fit itself because a transient with it costs 1–2 minutes, and a
+  calibration needs about a hundred.
 
 The bench references are fits to the measured points, not the points themselves; the thesis
 does not list its tested speeds, so the rows are at multiples of π across the fitted range
@@ -198,33 +201,54 @@ def _on_ribbon(make: Callable[[Any], Any]) -> Callable[[Any], Any]:
     return lambda m: make(ribbon_variant(m))
 
 
+STOKESLETS = "Stokeslets (walls, gravity)"
+"""The nonlocal level of the bench rows: regularized Stokeslets with the presets' wall images
+and gravity; the held body keeps its own exact-sphere block, apart from the tail."""
+
+BODY_COUPLED = "Stokeslets (walls, gravity, body coupled)"
+"""The same with the body's surface in the tail's resistance (``couple_body``): its no-slip
+surface acts on the tail. A transient of a flexible bench tail takes 1–2 minutes this way."""
+
+BODY_RATES = (2.0, 5.0)
+"""The rates (small system, × π) of the body-coupled bench rows."""
+
+
+def _bench_levels(preset: str, quick: bool) -> dict[str, Callable[[Any], Any]]:
+    """The model levels of a bench tail's rows."""
+    levels = dict(_LEVELS)
+    if preset == "bench-flex-rec":
+        for name, make_level in _LEVELS.items():
+            levels[f"{name}, ribbon section"] = _on_ribbon(make_level)
+    if not quick:
+        levels[STOKESLETS] = lambda m: m.replace({"hydrodynamics": "stokeslet"})
+        levels[BODY_COUPLED] = lambda m: m.replace(
+            {"hydrodynamics": "stokeslet", "couple_body": True}
+        )
+        if preset != "bench-rigid":
+            levels["local Cox with inertia"] = lambda m: m.replace({"inertia": True})
+    return levels
+
+
 def _bench(quick: bool) -> list[ValidationRow]:
     import flagellum
     from flagellum.plots import thesis as t
-    from flagellum.plots.curves import model_curve
+    from flagellum.plots.curves import _small_system
 
     rows = []
     omega = math.pi * np.array([2.0, 5.0] if quick else [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0])
-    levels = dict(_LEVELS)
-    if not quick:
-        levels["Stokeslets (walls, body)"] = lambda m: m.replace({"hydrodynamics": "stokeslet"})
-        levels["local Cox with inertia"] = lambda m: m.replace({"inertia": True})
     for preset, source in _BENCH:
         line = next(ln for ln in t.LINES if ln.source == source)
         base = flagellum.Model.preset(preset)
+        w_ratio, f_ratio, _ = _small_system(base)
         # the cylindrical tail's parabola crosses zero near ω = π (−3.6e-11 N there): no
         # reference below 2π
         rates = omega[omega >= 2 * math.pi - 1e-9] if preset == "bench-flex-cyl" else omega
-        tail_levels: dict[str, Callable[[Any], Any]] = dict(levels)
-        if preset == "bench-flex-rec":
-            for name, make_level in _LEVELS.items():
-                tail_levels[f"{name}, ribbon section"] = _on_ribbon(make_level)
-        for level, make in tail_levels.items():
-            rigid = base.get("tail.joint") == "locked" or preset == "bench-rigid"
-            if level.startswith("Stokeslets") and not rigid:
-                continue  # flexible bench tails with Stokeslets take minutes per rate
-            if level.endswith("inertia") and rigid:
-                continue
+        for level, make in _bench_levels(preset, quick).items():
+            at = rates
+            if level == BODY_COUPLED:
+                at = np.array(
+                    [w for w in rates if any(abs(w - k * math.pi) < 1e-9 for k in BODY_RATES)]
+                )
             try:
                 m = make(base)
             except flagellum.InvalidParameterError as err:
@@ -242,10 +266,9 @@ def _bench(quick: bool) -> list[ValidationRow]:
                     )
                 )
                 continue
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", ValidityWarning)
-                data = model_curve(m, 0, rates)
-            for w, f in zip(rates, data["propulsive_force"]):
+            # the bench presets have walls and gravity: transients, one batch per level
+            forces = _predict(m, at * w_ratio)
+            for w, f in zip(at, forces):
                 rows.append(
                     ValidationRow(
                         "bench",
@@ -254,7 +277,7 @@ def _bench(quick: bool) -> list[ValidationRow]:
                         level,
                         "propulsive_force",
                         "N",
-                        None if not math.isfinite(f) else float(f),
+                        None if f is None or not math.isfinite(f) else f / f_ratio,
                         _fit(line.coefficients, float(w)),
                     )
                 )
@@ -300,13 +323,16 @@ def _modulus_path(preset: str) -> tuple[str, float]:
     return "tail.stiffness_scale", E_NOMINAL
 
 
-def _predict(model: Any, omega: float) -> float:
-    import flagellum
+def _predict(model: Any, omega: Any) -> list[float | None]:
+    """The propulsive force [N] of a transient of ``model`` at each rate of ``omega`` (one batch on
+    every core); None where a run did not reach its end."""
+    from flagellum.calibration import transient_rows
 
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ValidityWarning)
-        sim = flagellum.simulate(model, omega=omega)
-    return float(sim.summary.propulsive_force)
+    rows = transient_rows(model, [{"drive.omega": float(w)} for w in omega])
+    return [
+        r["propulsive_force"] if r["status"] in ("ok", "not_steady", "stalled") else None
+        for r in rows
+    ]
 
 
 @dataclass(frozen=True)
@@ -321,12 +347,17 @@ class _Tail:
     factor: float
 
 
+def _same(m: Any) -> Any:
+    """The tail as its preset has it."""
+    return m
+
+
 def _heldout_tails() -> tuple[_Tail, ...]:
     cyl_path, cyl_factor = _modulus_path("bench-flex-cyl")
     rec_path, rec_factor = _modulus_path("bench-flex-rec")
     return (
-        _Tail("bench-flex-cyl", "bench-flex-cyl", lambda m: m, cyl_path, cyl_factor),
-        _Tail("bench-flex-rec", "bench-flex-rec", lambda m: m, rec_path, rec_factor),
+        _Tail("bench-flex-cyl", "bench-flex-cyl", _same, cyl_path, cyl_factor),
+        _Tail("bench-flex-rec", "bench-flex-rec", _same, rec_path, rec_factor),
         _Tail(
             "bench-flex-rec (ribbon section)",
             "bench-flex-rec",
@@ -340,9 +371,12 @@ def _heldout_tails() -> tuple[_Tail, ...]:
 HELDOUT_LEVELS: dict[str, Callable[[Any], Any]] = {
     **_LEVELS,
     "local Cox with inertia": lambda m: m.replace({"inertia": True}),
+    STOKESLETS: lambda m: m.replace({"hydrodynamics": "stokeslet"}),
 }
-"""The model levels of the held-out study: the two local levels and the filament's inertia
-(with the presets' centroid Cox drag, as in the bench rows)."""
+"""The model levels of the held-out study: the two local levels, the filament's inertia (with
+the presets' centroid Cox drag, as in the bench rows) and regularized Stokeslets with the walls
+and gravity. At the Stokeslet level the calibrated model is also run with the body coupled
+(:data:`BODY_COUPLED`, at :data:`BODY_RATES`): what the body's surface changes in the fit."""
 
 
 def _heldout(progress: Callable[[str], None] | None) -> list[ValidationRow]:
@@ -388,7 +422,8 @@ def _heldout(progress: Callable[[str], None] | None) -> list[ValidationRow]:
                 )
             )
             data = bench_data(tail.preset, high)
-            for w, f in zip(data["omega"], data["propulsive_force"]):
+            predictions = _predict(half.model, data["omega"])
+            for w, f, predicted in zip(data["omega"], data["propulsive_force"], predictions):
                 rows.append(
                     ValidationRow(
                         "held-out",
@@ -397,11 +432,30 @@ def _heldout(progress: Callable[[str], None] | None) -> list[ValidationRow]:
                         level,
                         "propulsive_force",
                         "N",
-                        _predict(half.model, float(w)),
+                        predicted,
                         float(f),
                         note=f"E = {half.parameters[path] * factor:.3g} Pa",
                     )
                 )
+            if level == STOKESLETS and tail.make is _same:
+                data = bench_data(tail.preset, math.pi * np.array(BODY_RATES))
+                coupled = cal.model.replace({"couple_body": True})
+                predictions = _predict(coupled, data["omega"])
+                for w, f, predicted in zip(data["omega"], data["propulsive_force"], predictions):
+                    rows.append(
+                        ValidationRow(
+                            "held-out",
+                            f"{tail.label}: E calibrated on 2π…7π without the body's surface, "
+                            f"predicted with the body coupled at ω = {w:.3g} rad/s (bench)",
+                            "Table B.1",
+                            BODY_COUPLED,
+                            "propulsive_force",
+                            "N",
+                            predicted,
+                            float(f),
+                            note=f"E = {fitted[tail.label]:.3g} Pa",
+                        )
+                    )
             if progress is not None:
                 progress(f"held-out {tail.label}, {level}: {time.perf_counter() - t0:.1f} s")
         cyl, rec, ribbon = tails
@@ -410,7 +464,8 @@ def _heldout(progress: Callable[[str], None] | None) -> list[ValidationRow]:
                 {tail.path: fitted[other.label] / tail.factor}
             )
             data = bench_data(tail.preset, every)
-            for w, f in zip(data["omega"], data["propulsive_force"]):
+            predictions = _predict(model, data["omega"])
+            for w, f, predicted in zip(data["omega"], data["propulsive_force"], predictions):
                 rows.append(
                     ValidationRow(
                         "held-out",
@@ -419,7 +474,7 @@ def _heldout(progress: Callable[[str], None] | None) -> list[ValidationRow]:
                         level,
                         "propulsive_force",
                         "N",
-                        _predict(model, float(w)),
+                        predicted,
                         float(f),
                         note=f"E = {fitted[other.label]:.3g} Pa",
                     )
