@@ -161,7 +161,7 @@ def test_transient_batches_equal_single_runs() -> None:
 
 
 def test_recovers_the_modulus_from_transients_on_any_thread_count() -> None:
-    """Transient data made at 1.5 E: the fit (method simulate, central differences of runs)
+    """Transient data made at 1.5 E: the fit (method simulate, forward differences of runs)
     recovers it from the nominal E, and one thread and two give the same fit bit for bit."""
     truth = TANK.replace({"tail.stiffness.youngs_modulus": 1.5 * E0})
     data: dict[str, list[float]] = {"omega": [], "propulsive_force": []}

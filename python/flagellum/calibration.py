@@ -14,7 +14,7 @@ The fit minimizes χ² = Σ ((prediction − measurement)/σ)² over the chosen 
 is weighted by the RMS of its own values (a relative fit) and the standard errors are scaled by
 √(χ²/dof), the usual estimate when the measurement errors are unknown. The Jacobian of the steady
 predictions is the core's steady-state sensitivities (implicit function theorem); of transient
-predictions, central differences of two runs; the transients of one prediction (every row, and
+predictions, forward differences of one more run per field and row; the transients of one prediction (every row, and
 the runs of its differences) go to the core as one batch on ``threads`` threads. Standard errors and correlations come from
 (JᵀJ)⁻¹ at the optimum (the linearized covariance).
 """
@@ -156,18 +156,23 @@ class _Predictor:
         outputs: list[str],
         method: str,
         threads: int | None,
+        upper: list[float],
     ):
         self.model, self.paths, self.omega, self.outputs = model, paths, omega, outputs
-        self.method, self.threads = method, threads
+        self.method, self.threads, self.upper = method, threads, upper
         self.calls = 0
 
     def at(self, values: np.ndarray) -> Model:
         return self.model.replace({p: float(v) for p, v in zip(self.paths, values)})
 
     def predict(
-        self, values: np.ndarray, with_jacobian: bool
+        self, values: np.ndarray, with_jacobian: bool, base: np.ndarray | None = None
     ) -> tuple[np.ndarray, np.ndarray | None]:
-        """Predictions (rows × outputs, flattened row-major) and their Jacobian in the values."""
+        """Predictions (rows × outputs, flattened row-major) and their Jacobian in the values.
+        With transients the Jacobian is forward differences of one run per field and row, at
+        a step of 1e-3 of the value (large against the runs' noise, small against the
+        response's curvature); ``base``, the predictions at ``values`` when known, saves their
+        runs."""
         self.calls += 1
         m = self.at(values)
         n, k = len(self.omega), len(self.paths)
@@ -196,24 +201,46 @@ class _Predictor:
                         jac[i, j] = [s.sensitivities[p][name] or 0.0 for p in self.paths]
         else:
             points: list[dict[str, float]] = []
-            steps = [1e-4 * (abs(float(v)) or 1.0) for v in values]
+            # a step backwards at an upper bound
+            steps = [
+                _TRANSIENT_STEP
+                * (abs(float(v)) or 1.0)
+                * (-1.0 if v + _TRANSIENT_STEP * (abs(float(v)) or 1.0) > up else 1.0)
+                for v, up in zip(values, self.upper)
+            ]
+            known = base is not None
             for w in self.omega:
                 point = {"drive.omega": float(w)}
-                points.append(point)
+                if not known:
+                    points.append(point)
                 if jac is not None:
                     for p, v, h in zip(self.paths, values, steps):
                         points.append({**point, p: float(v + h)})
-                        points.append({**point, p: float(v - h)})
             runs = transient_outputs(m, points, self.outputs, self.threads)
-            stride = 1 + 2 * k if jac is not None else 1
+            stride = (0 if known else 1) + (k if jac is not None else 0)
             for i in range(n):
-                pred[i] = runs[i * stride]
+                row = runs[i * stride : (i + 1) * stride]
+                pred[i] = base.reshape(n, -1)[i] if base is not None else row[0]
                 if jac is not None:
+                    shifted = row[0 if known else 1 :]
                     for c, h in enumerate(steps):
-                        up, dn = runs[i * stride + 1 + 2 * c], runs[i * stride + 2 + 2 * c]
-                        jac[i, :, c] = (up - dn) / (2 * h)
+                        jac[i, :, c] = (shifted[c] - pred[i]) / h
         return pred.reshape(-1), None if jac is None else jac.reshape(n * len(self.outputs), k)
 
+
+_TOLERANCES: dict[str, dict[str, float]] = {
+    "steady": {"xtol": 1e-12, "ftol": 1e-12, "gtol": 1e-12},
+    "simulate": {"xtol": 1e-3, "ftol": 1e-4, "gtol": 1e-8},
+}
+"""Stopping tolerances of the least-squares fit per prediction method. A transient's summary
+moves with its step-size and resistance-refresh decisions (about 1e-5 relative, more with
+Stokeslets, whose resistances are refreshed at ``solver.resistance_tolerance``), so a fit on
+transients stops when a step changes the fields by less than 1e-3 of their values, or χ² by
+less than 1e-4 of itself — far inside any standard error — instead of chasing that noise to
+1e-12."""
+
+_TRANSIENT_STEP = 1e-3
+"""The relative step of the forward differences of transient predictions."""
 
 _FINISHED = ("ok", "not_steady", "stalled")
 """The statuses of a transient that reached its end time (``Simulation.finished``)."""
@@ -375,23 +402,43 @@ def calibrate(
             method = "steady"
         except ModelValidityError:
             method = "simulate"
-    predictor = _Predictor(m, paths, omega, outputs, method, threads)
+    predictor = _Predictor(m, paths, omega, outputs, method, threads, hi)
+    # a field with positive bounds is fitted in ln(value), the others scaled by their value:
+    # stiffnesses and drag factors act multiplicatively, and in the logarithm the steps are
+    # larger and fewer
+    log = np.array([low > 0 for low in lo])
     scale = np.array([abs(v) or 1.0 for v in x0])
+
+    def to_z(v: Any) -> np.ndarray:
+        v = np.asarray(v, dtype=float)
+        return np.where(log, np.log(np.where(log, v, 1.0)), v / scale)
+
+    def to_values(z: np.ndarray) -> np.ndarray:
+        return np.where(log, np.exp(np.where(log, z, 0.0)), z * scale)
+
+    def dvalues_dz(z: np.ndarray) -> np.ndarray:
+        return np.where(log, to_values(z), scale)
+
     w = 1.0 / sigma.reshape(-1)
     y_flat = y.reshape(-1)
     cache: dict[bytes, tuple[np.ndarray, np.ndarray | None]] = {}
 
     def evaluate(z: np.ndarray, with_jacobian: bool) -> tuple[np.ndarray, np.ndarray | None]:
-        """Predictions at z, and their Jacobian when asked: least squares evaluates trial
-        points it may reject, so the Jacobian (two more runs per field with transients) is
-        computed only where it asks for one."""
+        """Predictions at z, and their Jacobian in the fields when asked: least squares
+        evaluates trial points it may reject, so the Jacobian (one more run per field and row
+        with transients) is computed only where it asks for one."""
         key = np.asarray(z).tobytes()
         hit = cache.get(key)
         if hit is None or (with_jacobian and hit[1] is None):
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", ValidityWarning)
+                out = predictor.predict(
+                    to_values(np.asarray(z)),
+                    with_jacobian=with_jacobian,
+                    base=None if hit is None else hit[0],
+                )
                 cache.clear()
-                cache[key] = predictor.predict(np.asarray(z) * scale, with_jacobian=with_jacobian)
+                cache[key] = out
         return cache[key]
 
     def residual(z: np.ndarray) -> np.ndarray:
@@ -402,24 +449,22 @@ def calibrate(
     def jacobian(z: np.ndarray) -> np.ndarray:
         _, jac = evaluate(z, with_jacobian=True)
         assert jac is not None
-        out: np.ndarray = jac * w[:, None] * scale[None, :]
+        out: np.ndarray = jac * w[:, None] * dvalues_dz(np.asarray(z))[None, :]
         return out
 
     fit_result = least_squares(
         residual,
-        np.array(x0) / scale,
+        to_z(x0),
         jac=jacobian,
-        bounds=(np.array(lo) / scale, np.array(hi) / scale),
+        bounds=(to_z(lo), to_z(hi)),
         method="trf",
         x_scale="jac",
-        xtol=1e-12,
-        ftol=1e-12,
-        gtol=1e-12,
+        **_TOLERANCES[method],
         max_nfev=200,
     )
-    values = fit_result.x * scale
+    values = to_values(fit_result.x)
     r = residual(fit_result.x)
-    jac = jacobian(fit_result.x) / scale[None, :]
+    jac = jacobian(fit_result.x) / dvalues_dz(fit_result.x)[None, :]
     chi2 = float(r @ r)
     dof = r.size - len(paths)
     chi2_dof = chi2 / dof if dof > 0 else None
