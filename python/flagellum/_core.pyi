@@ -115,6 +115,9 @@ def helix_resistance(
     points_per_epsilon: float = 2.0,
     epsilon_factor: float | None = None,
     walls: Any = ...,
+    shaft_length: float = 0.0,
+    shaft_radius: float | None = None,
+    container_radius: float | None = None,
 ) -> dict[str, Any]: ...
 def lighthill(
     omega: _F,

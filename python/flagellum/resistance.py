@@ -75,6 +75,9 @@ def resistance(
     points_per_epsilon: float = 2.0,
     epsilon_factor: float | None = None,
     walls: Sequence[tuple[Sequence[float], Sequence[float]]] = (),
+    shaft_length: float = 0.0,
+    shaft_radius: float | None = None,
+    container_radius: float | None = None,
 ) -> HelixResistance:
     """A, B, D of a rigid helix.
 
@@ -98,14 +101,58 @@ def resistance(
     walls : sequence of (point, normal)
         ``stokeslet``: no-slip plane walls (normal into the fluid) around the helix, which lies
         along +z from the origin.
+    shaft_length : float
+        ``stokeslet``: length [m] of a straight rod on the helix axis (the driving shaft), from
+        z = −shaft_length to the helix's start at z = 0, turning and translating with the helix
+        as one rigid body (its spin drag 4πμa_s² per length included). Default 0: no rod.
+    shaft_radius : float, optional
+        ``stokeslet``: radius a_s [m] of the rod, 0 < a_s < amplitude − filament_radius;
+        default the filament radius. Its ε follows the same rule (√e·a_s or epsilon_factor·a_s).
+    container_radius : float, optional
+        ``stokeslet``: inner radius R [m] of a coaxial cylindrical container (the helix axis is
+        its axis), R > amplitude + filament_radius (and > shaft_radius). Nearest-tangent-plane
+        images: each Stokeslet is imaged in the plane tangent to the container nearest to it
+        (approximate; docs/helix-accuracy.md). A bottom is a plane wall in ``walls``.
 
     Raises
     ------
     InvalidParameterError
         Non-positive lengths or viscosity, a ≥ b, an unknown model, too few points, a wall with
-        zero normal or crossing the helix; the message names the parameter.
+        zero normal or crossing the helix, a shaft or container out of range, a shaft or
+        container with an RFT model; the message names the parameter.
     """
     helix = _instance("helix", helix, Helix)
+    shaft_length = as_number("shaft_length", shaft_length)
+    if not shaft_length >= 0.0:
+        raise InvalidParameterError(
+            f"invalid parameter `shaft_length` = {shaft_length!r}: expected a length ≥ 0 [m]"
+        )
+    if shaft_radius is not None:
+        shaft_radius = as_number("shaft_radius", shaft_radius)
+        limit = helix.amplitude - helix.filament_radius
+        if not 0.0 < shaft_radius < limit:
+            raise InvalidParameterError(
+                f"invalid parameter `shaft_radius` = {shaft_radius!r}: expected 0 < shaft_radius"
+                f" < amplitude − filament_radius = {limit!r} [m]"
+            )
+    if container_radius is not None:
+        container_radius = as_number("container_radius", container_radius)
+        reach = helix.amplitude + helix.filament_radius
+        if not container_radius > reach:
+            raise InvalidParameterError(
+                f"invalid parameter `container_radius` = {container_radius!r}: expected a radius"
+                f" > amplitude + filament_radius = {reach!r} [m]"
+            )
+    if hydrodynamics in HYDRODYNAMICS[1:] and (shaft_length > 0.0 or container_radius is not None):
+        name, value = (
+            ("shaft_length", shaft_length)
+            if shaft_length > 0.0
+            else ("container_radius", container_radius)
+        )
+        raise InvalidParameterError(
+            f"invalid parameter `{name}` = {value!r}: expected 0 / None with"
+            f" hydrodynamics={hydrodynamics!r} (a shaft or container needs 'stokeslet')"
+        )
     out = _core.helix_resistance(
         wavelength=helix.wavelength,
         amplitude=helix.amplitude,
@@ -119,6 +166,9 @@ def resistance(
         if epsilon_factor is None
         else as_number("epsilon_factor", epsilon_factor),
         walls=_walls(walls),
+        shaft_length=shaft_length,
+        shaft_radius=shaft_radius,
+        container_radius=container_radius,
     )
     return HelixResistance(
         A=float(out["A"]),
