@@ -1,7 +1,7 @@
 """Generate docs/helix-accuracy.md: the accuracy of the Stokeslet propulsion matrix of rigid
 long-pitch, few-turn helices (convergence, ε, ends, shaft, tank, local theories).
 
-    python docs/gen_helix_accuracy.py           # the full study (minutes), rewrites the page
+    python docs/gen_helix_accuracy.py           # the full study (~12 min on 2 cores), rewrites the page
     python docs/gen_helix_accuracy.py --quick   # a small subset, printed, nothing written
     python docs/gen_helix_accuracy.py --cache F # keep the computed cases in F to re-render
 
@@ -465,6 +465,7 @@ def ends_section(pitches, turns_list, ratios, facts, quick) -> list[str]:
     rows = []
     ends: list[float] = []
     one_turn: list[float] = []
+    d_two: list[float] = []
     for a in ratios:
         for pitch in pitches:
             if quick or not fits(pitch, 4, a, 2.0):
@@ -476,6 +477,8 @@ def ends_section(pitches, turns_list, ratios, facts, quick) -> list[str]:
                 cells += [f"{per[0][k] / long:.3f}", f"{per[1][k] / 2 / long:.3f}"]
                 if k < 2:
                     one_turn.append(per[0][k] / long)
+                else:
+                    d_two.append(per[1][k] / 2 / long)
             lens = [end_length(pitch, a, k, {}) for k in range(3)]
             ends += [x for x in lens if x is not None]
             rows.append([f"{a:g}", f"{pitch:g}", *cells, *(fmt(x, 3) for x in lens)])
@@ -507,7 +510,8 @@ def ends_section(pitches, turns_list, ratios, facts, quick) -> list[str]:
         ]
         text += [
             "Two different things are in these numbers. For D, governed by the local drag across",
-            "the filament, the per-turn value settles within a few per cent by 2 turns and ℓ_end",
+            "the filament, the per-turn value at 2 turns is already within "
+            f"{100 * (min(d_two) - 1):.0f}–{100 * (max(d_two) - 1):.0f} % of the increment and ℓ_end",
             f"= {fmt(min(d_ends), 2)}b to {fmt(max(d_ends), 2)}b is a genuine end length. For A and B the",
             "per-turn value keeps falling with the number of turns: the turns shield each other, and",
             "a long helix translates like a slender body of radius b, whose drag per length falls as",
@@ -712,7 +716,7 @@ def local_section(pitches, turns_list, ratios) -> list[str]:
         "The local theories have no interaction between turns, so they fail on A and B as the",
         "number of turns grows and the pitch shortens (the turns shield each other, above); at",
         "one turn of long pitch Cox's coefficients come closest. D, the local drag across the",
-        "filament, is where Lighthill's coefficients hold at every pitch and length, while Gray",
+        "filament, is where Lighthill's coefficients hold (within 10 %) at every pitch and length, while Gray",
         "& Hancock's and Cox's underestimate it.",
         "",
     ]
