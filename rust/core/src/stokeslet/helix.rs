@@ -135,7 +135,7 @@ pub fn helix_discretisation_with_shaft(
         Some(s) if s.length > 0.0 => {
             let eps_s = options.epsilon_rule.epsilon(s.radius)?;
             let count = ((s.length * options.points_per_epsilon / eps_s) - 1e-9).ceil().max(1.0);
-            if !(count <= super::MAX_POINTS as f64) {
+            if count > super::MAX_POINTS as f64 {
                 return Err(CoreError::invalid("points", count, &format!("at most {} points", super::MAX_POINTS)));
             }
             Some((s, eps_s, count as usize))
@@ -297,7 +297,7 @@ fn check_walls(d: &Discretisation, options: &StokesletOptions) -> Result<()> {
                 radial + radius(k)
             })
             .fold(0.0, f64::max);
-        if !(reach < c.radius) {
+        if reach >= c.radius {
             return Err(CoreError::invalid(
                 "cylinder_radius",
                 c.radius,
