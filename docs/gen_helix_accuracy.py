@@ -319,7 +319,32 @@ def scalar_segment() -> list[float]:
     return [hi / lo - 1.0 for lo, hi in zip(caps[:-1], caps[1:])]
 
 
+def mobility_conditions() -> list[float]:
+    """λ_min/λ_max of the free-space grand mobility of the reference helix (λ = 5 mm,
+    b = 0.5 mm, a = 0.06 mm, one turn; the regularized Stokeslet of docs/stokeslet.md) at ppe
+    2, 4, 8, 16; the last may be negative (numerically indefinite)."""
+    import numpy as np
+
+    lam, b, a = 5.0e-3, 0.5e-3, 0.06e-3
+    eps = SQRT_E * a
+    length = math.hypot(lam, 2.0 * math.pi * b)
+    out = []
+    for ppe in (2, 4, 8, 16):
+        n = math.ceil(length * ppe / eps - 1e-9)
+        th = 2.0 * math.pi * (np.arange(n) + 0.5) / n
+        x = np.stack([b * np.cos(th), b * np.sin(th), lam * th / (2.0 * math.pi)], axis=1)
+        d = x[:, None, :] - x[None, :, :]
+        r2 = (d**2).sum(-1)
+        den = (r2 + eps * eps) ** 1.5
+        g = np.eye(3)[None, None] * ((r2 + 2.0 * eps * eps) / den)[..., None, None]
+        g = g + d[..., :, None] * d[..., None, :] / den[..., None, None]
+        w = np.linalg.eigvalsh(g.transpose(0, 2, 1, 3).reshape(3 * n, 3 * n))
+        out.append(float(w[-1] / w[0]) if w[0] > 0 else float(w[0] / w[-1]))
+    return out
+
+
 def convergence_text(conv: list, facts: dict[str, object]) -> list[str]:
+    conditions = mobility_conditions()
     # The absolute change of A at 2→4 per end, in units of the long-helix A per length: an end
     # effect is the same for 1, 2 and 4 turns.
     rows = []
@@ -397,9 +422,13 @@ def convergence_text(conv: list, facts: dict[str, object]) -> list[str]:
         "",
         "So the ppe dependence is the model's end uncertainty, of order ε at each end, and a",
         "coefficient per turn taken from the difference of two lengths is far less",
-        "sensitive to it. Beyond ppe 8 the grand mobility becomes too ill-conditioned for its",
-        "Cholesky factor (h ≪ ε makes neighbouring columns nearly equal) and the change is",
-        "dominated by round-off. The default ppe 2 stays the model: its h ≈ 0.82a is the resolution",
+        "sensitive to it. Finer spacings are not usable: h ≪ ε makes neighbouring columns of the",
+        "grand mobility nearly equal, and for the thesis's reference helix (one turn, λ/b = 10,",
+        "a/b = 0.12) its condition number is "
+        + ", ".join(f"{c:.0e}" for c in conditions[:-1])
+        + " at ppe 2, 4, 8, and at ppe 16 it is numerically indefinite (smallest",
+        f"eigenvalue / largest {conditions[-1]:.0e}), so the Cholesky factor fails and round-off",
+        "takes over. The default ppe 2 stays the model: its h ≈ 0.82a is the resolution",
         "at which the point sum reproduces the slender-body line integral (docs/stokeslet.md, to",
         "~0.2 % at ppe 1), and the ends are uncertain at O(ε/L) in any case.",
         "",
