@@ -116,3 +116,27 @@ def test_a_container_raises_a_and_d_and_tends_to_free_space_as_1_over_r() -> Non
 def test_bad_shaft_and_container_are_refused_by_name(kw: dict[str, object], name: str) -> None:
     with pytest.raises(InvalidParameterError, match=f"`?{name}`?"):
         flagellum.resistance(HELIX, 8 * B, **kw)  # type: ignore[arg-type]
+
+
+def test_the_command_line_passes_the_shaft_and_container_and_refuses_bad_values() -> None:
+    import json
+
+    from click.testing import CliRunner
+
+    from flagellum_cli.main import main
+
+    runner = CliRunner()
+    args = ["resistance", "--wavelength", "8e-3", "--amplitude", "1e-3"]
+    args += ["--filament-radius", "1e-4", "--axial-length", "8e-3", "--viscosity", "1"]
+    out = runner.invoke(
+        main, [*args, "--shaft-length", "0.01", "--container-radius", "0.005", "--json"]
+    )
+    assert out.exit_code == 0, out.output
+    got = json.loads(out.stdout)
+    ref = flagellum.resistance(
+        HELIX, 8 * B, viscosity=1.0, shaft_length=0.01, container_radius=5 * B
+    )
+    assert (got["A"], got["B"], got["D"]) == (ref.A, ref.B, ref.D)
+    bad = runner.invoke(main, [*args, "--shaft-radius", "1", "--json"])
+    assert bad.exit_code == 2
+    assert "shaft_radius" in bad.output

@@ -73,6 +73,28 @@ UNITS = units_for(
     show_default=True,
     help="stokeslet: points per ε of arc length.",
 )
+@click.option(
+    "--shaft-length",
+    type=float,
+    default=0.0,
+    show_default=True,
+    metavar="M",
+    help="stokeslet: length [m] of a driving rod on the helix axis, joined to its start.",
+)
+@click.option(
+    "--shaft-radius",
+    type=float,
+    default=None,
+    metavar="M",
+    help="stokeslet: radius of the rod [m], < amplitude − filament radius (default: the filament's).",
+)
+@click.option(
+    "--container-radius",
+    type=float,
+    default=None,
+    metavar="M",
+    help="stokeslet: radius [m] of a coaxial cylindrical container (approximate images).",
+)
 @click.option("--left-handed", is_flag=True, help="Mirror the helix (B changes sign).")
 @json_option
 @handle_errors
@@ -84,6 +106,9 @@ def resistance(
     hydrodynamics: str,
     viscosity: float,
     points_per_epsilon: float,
+    shaft_length: float,
+    shaft_radius: float | None,
+    container_radius: float | None,
     left_handed: bool,
     as_json: bool,
 ) -> None:
@@ -99,6 +124,9 @@ def resistance(
         viscosity,
         handedness="left" if left_handed else "right",
         points_per_epsilon=points_per_epsilon,
+        shaft_length=shaft_length,
+        shaft_radius=shaft_radius,
+        container_radius=container_radius,
     )
     data = r.to_dict()
     if not as_json:
