@@ -467,9 +467,10 @@ def epsilon_section(pitches, turns_list, ratios, facts, log) -> list[str]:
     text += [
         f"Halving or doubling ε (a factor √e each way) moves the coefficients by "
         f"{mag(facts['epsilon_spread_min'])} to {mag(facts['epsilon_spread_max'])}"
-        " (magnitudes); a smaller ε acts as a thinner filament (less A and D). This is the size of the",
-        "O(1) term in slender-body theory, 1/ln(L/a) of the coefficient, which is why ε cannot be",
-        "left free: ε is fixed by matching, term by term, the local slender-body operator of a",
+        " (magnitudes); a smaller ε acts as a thinner filament (less A and D). A factor √e in ε",
+        "shifts the logarithm ln(2ℓ/ε) of the local operator by ½, a relative change of about",
+        "½/ln(L/a) in each drag: the size of the O(1) terms of slender-body theory. That is why ε",
+        "cannot be left free: it is fixed by matching, term by term, the local slender-body operator of a",
         "round filament of radius a. A straight line of regularized Stokeslets gives 8πμu =",
         "4 ln(2ℓ/ε) f along the line and (2 ln(2ℓ/ε) + 2) f across it; slender-body theory gives",
         "(4 ln(2ℓ/a) − 2) f and (2 ln(2ℓ/a) + 1) f; both directions match with the same",
@@ -689,9 +690,11 @@ def tank_section(pitches, quick, facts) -> list[str]:
         + " over these helices. The container raises A and D; the change of A decays as 1/R (the",
         "far field of a Stokeslet's image, which a translating helix has), D's faster at small R",
         "(a turning helix exerts no net force: its far field is weaker), and B changes by about",
-        "as much as A. A bottom at the same distance changes A and B more than the container (a",
-        "wall resists motion toward it more than motion along it) and D little. Both effects",
-        "decay slowly: a tank tens of helix radii wide still changes A and B by a few per cent.",
+        "as much as A. A bottom at g = R is comparable: for the longer helices it changes A and B",
+        "less than the container when both are near (the container runs along the whole helix),",
+        "and everywhere it decays more slowly (its distance is from the free end only, and a",
+        "wall resists motion toward it more than along it); D it changes little. Both decay",
+        "slowly: a tank tens of helix radii wide still changes A and B by a few per cent.",
         "",
     ]
     return text
