@@ -1,7 +1,7 @@
 """Generate docs/helix-accuracy.md: the accuracy of the Stokeslet propulsion matrix of rigid
 long-pitch, few-turn helices (convergence, ε, ends, shaft, tank, local theories).
 
-    python docs/gen_helix_accuracy.py           # the full study (~12 min on 2 cores), rewrites the page
+    python docs/gen_helix_accuracy.py           # the full study (3–12 min on 2 cores), rewrites the page
     python docs/gen_helix_accuracy.py --quick   # a small subset, printed, nothing written
     python docs/gen_helix_accuracy.py --cache F # keep the computed cases in F to re-render
 
@@ -299,10 +299,6 @@ def render(quick: bool, log: Callable[[str], None]) -> tuple[str, dict[str, obje
     # ---- local theories
     lines += local_section(pitches, turns_list, ratios)
     lines += measured_section()
-    lines += [
-        f"(Study time on the machine that generated this page: {time.time() - t0:.0f} s.)",
-        "",
-    ]
     return "\n".join(lines), facts
 
 
