@@ -1339,7 +1339,9 @@ def _run(
 LOCAL_CHUNKS_IN_FLIGHT = 2
 """Chunks a local sweep computes at once: the next chunk's points keep every thread busy while
 the last points of a chunk finish (they share one pool of ``threads`` threads, so the machine
-is not oversubscribed)."""
+is not oversubscribed). The pool serves them in order: every thread takes points of the first
+chunk until none is left, then of the next, so a chunk's table is built and written while the
+next one is computed, and only the last chunk's remains when the points are done."""
 
 
 def _run_local(

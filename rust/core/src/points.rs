@@ -6,8 +6,8 @@
 //! `model_level` ([`model_level`]) and `wall_time`), the points given as typed columns of dotted-path overrides of one base model
 //! ([`Override`]); or, the same evaluation, as one JSON row per point ([`run_point_overrides`],
 //! overrides as JSON texts). A point that fails (invalid model, no convergence, a panic) is a row
-//! with its status, never an error for the batch. The pool is local to the call and runs are
-//! serial and deterministic, so the rows are identical for any thread count.
+//! with its status, never an error for the batch. Every point starts from its own model, so the
+//! rows are identical for any thread count, batch size and order of evaluation.
 //!
 //! Nulls: an output the point did not compute (a failed point, an output the mode has not at that
 //! DOF) is null, and so is every non-finite float and an output that is undefined for the model:
@@ -20,11 +20,10 @@ use crate::error::{CoreError, Result};
 use crate::model::{Dof, Model};
 use crate::simulate::simulate;
 use crate::steady::steady;
-use rayon::prelude::*;
 use serde_json::{json, Map, Value};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::Arc;
+use std::sync::{Arc, Condvar, Mutex};
 use std::time::Instant;
 
 /// Modes a point can be evaluated in, with the body freedoms each accepts.
@@ -717,7 +716,8 @@ fn evaluate_point(mode: &str, model: impl FnOnce() -> Result<Model>) -> PointRow
 
 /// The pool of `threads` worker threads, started on first use and kept for the process: a
 /// sweep calls a batch per chunk, and starting threads each time would cost more than a chunk
-/// of analytic points. Batches asking for the same count share one pool (rayon queues them).
+/// of analytic points. Batches asking for the same count share one pool, served in the order
+/// they came ([`run_points`]).
 fn pool(threads: usize) -> Result<Arc<rayon::ThreadPool>> {
     static POOLS: std::sync::OnceLock<std::sync::Mutex<std::collections::HashMap<usize, Arc<rayon::ThreadPool>>>> =
         std::sync::OnceLock::new();
@@ -742,29 +742,127 @@ fn pool(threads: usize) -> Result<Arc<rayon::ThreadPool>> {
     Ok(pool)
 }
 
-/// Run `point(i)` for every `i < n` on `pool`, in order, honouring `cancel` (points not started
-/// come back `cancelled`) and counting finished points in `progress`.
-fn run_points(
+/// Points a worker claims at once in `mode`: one for the modes whose points take tens of
+/// microseconds or more (a steady solve, a transient), so that the threads of a batch finish
+/// within one point of each other; a block of the analytic modes' microsecond points, so that
+/// claiming costs nothing beside them.
+fn claim_size(mode: &str) -> usize {
+    match mode {
+        "rft" | "lighthill" => 16,
+        _ => 1,
+    }
+}
+
+/// One batch on a pool: the points not yet claimed, the rows of those finished.
+struct Batch<F> {
+    points: usize,
+    claim: usize,
+    next: AtomicUsize,
+    rows: Mutex<Vec<Option<PointRow>>>,
+    finished: Mutex<usize>,
+    all_finished: Condvar,
+    cancel: Arc<AtomicBool>,
+    point: F,
+}
+
+impl<F: Fn(usize) -> PointRow> Batch<F> {
+    fn row(&self, i: usize) -> PointRow {
+        if self.cancel.load(Ordering::Relaxed) {
+            return PointRow::failed("cancelled", "cancelled before it started".into(), 0.0);
+        }
+        // a point catches its own panics (evaluate_point); this keeps a worker alive whatever
+        // `point` does
+        catch_unwind(AssertUnwindSafe(|| crate::cancel::with_flag(&self.cancel, || (self.point)(i)))).unwrap_or_else(
+            |panic| {
+                let what = crate::error::panic_message(&*panic);
+                PointRow::failed("internal_error", format!("internal error (panic): {what}"), 0.0)
+            },
+        )
+    }
+
+    /// Claim points until none is left, recording each row.
+    fn work(&self) {
+        loop {
+            let start = self.next.fetch_add(self.claim, Ordering::Relaxed);
+            if start >= self.points {
+                return;
+            }
+            let stop = (start + self.claim).min(self.points);
+            for i in start..stop {
+                let row = self.row(i);
+                lock(&self.rows)[i] = Some(row);
+            }
+            let mut finished = lock(&self.finished);
+            *finished += stop - start;
+            if *finished == self.points {
+                self.all_finished.notify_all();
+            }
+        }
+    }
+}
+
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
+/// Run `point(i)` for every `i < n` on `pool` and return the rows in order, honouring `cancel`
+/// (points not started come back `cancelled`) and counting finished points in `progress`.
+///
+/// The pool's threads claim the points one by one (a block at a time in the analytic modes,
+/// [`claim_size`]) from a counter, so they finish within a point of each other. A batch is
+/// `threads` jobs spawned on the pool, each claiming until no point is left, and the calling
+/// thread waits outside the pool: batches given to one pool at once are served in the order
+/// they came (the pool's queue is first in, first out), every thread on the first until its
+/// points are all claimed, then on the next. No batch runs nested inside another one's wait, so
+/// the first batch is done in about half the time with two threads, not at the end of both.
+/// Which thread evaluates a point does not change its row: every point starts from its own
+/// model.
+fn run_points<F>(
     pool: &rayon::ThreadPool,
     n: usize,
+    claim: usize,
     cancel: &Arc<AtomicBool>,
     progress: &AtomicUsize,
-    point: impl Fn(usize) -> PointRow + Sync,
-) -> Vec<PointRow> {
-    pool.install(|| {
-        (0..n)
-            .into_par_iter()
-            .map(|i| {
-                let row = if cancel.load(Ordering::Relaxed) {
-                    PointRow::failed("cancelled", "cancelled before it started".into(), 0.0)
-                } else {
-                    crate::cancel::with_flag(cancel, || point(i))
-                };
-                progress.fetch_add(1, Ordering::Relaxed);
-                row
-            })
-            .collect()
-    })
+    point: F,
+) -> Vec<PointRow>
+where
+    F: Fn(usize) -> PointRow + Send + Sync + 'static,
+{
+    if n == 0 {
+        return Vec::new();
+    }
+    let batch = Arc::new(Batch {
+        points: n,
+        claim: claim.max(1),
+        next: AtomicUsize::new(0),
+        rows: Mutex::new((0..n).map(|_| None).collect()),
+        finished: Mutex::new(0),
+        all_finished: Condvar::new(),
+        cancel: cancel.clone(),
+        point,
+    });
+    let workers = pool.current_num_threads().min(n.div_ceil(batch.claim)).max(1);
+    for _ in 0..workers {
+        let batch = batch.clone();
+        pool.spawn(move || batch.work());
+    }
+    let mut finished = lock(&batch.finished);
+    while *finished < n {
+        finished = batch
+            .all_finished
+            .wait_timeout(finished, std::time::Duration::from_millis(20))
+            .unwrap_or_else(|poisoned| poisoned.into_inner())
+            .0;
+        progress.store(*finished, Ordering::Relaxed);
+    }
+    drop(finished);
+    progress.store(n, Ordering::Relaxed);
+    let rows = std::mem::take(&mut *lock(&batch.rows));
+    rows.into_iter()
+        .map(|row| {
+            row.unwrap_or_else(|| PointRow::failed("internal_error", "internal error: a point was lost".into(), 0.0))
+        })
+        .collect()
 }
 
 fn parse_base(base: &str) -> Result<Value> {
@@ -789,8 +887,9 @@ pub fn run_point_overrides(
     let base = parse_base(base)?;
     check_mode(mode)?;
     let pool = pool(threads)?;
-    let rows = run_points(&pool, overrides.len(), cancel, progress, |i| {
-        evaluate_point(mode, || model_of(&base, &overrides[i]))
+    let (mode, overrides) = (mode.to_string(), overrides.to_vec());
+    let rows = run_points(&pool, overrides.len(), claim_size(&mode), cancel, progress, move |i| {
+        evaluate_point(&mode, || model_of(&base, &overrides[i]))
     });
     Ok(rows.iter().map(|row| row.to_json().to_string()).collect())
 }
@@ -944,12 +1043,12 @@ pub fn run_point_columns(
             ));
         }
     }
-    let mut refused: Vec<Option<&str>> = vec![None; points];
+    let mut refused: Vec<Option<String>> = vec![None; points];
     for (i, message) in rejected {
         let slot = refused
             .get_mut(*i)
             .ok_or_else(|| CoreError::invalid("rejected", i, &format!("a point index below {points}")))?;
-        *slot = Some(message.as_str());
+        *slot = Some(message.clone());
     }
     // the parsed base and the typed setter of every override, when there is one for each
     let fields: Option<Vec<_>> =
@@ -959,9 +1058,10 @@ pub fn run_point_columns(
         _ => None,
     };
     let pool = pool(threads)?;
-    let rows = run_points(&pool, points, cancel, progress, |i| match refused[i] {
-        Some(message) => PointRow::failed("invalid", message.to_string(), 0.0),
-        None => evaluate_point(mode, || point_model(&base, typed_base.as_ref(), overrides, i)),
+    let (mode, overrides) = (mode.to_string(), overrides.to_vec());
+    let rows = run_points(&pool, points, claim_size(&mode), cancel, progress, move |i| match &refused[i] {
+        Some(message) => PointRow::failed("invalid", message.clone(), 0.0),
+        None => evaluate_point(&mode, || point_model(&base, typed_base.as_ref(), &overrides, i)),
     });
     Ok(PointColumns::from_rows(columns, rows))
 }
