@@ -15,7 +15,8 @@ Each figure is reported next to a baseline measured in the same process, as a ra
 * peak memory of grid expansion for 1e4 and 1e6 points (lazy: independent of grid size), and the
   peak RSS of whole rft sweeps of 1e4 and 1e5 points, each in a fresh process (flat in grid size).
 
-Run: ``python benches/end_to_end.py`` (add ``--quick`` for a short run). Results are printed as
+Run: ``python benches/end_to_end.py`` (add ``--quick`` for a short run; ``--steady-sweep`` for
+the steady sweep and its machine ceiling alone, ``--rounds N`` for N alternations of it). Results are printed as
 one JSON object and a readable table; record them in benches/RESULTS.md.
 """
 
@@ -123,14 +124,71 @@ def machine_ceiling(n: int) -> tuple[float, float]:
     return alone, together
 
 
+def _steady_grid(n: int):
+    return flagellum.Grid.from_toml_text(f"""
+base = "thesis-flex"
+mode = "steady"
+dof = 0
+[axes]
+"drive.omega" = {{ start = 3.0, stop = 12.0, num = {n} }}
+""")
+
+
+def steady_sweep(n_steady: int, rounds: int) -> dict[str, float]:
+    """The steady sweep of the throughput target (thesis-flex, 0 DOF, omega = 3…12 rad/s,
+    default shards): best points per second of ``rounds`` alternating 2- and 1-thread sweeps,
+    their parallel efficiency, and the machine's ceiling for it (:func:`machine_ceiling`)."""
+    steady_grid = _steady_grid(n_steady)
+    steady_rates: dict[int, float] = {1: 0.0, 2: 0.0}
+    for threads in (2, 1) * rounds:
+        with tempfile.TemporaryDirectory() as tmp:
+            r = flagellum.sweep(steady_grid, Path(tmp) / "out", threads=threads, progress=False)
+            steady_rates[threads] = max(steady_rates[threads], r.points_per_second)
+    out = dict(
+        steady_sweep_points=len(steady_grid),
+        steady_sweep_pps_1_thread=steady_rates[1],
+        steady_sweep_pps_2_threads=steady_rates[2],
+        steady_sweep_efficiency=steady_rates[2] / (2 * steady_rates[1]),
+    )
+    alone, together = machine_ceiling(n_steady)
+    out.update(
+        steady_sweep_pps_1_process_alone=alone,
+        steady_sweep_pps_each_of_2_processes=together,
+        machine_two_core_ceiling=together / alone,
+    )
+    return out
+
+
+def report(out: dict[str, float]) -> None:
+    json.dump(out, sys.stdout, indent=None)
+    print()
+    for k, v in out.items():
+        print(f"  {k:<28} {v:.4g}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     ap.add_argument("--quick", action="store_true", help="fewer repetitions and a smaller grid")
+    ap.add_argument(
+        "--steady-sweep",
+        action="store_true",
+        help="only the steady sweep of the throughput target and the machine's ceiling for it",
+    )
+    ap.add_argument(
+        "--rounds",
+        type=int,
+        default=3,
+        help="alternating 2-thread / 1-thread sweeps of the steady grid (best of each; default 3)",
+    )
     args = ap.parse_args()
     repeat = 3 if args.quick else 10
     out: dict[str, float] = {}
+    if args.steady_sweep:
+        out.update(steady_sweep(400 if args.quick else 2000, args.rounds))
+        report(out)
+        return
 
     omega = 2 * math.pi
     t_transient = best_of(
@@ -154,32 +212,8 @@ def main() -> None:
     t_rigid = best_of(lambda: flagellum.simulate("thesis-rigid", omega=math.pi), repeat * 10)
     out["rigid_transient_s"] = t_rigid
 
-    # the steady sweep of the throughput target: thesis-flex, 0 DOF, omega = 3…12 rad/s, default shards
-    n_steady = 400 if args.quick else 2000
-    steady_grid = flagellum.Grid.from_toml_text(f"""
-base = "thesis-flex"
-mode = "steady"
-dof = 0
-[axes]
-"drive.omega" = {{ start = 3.0, stop = 12.0, num = {n_steady} }}
-""")
-    steady_rates: dict[int, float] = {1: 0.0, 2: 0.0}
-    for threads in (2, 1, 2, 1, 2, 1):
-        with tempfile.TemporaryDirectory() as tmp:
-            r = flagellum.sweep(steady_grid, Path(tmp) / "out", threads=threads, progress=False)
-            steady_rates[threads] = max(steady_rates[threads], r.points_per_second)
-    out.update(
-        steady_sweep_points=len(steady_grid),
-        steady_sweep_pps_1_thread=steady_rates[1],
-        steady_sweep_pps_2_threads=steady_rates[2],
-        steady_sweep_efficiency=steady_rates[2] / (2 * steady_rates[1]),
-    )
-    alone, together = machine_ceiling(n_steady)
-    out.update(
-        steady_sweep_pps_1_process_alone=alone,
-        steady_sweep_pps_each_of_2_processes=together,
-        machine_two_core_ceiling=together / alone,
-    )
+    out.update(steady_sweep(400 if args.quick else 2000, args.rounds))
+    steady_grid = _steady_grid(400 if args.quick else 2000)
 
     n_omega = 50 if args.quick else 250
     grid_text = f"""
@@ -259,10 +293,7 @@ chunk_size = 256
         )
         count = sum(1 for _ in g.points())
         out[f"grid_{count}_peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    json.dump(out, sys.stdout, indent=None)
-    print()
-    for k, v in out.items():
-        print(f"  {k:<28} {v:.4g}")
+    report(out)
 
 
 if __name__ == "__main__":
