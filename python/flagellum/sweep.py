@@ -44,7 +44,7 @@ import warnings
 import weakref
 from collections import Counter, deque
 from collections.abc import Callable, Iterable, Iterator, Mapping
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -1347,9 +1347,11 @@ next one is computed, and only the last chunk's remains when the points are done
 def _run_local(
     grid: Grid, chunks: list[int], threads: int, evaluator: Evaluator | None
 ) -> Iterator[tuple[int, pa.Table]]:
-    """The chunks, computed :data:`LOCAL_CHUNKS_IN_FLIGHT` at a time on worker threads, yielded
-    in order. Ctrl-C reaches the main thread only: it cancels the chunks in flight (their
-    points not yet started come back cancelled and are not written) and is re-raised."""
+    """The chunks, computed :data:`LOCAL_CHUNKS_IN_FLIGHT` at a time on worker threads, each
+    yielded as soon as it is done (the next one submitted first), so that its shard is written
+    while the others are computed. Ctrl-C reaches the main thread only: it cancels the chunks in
+    flight (their points not yet started come back cancelled and are not written) and is
+    re-raised."""
     if evaluator is not None or len(chunks) <= 1:
         for c in chunks:
             yield c, run_chunk(grid, c, threads, evaluator)
@@ -1360,20 +1362,24 @@ def _run_local(
     pool = ThreadPoolExecutor(
         max_workers=LOCAL_CHUNKS_IN_FLIGHT, thread_name_prefix="flagellum-chunk"
     )
-    futures: dict[int, Future[pa.Table]] = {}
+    futures: dict[Future[pa.Table], int] = {}
     todo = iter(chunks)
+
+    def submit() -> None:
+        c = next(todo, None)
+        if c is not None:
+            futures[pool.submit(run_chunk, grid, c, threads, None, cancel)] = c
+
     try:
-        for c in todo:
-            futures[c] = pool.submit(run_chunk, grid, c, threads, None, cancel)
-            if len(futures) >= LOCAL_CHUNKS_IN_FLIGHT:
-                break
+        for _ in range(LOCAL_CHUNKS_IN_FLIGHT):
+            submit()
         while futures:
-            first = next(iter(futures))
-            table = futures.pop(first).result()
-            nxt = next(todo, None)
-            if nxt is not None:
-                futures[nxt] = pool.submit(run_chunk, grid, nxt, threads, None, cancel)
-            yield first, table
+            done, _ = wait(futures, return_when=FIRST_COMPLETED)
+            for future in sorted(done, key=futures.__getitem__):
+                c = futures.pop(future)
+                table = future.result()
+                submit()
+                yield c, table
     except BaseException:
         # Ctrl-C, a failed chunk, or the sweep stopping early (GeneratorExit): stop the rest
         cancel.cancel()

@@ -842,9 +842,14 @@ where
         point,
     });
     let workers = pool.current_num_threads().min(n.div_ceil(batch.claim)).max(1);
-    for _ in 0..workers {
-        let batch = batch.clone();
-        pool.spawn(move || batch.work());
+    {
+        // a batch's jobs enter the queue together, not interleaved with another batch's
+        static SPAWNING: Mutex<()> = Mutex::new(());
+        let _queue = lock(&SPAWNING);
+        for _ in 0..workers {
+            let batch = batch.clone();
+            pool.spawn(move || batch.work());
+        }
     }
     let mut finished = lock(&batch.finished);
     while *finished < n {
