@@ -753,16 +753,25 @@ fn claim_size(mode: &str) -> usize {
     }
 }
 
-/// One batch on a pool: the points not yet claimed, the rows of those finished.
+/// A value alone on its cache lines (128 bytes: a line and the neighbour the prefetcher pairs
+/// with it), so that a thread writing it does not slow the others reading what lies next to it.
+#[repr(align(128))]
+struct Padded<T>(T);
+
+/// One batch on a pool: what every point reads, the points claimed and finished, and the rows
+/// of the jobs that have ended.
 struct Batch<F> {
     points: usize,
     claim: usize,
-    next: AtomicUsize,
-    rows: Mutex<Vec<Option<PointRow>>>,
-    finished: Mutex<usize>,
-    all_finished: Condvar,
     cancel: Arc<AtomicBool>,
     point: F,
+    /// The first point not yet claimed.
+    next: Padded<AtomicUsize>,
+    /// Points finished (the batch's progress).
+    finished: Padded<AtomicUsize>,
+    /// The rows of the jobs that have ended, and the jobs still running.
+    rows: Mutex<(Vec<Option<PointRow>>, usize)>,
+    ended: Condvar,
 }
 
 impl<F: Fn(usize) -> PointRow> Batch<F> {
@@ -772,31 +781,34 @@ impl<F: Fn(usize) -> PointRow> Batch<F> {
         }
         // a point catches its own panics (evaluate_point); this keeps a worker alive whatever
         // `point` does
-        catch_unwind(AssertUnwindSafe(|| crate::cancel::with_flag(&self.cancel, || (self.point)(i)))).unwrap_or_else(
-            |panic| {
-                let what = crate::error::panic_message(&*panic);
-                PointRow::failed("internal_error", format!("internal error (panic): {what}"), 0.0)
-            },
-        )
+        catch_unwind(AssertUnwindSafe(|| (self.point)(i))).unwrap_or_else(|panic| {
+            let what = crate::error::panic_message(&*panic);
+            PointRow::failed("internal_error", format!("internal error (panic): {what}"), 0.0)
+        })
     }
 
-    /// Claim points until none is left, recording each row.
+    /// One job: claim points until none is left (the cancel flag installed once for all of
+    /// them), keeping the rows here, and hand them over when done.
     fn work(&self) {
-        loop {
-            let start = self.next.fetch_add(self.claim, Ordering::Relaxed);
+        let mut mine = Vec::new();
+        crate::cancel::with_flag(&self.cancel, || loop {
+            let start = self.next.0.fetch_add(self.claim, Ordering::Relaxed);
             if start >= self.points {
                 return;
             }
             let stop = (start + self.claim).min(self.points);
             for i in start..stop {
-                let row = self.row(i);
-                lock(&self.rows)[i] = Some(row);
+                mine.push((i, self.row(i)));
             }
-            let mut finished = lock(&self.finished);
-            *finished += stop - start;
-            if *finished == self.points {
-                self.all_finished.notify_all();
-            }
+            self.finished.0.fetch_add(stop - start, Ordering::Relaxed);
+        });
+        let mut rows = lock(&self.rows);
+        for (i, row) in mine {
+            rows.0[i] = Some(row);
+        }
+        rows.1 -= 1;
+        if rows.1 == 0 {
+            self.ended.notify_all();
         }
     }
 }
@@ -831,17 +843,18 @@ where
     if n == 0 {
         return Vec::new();
     }
+    let claim = claim.max(1);
+    let workers = pool.current_num_threads().min(n.div_ceil(claim)).max(1);
     let batch = Arc::new(Batch {
         points: n,
-        claim: claim.max(1),
-        next: AtomicUsize::new(0),
-        rows: Mutex::new((0..n).map(|_| None).collect()),
-        finished: Mutex::new(0),
-        all_finished: Condvar::new(),
+        claim,
         cancel: cancel.clone(),
         point,
+        next: Padded(AtomicUsize::new(0)),
+        finished: Padded(AtomicUsize::new(0)),
+        rows: Mutex::new(((0..n).map(|_| None).collect(), workers)),
+        ended: Condvar::new(),
     });
-    let workers = pool.current_num_threads().min(n.div_ceil(batch.claim)).max(1);
     {
         // a batch's jobs enter the queue together, not interleaved with another batch's
         static SPAWNING: Mutex<()> = Mutex::new(());
@@ -851,18 +864,17 @@ where
             pool.spawn(move || batch.work());
         }
     }
-    let mut finished = lock(&batch.finished);
-    while *finished < n {
-        finished = batch
-            .all_finished
-            .wait_timeout(finished, std::time::Duration::from_millis(20))
+    let mut rows = lock(&batch.rows);
+    while rows.1 > 0 {
+        rows = batch
+            .ended
+            .wait_timeout(rows, std::time::Duration::from_millis(20))
             .unwrap_or_else(|poisoned| poisoned.into_inner())
             .0;
-        progress.store(*finished, Ordering::Relaxed);
+        progress.store(batch.finished.0.load(Ordering::Relaxed), Ordering::Relaxed);
     }
-    drop(finished);
+    let rows = std::mem::take(&mut rows.0);
     progress.store(n, Ordering::Relaxed);
-    let rows = std::mem::take(&mut *lock(&batch.rows));
     rows.into_iter()
         .map(|row| {
             row.unwrap_or_else(|| PointRow::failed("internal_error", "internal error: a point was lost".into(), 0.0))
