@@ -56,8 +56,12 @@ def main() -> None:
         )
     out = {}
     for name, model in levels.items():
-        one = fit(model, 1)
-        many = fit(model, cores)
+        # alternated; the local fit best of two each (a process's first run also pays
+        # one-time costs), the Stokeslet fit once each (minutes)
+        order = (cores, 1, cores, 1) if name.startswith("local") else (1, cores)
+        runs = [(t, fit(model, t)) for t in order]
+        one = min((r for t, r in runs if t == 1), key=lambda r: r["seconds"])
+        many = min((r for t, r in runs if t == cores), key=lambda r: r["seconds"])
         out[name] = {
             "1 thread [s]": one["seconds"],
             f"{cores} threads [s]": many["seconds"],

@@ -18,7 +18,11 @@ from flagellum_cli.common import handle_errors, output_dir
     show_default=True,
     help="Directory for validation.md and its figure (images/validation-bench.png).",
 )
-@click.option("--quick", is_flag=True, help="A subset of rates and model levels, no held-out calibration (about a minute).")
+@click.option(
+    "--quick",
+    is_flag=True,
+    help="A subset of rates and model levels, no held-out calibration (about a minute).",
+)
 @click.option("--quiet", is_flag=True, help="No progress lines on stderr.")
 @handle_errors
 def validate(output: Path, quick: bool, quiet: bool) -> None:
