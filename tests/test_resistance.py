@@ -57,6 +57,8 @@ def test_wall_increases_drag() -> None:
         ({"helix": flagellum.Helix(5e-3, 0.5e-3, 0.6e-3)}, "filament_radius"),
         ({"hydrodynamics": "magic"}, "hydrodynamics"),
         ({"points_per_epsilon": 0.01}, "points_per_epsilon"),
+        ({"points_per_epsilon": 16.0}, "points_per_epsilon"),
+        ({"points_per_epsilon": float("nan")}, "points_per_epsilon"),
         ({"walls": [((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))]}, "wall_normal"),
         ({"walls": [((0.0, 0.0, 1e-3), (0.0, 0.0, 1.0))]}, "walls"),
     ],

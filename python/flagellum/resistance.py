@@ -95,7 +95,8 @@ def resistance(
     handedness : {"right", "left"}
         A left-handed helix has the opposite B.
     points_per_epsilon : float
-        ``stokeslet``: points per ε of arc length (spacing ε/points_per_epsilon); default 2.
+        ``stokeslet``: points per ε of arc length (spacing ε/points_per_epsilon); default 2, at
+        most 8 (closer points make the grand mobility near-singular; docs/helix-accuracy.md).
     epsilon_factor : float, optional
         ``stokeslet``: ε = epsilon_factor·a instead of the slender-body rule ε = √e·a.
     walls : sequence of (point, normal)

@@ -117,7 +117,7 @@ pub fn helix_discretisation_with_shaft(
 ) -> Result<Discretisation> {
     let h = Helix::new(helix.wavelength, helix.amplitude, helix.filament_radius)?;
     check_positive("axial_length", axial_length)?;
-    check_positive("points_per_epsilon", options.points_per_epsilon)?;
+    super::check_points_per_epsilon(options.points_per_epsilon)?;
     if let Some(s) = shaft {
         s.check(&h)?;
     }

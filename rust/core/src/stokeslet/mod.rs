@@ -253,8 +253,26 @@ pub fn fibonacci_sphere(n: usize) -> Vec<[f64; 3]> {
         .collect()
 }
 
+/// The most filament points per ε the resistance takes. Closer points make neighbouring
+/// columns of the grand mobility nearly equal: on the thesis's reference helix its condition
+/// number is 2e3, 2e6 and 6e11 at 2, 4 and 8 points per ε, and at 16 it is numerically
+/// indefinite (the Cholesky factor fails and round-off decides the result; docs/helix-accuracy.md).
+pub const MAX_POINTS_PER_EPSILON: f64 = 8.0;
+
+/// `points_per_epsilon` in (0, [`MAX_POINTS_PER_EPSILON`]].
+pub(crate) fn check_points_per_epsilon(value: f64) -> Result<()> {
+    if !(value.is_finite() && value > 0.0 && value <= MAX_POINTS_PER_EPSILON) {
+        return Err(CoreError::invalid(
+            "points_per_epsilon",
+            value,
+            &format!("a number in (0, {MAX_POINTS_PER_EPSILON}]: closer points make the grand mobility near-singular"),
+        ));
+    }
+    Ok(())
+}
+
 fn check_options(options: &StokesletOptions) -> Result<()> {
-    check_positive("points_per_epsilon", options.points_per_epsilon)?;
+    check_points_per_epsilon(options.points_per_epsilon)?;
     check_positive("sphere_epsilon_ratio", options.sphere_epsilon_ratio)?;
     let min_points = if options.sphere_extrapolation { 80 } else { 20 };
     if options.sphere_points < min_points {
