@@ -71,7 +71,7 @@ UNITS = units_for(
     type=float,
     default=2.0,
     show_default=True,
-    help="stokeslet: points per ε of arc length.",
+    help="stokeslet: points per ε of arc length, at most 8 (closer points make the system near-singular).",
 )
 @click.option(
     "--shaft-length",
