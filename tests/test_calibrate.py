@@ -184,3 +184,37 @@ def test_bad_thread_counts_are_refused(threads: object) -> None:
         calibrate(
             TANK, {"omega": [1.0], "propulsive_force": [1e-3]}, fit=["drag.scale"], threads=threads
         )  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("name", ["bench-flex-cyl-thrust", "bench-flex-rec-thrust"])
+def test_packaged_bench_datasets_are_the_table_b1_fits(name: str) -> None:
+    """The shipped CSVs are the Table B.1 fits at as many rates as the thesis tested (9, 7),
+    written by ``bench_dataset_table`` (the file cannot drift from the fits)."""
+    from flagellum.calibration import BENCH_DATASETS
+    from flagellum.validation import BENCH_SPEEDS, bench_dataset_table
+
+    preset = name.removesuffix("-thrust")
+    assert BENCH_DATASETS[name].read_text() == bench_dataset_table(preset)
+    table = pacsv.read_csv(BENCH_DATASETS[name]).to_pydict()
+    assert len(table["omega"]) == {"bench-flex-cyl": 9, "bench-flex-rec": 7}[preset]
+    assert len(BENCH_SPEEDS[preset]) == len(table["omega"])
+    # the rectangular tail's fit at ω = 2π on the small system, 1.78e-9·2 + 1.49e-10 N, on the
+    # bench's scale (SPEC §8: F_A = F_B / 102 173, ω_B = 0.854 ω_A)
+    if preset == "bench-flex-rec":
+        k = 1
+        assert table["omega"][k] == pytest.approx(2 * np.pi * 0.854, rel=2e-3)
+        assert table["propulsive_force"][k] == pytest.approx(
+            (1.78e-9 * 2 + 1.49e-10) * 102173, rel=2e-3
+        )
+        assert table["propulsive_force_sigma"][k] == pytest.approx(
+            0.136 * table["propulsive_force"][k]
+        )
+
+
+def test_calibrates_on_a_packaged_dataset_by_name() -> None:
+    short = flagellum.Model.preset("bench-flex-rec").replace({"solver.revolutions": 4.0})
+    cal = calibrate(short, "bench-flex-rec-thrust", fit=["tail.stiffness_scale"])
+    assert cal.status == "ok" and cal.method == "simulate" and cal.sigma_given
+    assert len(cal.residuals) == 7
+    with pytest.raises(flagellum.InvalidParameterError, match="bench-flex-cyl-thrust"):
+        calibrate(short, "no-such-data", fit=["tail.stiffness_scale"])

@@ -46,7 +46,8 @@ def _bounds(items: tuple[str, ...]) -> dict[str, tuple[float, float]]:
     type=click.Path(dir_okay=False, path_type=Path),
     required=True,
     help="CSV or Parquet table: `omega` [rad/s] and output columns named as the summary keys "
-    "(propulsive_force, motor_torque, ...), each with an optional <name>_sigma.",
+    "(propulsive_force, motor_torque, ...), each with an optional <name>_sigma; or a packaged "
+    "dataset: bench-flex-cyl-thrust, bench-flex-rec-thrust (the thesis's bench fits).",
 )
 @click.option(
     "--fit",
@@ -109,6 +110,7 @@ def calibrate(
     \b
     Example:
       flagellum calibrate bench-flex-cyl --data bench.csv --fit tail.stiffness.youngs_modulus --json
+      flagellum calibrate bench-flex-cyl --data bench-flex-cyl-thrust --fit tail.stiffness.youngs_modulus
     """
     import flagellum.calibration as cal
 

@@ -64,12 +64,30 @@ def _bad(name: str, value: Any, expected: str) -> InvalidParameterError:
     return InvalidParameterError(f"invalid parameter `{name}` = {value!r}: expected {expected}")
 
 
+BENCH_DATASETS: dict[str, Path] = {
+    f"{tail}-thrust": Path(__file__).parent / "data" / f"{tail}-thrust.csv"
+    for tail in ("bench-flex-cyl", "bench-flex-rec")
+}
+"""The thesis's flexible bench tails as calibration data, by name (``flagellum calibrate
+bench-flex-cyl --data bench-flex-cyl-thrust``): the fits of their measured thrust (Table B.1)
+evaluated at as many rates as the thesis tested (9 and 7, §5.4; evenly over 2π…7π and π…7π on
+the small system, since the thesis does not list the speeds), converted to the bench presets'
+scale by similitude, σ the fits' average scatter (13.3 %, 13.6 %). They are fits, not the
+measured points (``flagellum.validation.bench_dataset_table`` writes them)."""
+
+
 def _columns(data: Any) -> dict[str, np.ndarray]:
     """The data as {column: float array}."""
     if isinstance(data, (str, PathLike)):
         p = Path(data)
+        if not p.is_file() and str(data) in BENCH_DATASETS:
+            p = BENCH_DATASETS[str(data)]
         if not p.is_file():
-            raise _bad("data", str(p), "a CSV or Parquet file that exists")
+            raise _bad(
+                "data",
+                str(p),
+                f"a CSV or Parquet file that exists, or a packaged dataset ({', '.join(BENCH_DATASETS)})",
+            )
         if p.suffix.lower() == ".parquet":
             import pyarrow.parquet as pq
 

@@ -314,6 +314,26 @@ def bench_data(preset: str, omega_small: Any) -> dict[str, np.ndarray]:
     }
 
 
+BENCH_SPEEDS: dict[str, tuple[float, ...]] = {
+    "bench-flex-cyl": tuple(float(x) for x in np.linspace(2.0, 7.0, 9)),
+    "bench-flex-rec": tuple(float(x) for x in np.linspace(1.0, 7.0, 7)),
+}
+"""The rates (small system, × π) of the packaged bench datasets: as many as the thesis tested
+(§5.4: 9 speeds for the cylindrical tail, 7 for the rectangular one), evenly over the range of
+the validation rows, because the thesis does not list the speeds themselves."""
+
+
+def bench_dataset_table(preset: str) -> str:
+    """The packaged dataset of a flexible bench tail as CSV text: :func:`bench_data` at
+    :data:`BENCH_SPEEDS` (bench scale; the Table B.1 fit evaluated there, σ its average
+    scatter; fits, not measured points)."""
+    data = bench_data(preset, math.pi * np.array(BENCH_SPEEDS[preset]))
+    names = ("omega", "propulsive_force", "propulsive_force_sigma")
+    lines = [",".join(names)]
+    lines += [",".join(repr(float(data[n][i])) for n in names) for i in range(len(data["omega"]))]
+    return "\n".join(lines) + "\n"
+
+
 def _modulus_path(preset: str) -> tuple[str, float]:
     """The fitted field of a tail and the factor from its value to Young's modulus [Pa]: the
     cylindrical tail's section modulus itself; the rectangular tail's stiffness scale, its
