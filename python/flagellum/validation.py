@@ -21,9 +21,12 @@ Sections:
   radius, 1.093 mm, instead of the preset's 1.2 mm cylinder of equal surface area;
   docs/model.md), its springs the same.
 
-* **convergence** — the thesis tail's thrust and taper effect (the thrust change from taper −0.5
-  to +0.5) at ω = 4π against the number of links N, per drag law, each against the finest chain
-  that law takes: whether a design conclusion survives refinement.
+* **convergence** — thrust, motor torque, the taper effect (the thrust change from taper −0.5 to
+  +0.5) and the stiffness effect (the thrust change with springs twice as stiff) at ω = 4π
+  against the number of links N, per drag law, each against the finest chain that law takes:
+  whether a design conclusion survives refinement. On the thesis tail and (not with ``quick``)
+  on the bench's cylindrical silicone filament in free space, whose springs follow each link's
+  own section (E·I/L), so that a taper changes stiffness and drag at once.
 * **rotating rod** — a straight elastic rod clamped at 30° to the motor axis and turned in a
   viscous fluid (``python/flagellum/data/rotating-rod.toml``, reduced units: length, bending
   stiffness A and viscosity 1, so a torque is τL/A and a rate ωμL⁴/A; Lighthill drag, universal
@@ -502,11 +505,48 @@ def _heldout(progress: Callable[[str], None] | None) -> list[ValidationRow]:
     return rows
 
 
+@dataclass(frozen=True)
+class _Filament:
+    """A tail of the convergence rows: its label (the case's prefix), the model at ω and the
+    number of links, and the change whose thrust ratio is its "stiffness effect"."""
+
+    label: str
+    model: Callable[[], Any]
+    stiffer: dict[str, Any]
+
+
+def _filaments() -> tuple[_Filament, ...]:
+    import flagellum
+
+    def thesis() -> Any:
+        return flagellum.Model.preset("thesis-flex").replace({"drive.omega": 4 * math.pi})
+
+    def section() -> Any:
+        # the bench's cylindrical silicone filament (springs E·I/L of each link's own section, so
+        # a taper changes stiffness and drag at once) in free space, at the bench rate of 4π
+        m = flagellum.Model.preset("bench-flex-cyl").replace({"walls": [], "gravity": None})
+        from flagellum.plots.curves import _small_system
+
+        return m.replace({"drive.omega": 4 * math.pi * _small_system(m)[0]})
+
+    return (
+        _Filament("thesis-flex, 0 DOF, ω = 4π", thesis, {"tail.stiffness_scale": 2.0}),
+        _Filament(
+            "bench-flex-cyl in free space (E·I/L springs), 0 DOF, ω = 4π (small system)",
+            section,
+            {"tail.stiffness.youngs_modulus": 2 * E_NOMINAL},
+        ),
+    )
+
+
 def _convergence(quick: bool) -> list[ValidationRow]:
-    """Thrust and the taper effect of the thesis tail against the number of links, per drag law:
-    each value against that of the finest chain the law can take (the error column is then the
-    distance from it). Cox's coefficients need slender links (L/a > 2.24 to be positive, > 10 to
-    be trusted), so its chain stops early and its thrust changes sign with N."""
+    """Thrust, torque, the taper effect (the thrust change from taper −0.5 to +0.5) and the
+    stiffness effect (the thrust change when the springs are twice as stiff, at taper −0.5)
+    against the number of links, per drag law, on the thesis tail and on a filament whose
+    springs follow its section (E·I/L: a taper changes stiffness and drag at once): each value
+    against that of the finest chain the law can take (the error column is then the distance
+    from it). Cox's coefficients need slender links (L/a > 2.24 to be positive, > 10 to be
+    trusted), so its chain stops early and its thrust changes sign with N."""
     import flagellum
 
     rows: list[ValidationRow] = []
@@ -517,73 +557,78 @@ def _convergence(quick: bool) -> list[ValidationRow]:
     }
     if not quick:
         laws["Stokeslets"] = {"hydrodynamics": "stokeslet"}
-    base = flagellum.Model.preset("thesis-flex").replace({"drive.omega": 4 * math.pi})
-    for level, changes in laws.items():
-        results: dict[int, tuple[float, float] | str] = {}
-        for n in counts:
-            if level == "Stokeslets" and n > 32:
+    quantities = (
+        ("propulsive_force", "N", ", taper −0.5"),
+        ("motor_torque", "N*m", ", taper −0.5"),
+        ("taper_effect", "1", ", thrust change taper −0.5 → +0.5"),
+        ("stiffness_effect", "1", ", thrust change with springs twice as stiff"),
+    )
+    for filament in _filaments() if not quick else _filaments()[:1]:
+        base = filament.model()
+        for level, changes in laws.items():
+            results: dict[int, dict[str, float] | str] = {}
+            for n in counts:
+                if level == "Stokeslets" and n > 32:
+                    continue
+                try:
+                    states = []
+                    for extra in (
+                        {"tail.taper": -0.5},
+                        {"tail.taper": 0.5},
+                        {"tail.taper": -0.5, **filament.stiffer},
+                    ):
+                        m = base.replace({**changes, "tail.n_links": n, **extra})
+                        with warnings.catch_warnings():
+                            warnings.simplefilter("ignore", ValidityWarning)
+                            states.append(flagellum.steady(m))
+                    f = [st.propulsive_force if st.converged else math.nan for st in states]
+                    torque = states[0].motor_torque if states[0].converged else math.nan
+                    results[n] = {
+                        "propulsive_force": f[0],
+                        "motor_torque": math.nan if torque is None else float(torque),
+                        "taper_effect": f[1] / f[0] - 1 if f[0] else math.nan,
+                        "stiffness_effect": f[2] / f[0] - 1 if f[0] else math.nan,
+                    }
+                except flagellum.InvalidParameterError as err:
+                    results[n] = str(err).split(": expected")[0]
+            valid = [n for n, r in results.items() if not isinstance(r, str)]
+            if not valid:
                 continue
-            try:
-                forces = []
-                for taper in (-0.5, 0.5):
-                    m = base.replace({**changes, "tail.n_links": n, "tail.taper": taper})
-                    with warnings.catch_warnings():
-                        warnings.simplefilter("ignore", ValidityWarning)
-                        s = flagellum.steady(m)
-                    forces.append(s.propulsive_force if s.converged else math.nan)
-                results[n] = (forces[0], forces[1])
-            except flagellum.InvalidParameterError as err:
-                results[n] = str(err).split(": expected")[0]
-        valid = [n for n, r in results.items() if not isinstance(r, str)]
-        if not valid:
-            continue
-        finest = max(valid)
-        ref = results[finest]
-        assert not isinstance(ref, str)
-        for n, r in results.items():
-            case = f"thesis-flex, 0 DOF, ω = 4π, N = {n}"
-            source = f"the same law at N = {finest}"
-            if isinstance(r, str):
-                rows.append(
-                    ValidationRow(
-                        "convergence",
-                        case,
-                        source,
-                        level,
-                        "propulsive_force",
-                        "N",
-                        None,
-                        ref[0],
-                        note=r,
+            finest = max(valid)
+            ref = results[finest]
+            assert not isinstance(ref, str)
+            for n, r in results.items():
+                case = f"{filament.label}, N = {n}"
+                source = f"the same law at N = {finest}"
+                if isinstance(r, str):
+                    rows.append(
+                        ValidationRow(
+                            "convergence",
+                            case,
+                            source,
+                            level,
+                            "propulsive_force",
+                            "N",
+                            None,
+                            ref["propulsive_force"],
+                            note=r,
+                        )
                     )
-                )
-                continue
-            effect = r[1] / r[0] - 1 if r[0] else math.nan
-            ref_effect = ref[1] / ref[0] - 1 if ref[0] else math.nan
-            rows.append(
-                ValidationRow(
-                    "convergence",
-                    case + ", taper −0.5",
-                    source,
-                    level,
-                    "propulsive_force",
-                    "N",
-                    r[0],
-                    ref[0],
-                )
-            )
-            rows.append(
-                ValidationRow(
-                    "convergence",
-                    case + ", thrust change taper −0.5 → +0.5",
-                    source,
-                    level,
-                    "taper_effect",
-                    "1",
-                    effect,
-                    ref_effect,
-                )
-            )
+                    continue
+                for quantity, unit, suffix in quantities:
+                    value = r[quantity]
+                    rows.append(
+                        ValidationRow(
+                            "convergence",
+                            case + suffix,
+                            source,
+                            level,
+                            quantity,
+                            unit,
+                            value if math.isfinite(value) else None,
+                            ref[quantity],
+                        )
+                    )
     return rows
 
 
