@@ -57,6 +57,21 @@ def test_quick_rows_cover_every_section_and_compute_their_errors() -> None:
         assert r.value is not None and plain.value is not None
         assert abs(r.value / plain.value - 1) > 1e-3, (r, plain)
     assert all(math.isfinite(r.value) for r in rows if r.value is not None)
+    # integrated Lighthill converges in N (thrust and torque within 1 % of N = 32 from N = 16),
+    # and a stiffer tail of the thesis keeps its shape closer to the design helix: its thrust
+    # changes by a few per cent at most
+    light = [r for r in rows if r.section == "convergence" and r.level.startswith("Lighthill")]
+    for r in light:
+        if "N = 16" in r.case and r.quantity in ("propulsive_force", "motor_torque"):
+            assert r.error is not None and abs(r.error) < 0.01, r
+        if r.quantity == "stiffness_effect":
+            assert r.value is not None and abs(r.value) < 0.05, r
+    assert {r.quantity for r in light} == {
+        "propulsive_force",
+        "motor_torque",
+        "taper_effect",
+        "stiffness_effect",
+    }
 
 
 def test_cli_writes_the_page(tmp_path: Path) -> None:
