@@ -32,7 +32,7 @@ def validate(output: Path, quick: bool, quiet: bool) -> None:
     integrated Lighthill; without --quick also regularized Stokeslets, with and without the
     body's surface, and inertia for the flexible tails) against the fits of the measured thrust
     (Table B.1), and without --quick the held-out calibration of the silicone's modulus at each
-    level (about 40 minutes on 2 cores, most of it the Stokeslet transients). Each row: case,
+    level (about 20 minutes on 2 idle cores, most of it the Stokeslet transients). Each row: case,
     source, model level, flagellum's value, the reference and the relative error. The figure
     needs matplotlib.
 
