@@ -28,7 +28,9 @@ CALLS = {
     "optimize": "flagellum.optimize({'base': 'thesis-flex', 'omega': [6.283, 12.566, 18.85], "
     "'variables': {'tail.stiffness_scale': {'low': 0.3, 'high': 3.0, 'scale': 'log'}, "
     "'tail.taper': {'low': -0.5, 'high': 0.5}}, 'search': {'starts': 1000, 'max_iterations': 1000}})",
-    "calibrate": "flagellum.calibrate('bench-flex-cyl', {'omega': [5.0, 6.0, 7.0], "
+    # transients (walls, gravity) of 2000 revolutions, run as a batch on the core's threads
+    "calibrate": "flagellum.calibrate(flagellum.Model.preset('bench-flex-cyl').replace("
+    "{'solver.revolutions': 2000.0, 'solver.max_steps': 10**8}), {'omega': [5.0, 6.0, 7.0], "
     "'propulsive_force': [3e-4, 4e-4, 5e-4]}, ['tail.stiffness.youngs_modulus'])",
     "design study": "__import__('flagellum.design_study').design_study.run_study()",
 }

@@ -14,9 +14,11 @@ The fit minimizes χ² = Σ ((prediction − measurement)/σ)² over the chosen 
 is weighted by the RMS of its own values (a relative fit) and the standard errors are scaled by
 √(χ²/dof), the usual estimate when the measurement errors are unknown. The Jacobian of the steady
 predictions is the core's steady-state sensitivities (implicit function theorem); of transient
-predictions, forward differences of one more run per field and row; the transients of one prediction (every row, and
-the runs of its differences) go to the core as one batch on ``threads`` threads. Standard errors and correlations come from
-(JᵀJ)⁻¹ at the optimum (the linearized covariance).
+predictions, forward differences of one more run per field and row; the transients of one
+prediction (every row, and the runs of its differences) go to the core as one batch on
+``threads`` threads. Standard errors and correlations come from (JᵀJ)⁻¹ at the optimum (the
+linearized covariance). The flexible bench tails of the thesis are packaged datasets
+(:data:`BENCH_DATASETS`).
 """
 
 from __future__ import annotations
@@ -40,6 +42,7 @@ from flagellum.simulation import resolve_model
 from flagellum.steady import steady
 
 __all__ = [
+    "BENCH_DATASETS",
     "CALIBRATION_OUTPUTS",
     "Calibration",
     "calibrate",
