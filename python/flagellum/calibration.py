@@ -38,7 +38,7 @@ import numpy as np
 
 from flagellum.errors import InvalidParameterError, ModelValidityError, SolverError, ValidityWarning
 from flagellum.model import Model
-from flagellum.simulation import resolve_model
+from flagellum.simulation import FINISHED_STATUSES, resolve_model
 from flagellum.steady import steady
 
 __all__ = [
@@ -263,9 +263,6 @@ less than 1e-4 of itself — far inside any standard error — instead of chasin
 _TRANSIENT_STEP = 1e-3
 """The relative step of the forward differences of transient predictions."""
 
-_FINISHED = ("ok", "not_steady", "stalled")
-"""The statuses of a transient that reached its end time (``Simulation.finished``)."""
-
 
 def transient_rows(
     model: Model, points: Sequence[Mapping[str, float]], threads: int | None = None
@@ -296,7 +293,7 @@ def transient_outputs(
     rows = transient_rows(model, points, threads)
     out = np.empty((len(points), len(outputs)))
     for r, (point, row) in enumerate(zip(points, rows)):
-        if row["status"] not in _FINISHED:
+        if row["status"] not in FINISHED_STATUSES:
             raise SolverError(
                 f"the transient at {dict(point)} failed ({row['status']}: {row['message']})"
             )

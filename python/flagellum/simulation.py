@@ -292,6 +292,10 @@ def _angle_lists(angles: np.ndarray) -> pa.Array:
     return pa.ListArray.from_arrays(offsets, values)
 
 
+FINISHED_STATUSES: tuple[str, ...] = ("ok", "not_steady", "stalled")
+"""The statuses of a transient that reached its end time (:attr:`Simulation.finished`)."""
+
+
 @dataclass(frozen=True)
 class Simulation:
     """Time series and summary of one run.
@@ -335,7 +339,7 @@ class Simulation:
         """True when the run reached its end time: status ``ok``, ``not_steady`` (the motion
         had not settled, or the run is shorter than a revolution) or ``stalled`` (a torque-driven
         motor came to a stop); the time series is complete."""
-        return self.status in ("ok", "not_steady", "stalled")
+        return self.status in FINISHED_STATUSES
 
     def to_arrow(self) -> pa.Table:
         """The time series as an Arrow table (one row per output time), with units in the

@@ -350,12 +350,10 @@ def _predict(model: Any, omega: Any) -> list[float | None]:
     """The propulsive force [N] of a transient of ``model`` at each rate of ``omega`` (one batch on
     every core); None where a run did not reach its end."""
     from flagellum.calibration import transient_rows
+    from flagellum.simulation import FINISHED_STATUSES
 
     rows = transient_rows(model, [{"drive.omega": float(w)} for w in omega])
-    return [
-        r["propulsive_force"] if r["status"] in ("ok", "not_steady", "stalled") else None
-        for r in rows
-    ]
+    return [r["propulsive_force"] if r["status"] in FINISHED_STATUSES else None for r in rows]
 
 
 @dataclass(frozen=True)
