@@ -1,17 +1,40 @@
-//! Time the 10-revolution `thesis-flex` transient (0 DOF, the default `auto` formula), best of
-//! `count` runs: `cargo run -r -p flagellum-core --example transient_timing -- [count]`.
+//! Time the 10-revolution `thesis-flex` transient (0 DOF), best of `count` runs:
+//! `cargo run -r -p flagellum-core --example transient_timing -- [count] [inertia] [rodas4|ros34pw2]`
+//! (`inertia`: the same run with `inertia = true`; the formula defaults to `auto`).
 use std::time::Instant;
 
 fn main() {
-    let count: usize = std::env::args().nth(1).map_or(20, |a| a.parse().unwrap());
-    let model = flagellum_core::preset("thesis-flex").unwrap();
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let count: usize = args.first().map_or(20, |a| a.parse().unwrap());
+    let mut model = flagellum_core::preset("thesis-flex").unwrap();
+    model.inertia = args.iter().any(|a| a == "inertia");
+    if args.iter().any(|a| a == "rodas4") {
+        model.solver.method = flagellum_core::model::IntegratorMethod::Rodas4;
+    }
+    if args.iter().any(|a| a == "ros34pw2") {
+        model.solver.method = flagellum_core::model::IntegratorMethod::Ros34pw2;
+    }
+    if let Some(k) = args.iter().find_map(|a| a.strip_prefix("reuse=")) {
+        model.solver.jacobian_reuse = Some(k.parse().unwrap());
+    }
+    if let Some(r) = args.iter().find_map(|a| a.strip_prefix("rtol=")) {
+        model.solver.rtol = Some(r.parse().unwrap());
+    }
     let mut best = f64::INFINITY;
     let mut stats = None;
+    let mut thrust = f64::NAN;
     for _ in 0..count {
         let t = Instant::now();
         let sim = flagellum_core::simulate(&model).unwrap();
         best = best.min(t.elapsed().as_secs_f64());
         stats = Some(sim.stats);
+        thrust = sim.summary.propulsive_force;
     }
-    println!("thesis-flex 10 rev: best {:.2} ms of {count}; {:?}", best * 1e3, stats.unwrap());
+    println!(
+        "thesis-flex 10 rev (inertia {}, {:?}): best {:.2} ms of {count}; thrust {thrust:.9e} N; {:?}",
+        model.inertia,
+        model.solver.method,
+        best * 1e3,
+        stats.unwrap()
+    );
 }

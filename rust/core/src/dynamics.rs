@@ -66,6 +66,8 @@ use std::sync::Mutex;
 
 #[path = "inertia.rs"]
 pub mod inertia;
+#[path = "inertia_jacobian.rs"]
+pub mod inertia_jacobian;
 #[path = "steady_balance.rs"]
 pub mod steady_balance;
 
@@ -538,8 +540,8 @@ impl Assembly {
         // walls, the container or gravity `auto` keeps ROS34PW2 (the formula those set-ups have
         // been run with), although the exact joint block is available there too
         let free_space = assembly.boundaries.is_empty() && assembly.link_weights.is_none();
-        assembly.method =
-            model.solver.method.resolved(assembly.n_joint > 0 && assembly.analytic_jacobian_available() && free_space);
+        let exact = assembly.analytic_jacobian_available() || assembly.inertial_jacobian_available();
+        assembly.method = model.solver.method.resolved(assembly.n_joint > 0 && exact && free_space);
         // Refuse a start pose inside the body, and a wall that is too close already at the start.
         if let Err(stop) = assembly.check_start() {
             if stop.status == Status::BodyContact {
@@ -1906,6 +1908,10 @@ impl OdeSystem for Assembly {
     ) -> Option<std::result::Result<Vec<usize>, Stop>> {
         let joints = || self.layout.joints().collect();
         match self.hydrodynamics {
+            Hydrodynamics::Local if self.masses.is_some() => self.inertial_jacobian_available().then(|| {
+                self.inertial_jacobian(time, state, jacobian)
+                    .map(|()| self.layout.joints().chain(self.layout.velocities()).collect())
+            }),
             Hydrodynamics::Local => self.joint_jacobian(time, state, jacobian).map(|r| r.map(|()| joints())),
             // with walls or the container every difference column would be a new resistance: the
             // W-method takes the joint columns with the resistance held
@@ -1927,6 +1933,20 @@ impl OdeSystem for Assembly {
         let mut w = vec![1.0; self.layout.dimension()];
         w[self.layout.velocities()].iter_mut().for_each(|x| *x = self.velocity_weight);
         w
+    }
+    /// With inertia, the joint rates: their error, weighted as the displacement it causes, is
+    /// measured against the tolerance of the joint's coordinate (the rates vanish at a steady
+    /// state, where their own scale would be `atol` alone). Body and motor rates keep their own.
+    fn error_references(&self) -> Vec<Option<usize>> {
+        let l = &self.layout;
+        if l.velocities().is_empty() {
+            return Vec::new();
+        }
+        let mut r = vec![None; l.dimension()];
+        for (slot, joint) in l.joint_rates().zip(l.joints()) {
+            r[slot] = Some(joint);
+        }
+        r
     }
     fn is_autonomous_at(&self, time: f64) -> bool {
         self.drive.ramp_time <= 0.0 || time >= self.drive.ramp_time

@@ -199,19 +199,40 @@ pub fn force_cross(m: &Twist, f: &Wrench) -> Wrench {
 }
 
 /// The velocity-product terms of one inertial evaluation.
-struct Dynamics {
+pub(super) struct Dynamics {
     /// Spatial inertia of every level about X.
-    inertia: Vec<Resistance>,
+    pub(super) inertia: Vec<Resistance>,
     /// Twist of every level.
-    twist: Vec<Twist>,
+    pub(super) twist: Vec<Twist>,
     /// Bias acceleration of every level, Σ ξ̇_a u_a.
-    bias: Vec<Twist>,
+    pub(super) bias: Vec<Twist>,
+    /// ξ̇_a of every column (body free directions, motor, joint coordinates).
+    pub(super) xidot: Vec<Twist>,
     /// The body's inertia (world, about X), twist and bias acceleration.
-    body_inertia: Resistance,
-    body_twist: Twist,
-    body_bias: Twist,
+    pub(super) body_inertia: Resistance,
+    pub(super) body_twist: Twist,
+    pub(super) body_bias: Twist,
     /// The joints' motion subspaces.
-    joints: Vec<MotionSubspace>,
+    pub(super) joints: Vec<MotionSubspace>,
+}
+
+/// One solve of the equations of motion: the terms at the state and the accelerations.
+pub(super) struct InertialSolve {
+    pub(super) kin: Kinematics,
+    pub(super) terms: LevelTerms,
+    /// Motor rate θ̇ [rad/s].
+    pub(super) omega: f64,
+    /// Generalized velocities (body free, θ̇, joints), physical units.
+    pub(super) u: DVector<f64>,
+    pub(super) dy: Dynamics,
+    /// The body's resistance (world, about X), when the body has free directions.
+    pub(super) body_resistance: Option<Resistance>,
+    /// The factored chain of the level inertias.
+    pub(super) factor: Articulated,
+    /// Accelerations of the free body directions and the joints, the motor torque.
+    pub(super) motion: Motion,
+    /// Motor acceleration θ̈ [rad/s²].
+    pub(super) omega_dot: f64,
 }
 
 impl Assembly {
@@ -222,7 +243,7 @@ impl Assembly {
 
     /// The motor rate at (t, y): the state's θ̇ slot of a free motor (times the velocity scale),
     /// else the drive's ω(t).
-    fn motor_rate_of(&self, time: f64, y: &[f64]) -> f64 {
+    pub(super) fn motor_rate_of(&self, time: f64, y: &[f64]) -> f64 {
         match self.layout.motor_rate() {
             Some(slot) => self.velocity_scale * y[slot],
             None => self.drive.omega_at(time),
@@ -231,7 +252,7 @@ impl Assembly {
 
     /// The generalized velocities u (body free, θ̇, joints) at (t, y) with `inertia`: from the
     /// state (times the velocity scale), θ̇ = `omega`.
-    fn state_velocities(&self, y: &[f64], omega: f64) -> DVector<f64> {
+    pub(super) fn state_velocities(&self, y: &[f64], omega: f64) -> DVector<f64> {
         let nb = self.body_free.len();
         let c = self.velocity_scale;
         let mut u = DVector::<f64>::zeros(nb + 1 + self.n_joint);
@@ -246,7 +267,7 @@ impl Assembly {
     }
 
     /// Level inertias, twists and bias accelerations at the pose of `kin` with velocities `u`.
-    fn dynamics_terms(&self, masses: &MassModel, kin: &Kinematics, u: &DVector<f64>) -> Dynamics {
+    pub(super) fn dynamics_terms(&self, masses: &MassModel, kin: &Kinematics, u: &DVector<f64>) -> Dynamics {
         let (wp, cols, xi) = (&kin.wp, &kin.cols, &kin.xi);
         let nb = self.body_free.len();
         let levels = self.chain.n_links() + 1;
@@ -264,9 +285,22 @@ impl Assembly {
                 }
                 Some(i) => (0.5 * (wp.points[i] + wp.points[i + 1]), wp.frames[i], i + 1),
             };
-            let a = frame * Matrix3::from_diagonal(&Vector3::from(p.linear)) * frame.transpose();
-            let b = frame * Matrix3::from_diagonal(&Vector3::from(p.rotary)) * frame.transpose();
-            inertia[level] += spatial_inertia_about(&a, &b, &(centre - x));
+            if p.linear[0] == p.linear[1] && p.rotary[0] == p.rotary[1] {
+                // axisymmetric about the piece (a circular section): A = a₀ I + (a₂ − a₀) ttᵀ and
+                // B = b₀ I + (b₂ − b₀) ttᵀ, the form of a local drag resistance
+                let form = crate::drag::LinkResistance {
+                    force_isotropic: p.linear[0],
+                    force_axial: p.linear[2] - p.linear[0],
+                    moment_isotropic: p.rotary[0],
+                    moment_axial: p.rotary[2] - p.rotary[0],
+                };
+                let t: Vector3<f64> = frame.column(2).into();
+                inertia[level] += piece_resistance_about(&form, &t, &(centre - x));
+            } else {
+                let a = frame * Matrix3::from_diagonal(&Vector3::from(p.linear)) * frame.transpose();
+                let b = frame * Matrix3::from_diagonal(&Vector3::from(p.rotary)) * frame.transpose();
+                inertia[level] += spatial_inertia_about(&a, &b, &(centre - x));
+            }
         }
         let twist_l = level_twists(cols, xi, u, levels);
         let (body_u, body_w) = self.body_twist(u);
@@ -302,17 +336,20 @@ impl Assembly {
             }
             joints.push(MotionSubspace::from_twists(&xi[start..a]));
         }
-        Dynamics { inertia, twist: twist_l, bias, body_inertia, body_twist: twist(&body_u, &body_w), body_bias, joints }
+        Dynamics {
+            inertia,
+            twist: twist_l,
+            bias,
+            xidot,
+            body_inertia,
+            body_twist: twist(&body_u, &body_w),
+            body_bias,
+            joints,
+        }
     }
 
-    /// The equations of motion at (t, y): q̇ and u̇ into `dydt`, the read-out when asked.
-    pub(super) fn balance_inertial(
-        &self,
-        time: f64,
-        y: &[f64],
-        dydt: &mut [f64],
-        readout: bool,
-    ) -> std::result::Result<Option<Evaluation>, Stop> {
+    /// The terms of the equations of motion at (t, y) and the accelerations they give.
+    pub(super) fn inertial_solve(&self, time: f64, y: &[f64]) -> std::result::Result<InertialSolve, Stop> {
         let masses = self.masses.as_ref().expect("inertial balance without mass properties");
         if !y.iter().all(|v| v.is_finite()) {
             return Err(Stop { status: Status::NonFinite, message: format!("non-finite state at t = {time}") });
@@ -355,22 +392,38 @@ impl Assembly {
             DriveLaw::Torque { .. } => 0.0,
         };
         let loads = Loads { motor_rate: held, joint: &springs, body: &body_load, bias: Some(&bias) };
-        let Motion { mut body_rates, mut joint_rates, mut motor_torque } = factor.solve(&loads);
+        let mut motion = factor.solve(&loads);
         let omega_dot = match law {
             DriveLaw::Rate(_) => held,
             DriveLaw::Torque { torque, damping } => {
                 // the unit motor acceleration without loads: T₁ and u̇₁
                 let unit = factor.unit_motor();
-                let accel = (torque - damping * omega - motor_torque) / unit.motor_torque;
+                let accel = (torque - damping * omega - motion.motor_torque) / unit.motor_torque;
                 if !(unit.motor_torque > 0.0 && accel.is_finite()) {
                     return Err(singular());
                 }
-                body_rates.iter_mut().zip(&unit.body_rates).for_each(|(a, b)| *a += accel * b);
-                joint_rates.iter_mut().zip(&unit.joint_rates).for_each(|(a, b)| *a += accel * b);
-                motor_torque += accel * unit.motor_torque;
+                motion.body_rates.iter_mut().zip(&unit.body_rates).for_each(|(a, b)| *a += accel * b);
+                motion.joint_rates.iter_mut().zip(&unit.joint_rates).for_each(|(a, b)| *a += accel * b);
+                motion.motor_torque += accel * unit.motor_torque;
                 accel
             }
         };
+        Ok(InertialSolve { kin, terms, omega, u, dy, body_resistance, factor, motion, omega_dot })
+    }
+
+    /// The equations of motion at (t, y): q̇ and u̇ into `dydt`, the read-out when asked.
+    pub(super) fn balance_inertial(
+        &self,
+        time: f64,
+        y: &[f64],
+        dydt: &mut [f64],
+        readout: bool,
+    ) -> std::result::Result<Option<Evaluation>, Stop> {
+        let InertialSolve { kin, u, dy, omega, motion, omega_dot, .. } = self.inertial_solve(time, y)?;
+        let Motion { body_rates, joint_rates, motor_torque } = motion;
+        let nb = self.body_free.len();
+        let levels = dy.inertia.len();
+        let mb = &dy.body_inertia;
         let c = self.velocity_scale;
         if let Some(slot) = self.layout.motor_rate() {
             dydt[slot] = omega_dot / c;

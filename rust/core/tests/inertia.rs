@@ -480,3 +480,140 @@ fn the_velocity_error_weight_and_the_answer_it_gives() {
     println!("default {:?}\ntight   {:?}\nthrust {df:.1e}, torque {dt:.1e}", default.stats, tight.stats);
     assert!(df < 5e-6 && dt < 5e-6, "thrust {df:e}, torque {dt:e}");
 }
+
+// ---------------------------------------------------------------------------------------------
+// The exact Jacobian of the equations of motion.
+
+/// A moving, bent state of `assembly`: joint angles and rates, body rates, a turned body and
+/// motor (every term of the Jacobian exercised).
+fn moving_state(assembly: &Assembly) -> Vec<f64> {
+    let l = assembly.layout();
+    let mut y = assembly.initial_state();
+    for (i, slot) in l.joints().enumerate() {
+        y[slot] = 0.2 + 0.15 * ((i * 5 % 7) as f64 / 7.0 - 0.4);
+    }
+    for (i, slot) in l.velocities().enumerate() {
+        y[slot] = 0.3 * ((i * 3 % 5) as f64 / 5.0 - 0.45);
+    }
+    let (s, c) = (0.2f64.sin(), 0.2f64.cos());
+    y[l.orientation()].copy_from_slice(&[c, 0.0, 0.6 * s, 0.8 * s]);
+    y[l.motor()] = 0.9;
+    y
+}
+
+/// Central differences of the rates in column `j` (step `h` in the state's units).
+fn central(assembly: &Assembly, y: &[f64], j: usize, h: f64) -> Vec<f64> {
+    use flagellum_core::integrate::OdeSystem;
+    let n = y.len();
+    let (mut yp, mut ym) = (y.to_vec(), y.to_vec());
+    yp[j] += h;
+    ym[j] -= h;
+    let (mut fp, mut fm) = (vec![0.0; n], vec![0.0; n]);
+    assembly.rates(0.5, &yp, &mut fp).unwrap();
+    assembly.rates(0.5, &ym, &mut fm).unwrap();
+    fp.iter().zip(&fm).map(|(p, m)| (p - m) / (2.0 * h)).collect()
+}
+
+/// Filaments with inertia for the Jacobian: revolute (odd-power springs), universal and
+/// spherical joints, a rectangular section (not axisymmetric), added mass, heavy pieces (the
+/// velocity-product terms large), at 0, 2 and 6 DOF.
+fn jacobian_cases() -> Vec<(String, Value)> {
+    let mut out = Vec::new();
+    for dof in [0, 2, 6] {
+        let mut flex = serde_json::to_value(preset("thesis-flex").unwrap()).unwrap();
+        flex["tail"]["n_links"] = json!(4);
+        flex["tail"]["stiffness"]["m"] = json!([0.7, 1.7, 1.5, 1.3]);
+        flex["inertia"] = json!(true);
+        flex["dof"] = json!(dof);
+        out.push((format!("thesis-flex 4 links, dof {dof}"), flex.clone()));
+        let mut heavy = flex.clone();
+        heavy["tail"]["density"] = json!(2.0e5);
+        heavy["body"]["density"] = json!(2.0e5);
+        heavy["added_mass"] = json!(true);
+        out.push((format!("heavy, added mass, dof {dof}"), heavy));
+        let mut universal = serde_json::to_value(preset("bench-flex-cyl").unwrap()).unwrap();
+        universal["walls"] = json!([]);
+        universal["gravity"] = Value::Null;
+        universal["tail"]["n_links"] = json!(4);
+        universal["inertia"] = json!(true);
+        universal["dof"] = json!(dof);
+        out.push((format!("bench-flex-cyl in free space, 4 links, dof {dof}"), universal));
+        let mut spherical = small(true);
+        spherical["tail"]["joint"] = json!("spherical");
+        spherical["tail"]["stiffness"] =
+            json!({"kind": "linear", "k": [2e-9, 1e-9, 1e-9], "k_twist": [1e-9, 1e-9, 1e-9]});
+        spherical["tail"]["density"] = json!(5.0e4);
+        spherical["dof"] = json!(dof);
+        out.push((format!("spherical joints, dof {dof}"), spherical));
+        let mut ribbon = serde_json::to_value(preset("bench-flex-rec").unwrap()).unwrap();
+        ribbon["walls"] = json!([]);
+        ribbon["gravity"] = Value::Null;
+        ribbon["tail"]["n_links"] = json!(3);
+        ribbon["tail"]["stiffness"] = json!({"kind": "section", "youngs_modulus": 2.6e6,
+            "section": {"kind": "rectangular", "width": 2.5e-3, "height": 1.25e-3}});
+        ribbon["inertia"] = json!(true);
+        ribbon["dof"] = json!(dof);
+        out.push((format!("rectangular section, dof {dof}"), ribbon));
+    }
+    out
+}
+
+#[test]
+fn the_inertial_jacobian_equals_central_differences() {
+    use flagellum_core::integrate::OdeSystem;
+    for (name, v) in jacobian_cases() {
+        let (assembly, _) = Assembly::new(&model(&v)).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert!(assembly.inertial_jacobian_available(), "{name}");
+        let n = assembly.dimension();
+        let l = assembly.layout();
+        let y = moving_state(&assembly);
+        let mut analytic = nalgebra::DMatrix::<f64>::zeros(n, n);
+        let supplied = assembly.jacobian(0.5, &y, &mut analytic).expect("supplied").unwrap();
+        let expected: Vec<usize> = l.joints().chain(l.velocities()).collect();
+        assert_eq!(supplied, expected, "{name}");
+        // the same state at rest: what the velocities (Coriolis, centrifugal, the moving drag)
+        // add to the Jacobian
+        let mut rest = y.clone();
+        rest[l.velocities()].iter_mut().for_each(|x| *x = 0.0);
+        let (mut worst, mut effect): (f64, f64) = (0.0, 0.0);
+        for j in expected {
+            let scale = analytic.column(j).abs().max().max(1e-300);
+            let fd = central(&assembly, &y, j, 1e-4);
+            let fd_rest = central(&assembly, &rest, j, 1e-6);
+            for i in 0..n {
+                let e = (fd[i] - analytic[(i, j)]).abs() / scale;
+                if e > 1e-6 && std::env::var_os("JAC_DEBUG").is_some() {
+                    println!(
+                        "  col {j} row {i}: analytic {:e} central {:e} (scale {scale:e})",
+                        analytic[(i, j)],
+                        fd[i]
+                    );
+                }
+                worst = worst.max(e);
+                effect = effect.max((fd[i] - fd_rest[i]).abs() / scale);
+            }
+        }
+        println!("{name}: max |analytic − central| / column = {worst:.1e}; the velocities change it by {effect:.1e}");
+        // central differences at 1e-4 carry round-off of ~1e-6 of a column here (the twist of a
+        // spherical joint has a tiny rotary inertia); a missing term would be ~1e-2
+        assert!(worst < 2e-5, "{name}: {worst:e}");
+        assert!(effect > 1e-2, "{name}: the velocities change the Jacobian by only {effect:e}");
+    }
+}
+
+#[test]
+fn the_inertial_jacobian_is_refused_where_it_does_not_apply() {
+    // walls, gravity, a torque drive: the integrator's finite differences instead
+    let mut bench = serde_json::to_value(preset("bench-flex-cyl").unwrap()).unwrap();
+    bench["inertia"] = json!(true);
+    let (a, _) = Assembly::new(&model(&bench)).unwrap();
+    assert!(!a.inertial_jacobian_available());
+    let mut torque = small(true);
+    torque["drive"]["mode"] = json!("torque");
+    torque["drive"].as_object_mut().unwrap().remove("omega");
+    torque["drive"]["torque"] = json!(1e-12);
+    let (a, _) = Assembly::new(&model(&torque)).unwrap();
+    assert!(!a.inertial_jacobian_available());
+    let (a, _) = Assembly::new(&model(&small(false))).unwrap();
+    assert!(!a.inertial_jacobian_available());
+}

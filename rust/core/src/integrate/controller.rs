@@ -3,13 +3,25 @@
 use super::Options;
 
 /// The weighted RMS norm of the error estimate: √(Σ (w_i e_i / sc_i)² / n) with
-/// sc_i = atol + rtol·max(|y_i|, |y₊_i|) and the system's error weights w_i
+/// sc_i = atol + rtol·max(|y_i|, |y₊_i|, |y_r|, |y₊_r|), r the reference of component i when it
+/// has one ([`super::OdeSystem::error_references`]), and the system's error weights w_i
 /// ([`super::OdeSystem::error_weights`]; all 1 when `weights` is empty). A step is acceptable
 /// when it is ≤ 1.
-pub(super) fn error_norm(options: &Options, y: &[f64], y_new: &[f64], error: &[f64], weights: &[f64]) -> f64 {
+pub(super) fn error_norm(
+    options: &Options,
+    y: &[f64],
+    y_new: &[f64],
+    error: &[f64],
+    weights: &[f64],
+    references: &[Option<usize>],
+) -> f64 {
     let mut sum = 0.0;
     for (i, ((yi, yn), e)) in y.iter().zip(y_new).zip(error).enumerate() {
-        let sc = options.atol + options.rtol * yi.abs().max(yn.abs());
+        let mut size = yi.abs().max(yn.abs());
+        if let Some(&Some(r)) = references.get(i) {
+            size = size.max(y[r].abs()).max(y_new[r].abs());
+        }
+        let sc = options.atol + options.rtol * size;
         let w = weights.get(i).copied().unwrap_or(1.0);
         sum += (w * e / sc).powi(2);
     }
@@ -158,13 +170,21 @@ mod tests {
         let options = Options { rtol: 1e-3, atol: 1e-6, ..Options::default() };
         let (y, y_new, e) = ([1.0, 0.0], [1.0, 0.0], [2e-3, 3e-6]);
         // sc = (1e-3 + 1e-6, 1e-6)
-        let plain = error_norm(&options, &y, &y_new, &e, &[]);
+        let plain = error_norm(&options, &y, &y_new, &e, &[], &[]);
         let expected = ((2e-3f64 / 1.001e-3).powi(2) + 9.0) / 2.0;
         assert!((plain - expected.sqrt()).abs() < 1e-12);
-        assert_eq!(plain, error_norm(&options, &y, &y_new, &e, &[1.0, 1.0]));
-        let weighted = error_norm(&options, &y, &y_new, &e, &[1.0, 0.1]);
+        assert_eq!(plain, error_norm(&options, &y, &y_new, &e, &[1.0, 1.0], &[]));
+        let weighted = error_norm(&options, &y, &y_new, &e, &[1.0, 0.1], &[]);
         let expected = ((2e-3f64 / 1.001e-3).powi(2) + 0.09) / 2.0;
         assert!((weighted - expected.sqrt()).abs() < 1e-12);
+        // the second component's scale referred to the first: sc = (1.001e-3, 1.001e-3)
+        let referred = error_norm(&options, &y, &y_new, &e, &[1.0, 0.1], &[None, Some(0)]);
+        let expected = ((2e-3f64 / 1.001e-3).powi(2) + (3e-7f64 / 1.001e-3).powi(2)) / 2.0;
+        assert!((referred - expected.sqrt()).abs() < 1e-12);
+        // a reference with a larger new value counts too
+        let grown = error_norm(&options, &y, &[2.0, 0.0], &e, &[], &[None, Some(0)]);
+        let expected = ((2e-3f64 / 2.001e-3).powi(2) + (3e-6f64 / 2.001e-3).powi(2)) / 2.0;
+        assert!((grown - expected.sqrt()).abs() < 1e-12);
     }
 
     #[test]

@@ -126,6 +126,14 @@ pub trait OdeSystem {
     fn error_weights(&self) -> Vec<f64> {
         Vec::new()
     }
+    /// For each component, another whose magnitude also sets its error scale (empty: none):
+    /// sc_i = atol + rtol·max(|y_i|, |y₊_i|, |y_r|, |y₊_r|) with r the reference of i. A rate whose
+    /// error is weighted as the displacement it causes ([`OdeSystem::error_weights`]) is measured
+    /// against the tolerance of the coordinate it displaces, which stays finite when the rate
+    /// itself tends to zero.
+    fn error_references(&self) -> Vec<Option<usize>> {
+        Vec::new()
+    }
     /// Project a state back onto its manifold after a step (e.g. renormalize a quaternion).
     fn project(&self, _state: &mut [f64]) {}
     /// Called after each accepted step (and its outputs) at the new state: a system that keeps
@@ -240,8 +248,9 @@ struct Stepper<'a, S: OdeSystem> {
     /// The Jacobian's nonzero columns, and membership of each component.
     columns: Vec<usize>,
     in_block: Vec<bool>,
-    /// The error weights of the system (empty: all 1).
+    /// The error weights of the system (empty: all 1) and the references of its error scales.
     weights: Vec<f64>,
+    references: Vec<Option<usize>>,
     jac: DMatrix<f64>,
     jac_age: controller::JacobianAge,
     /// The factors of W's block and the step they were made for.
@@ -270,6 +279,7 @@ impl<'a, S: OdeSystem> Stepper<'a, S> {
             columns,
             in_block,
             weights: system.error_weights(),
+            references: system.error_references(),
             jac: DMatrix::zeros(n, n),
             jac_age: controller::JacobianAge::new(options.jacobian_reuse),
             lu: None,
@@ -332,7 +342,7 @@ impl<'a, S: OdeSystem> Stepper<'a, S> {
         if !step::rosenbrock_step(tab, system, t, h, y, f0, &self.dfdt, solve, st, &mut stats.rhs_evals)? {
             return Ok(None);
         }
-        let err = controller::error_norm(self.options, y, &st.y_new, &st.error, &self.weights);
+        let err = controller::error_norm(self.options, y, &st.y_new, &st.error, &self.weights, &self.references);
         system.project(&mut st.y_new);
         if control.accepts(err) {
             system.rates(t + h, &st.y_new, f_new)?;
