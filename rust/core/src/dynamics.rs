@@ -175,6 +175,8 @@ pub struct Assembly {
     masses: Option<inertia::MassModel>,
     /// Error weight of the velocity slots ([`Assembly::velocity_error_weight`]; 1 without them).
     velocity_weight: f64,
+    /// With inertia: the last solve of the equations of motion, for the Jacobian at its state.
+    solve_cache: inertia::SolveCache,
 }
 
 /// The instantaneous balance at one state.
@@ -531,6 +533,7 @@ impl Assembly {
             velocity_scale: model.rate_scale(),
             masses: if model.inertia { Some(inertia::MassModel::new(model)?) } else { None },
             velocity_weight: 1.0,
+            solve_cache: inertia::SolveCache::default(),
         };
         let mut assembly = assembly;
         if assembly.masses.is_some() {
@@ -1947,6 +1950,11 @@ impl OdeSystem for Assembly {
             r[slot] = Some(joint);
         }
         r
+    }
+    /// With inertia, every joint coordinate and its rate slot: q̇_j = c v_j.
+    fn coordinate_pairs(&self) -> Vec<(usize, usize, f64)> {
+        let l = &self.layout;
+        l.joints().zip(l.joint_rates()).map(|(q, v)| (q, v, self.velocity_scale)).collect()
     }
     fn is_autonomous_at(&self, time: f64) -> bool {
         self.drive.ramp_time <= 0.0 || time >= self.drive.ramp_time

@@ -216,6 +216,46 @@ pub(super) struct Dynamics {
     pub(super) joints: Vec<MotionSubspace>,
 }
 
+/// The last solve of the equations of motion with its time and state, for the Jacobian at the
+/// same point (interior mutability, `Send + Sync`; a clone starts empty).
+#[derive(Default)]
+pub(super) struct SolveCache(Mutex<Option<(f64, Vec<f64>, InertialSolve)>>);
+
+impl SolveCache {
+    /// Keep `solve`, made at (`time`, `y`).
+    fn store(&self, time: f64, y: &[f64], solve: InertialSolve) {
+        if let Ok(mut entry) = self.0.lock() {
+            let mut state = match entry.take() {
+                Some((_, state, _)) => state,
+                None => Vec::with_capacity(y.len()),
+            };
+            state.clear();
+            state.extend_from_slice(y);
+            *entry = Some((time, state, solve));
+        }
+    }
+    /// The solve kept for exactly (`time`, `y`), if it is the last one stored.
+    pub(super) fn take(&self, time: f64, y: &[f64]) -> Option<InertialSolve> {
+        let mut entry = self.0.lock().ok()?;
+        match entry.as_ref() {
+            Some((t, state, _)) if *t == time && state.as_slice() == y => entry.take().map(|(_, _, s)| s),
+            _ => None,
+        }
+    }
+}
+
+impl Clone for SolveCache {
+    fn clone(&self) -> Self {
+        SolveCache::default()
+    }
+}
+
+impl std::fmt::Debug for SolveCache {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("SolveCache")
+    }
+}
+
 /// One solve of the equations of motion: the terms at the state and the accelerations.
 pub(super) struct InertialSolve {
     pub(super) kin: Kinematics,
@@ -419,26 +459,31 @@ impl Assembly {
         dydt: &mut [f64],
         readout: bool,
     ) -> std::result::Result<Option<Evaluation>, Stop> {
-        let InertialSolve { kin, u, dy, omega, motion, omega_dot, .. } = self.inertial_solve(time, y)?;
+        let solve = self.inertial_solve(time, y)?;
+        let c = self.velocity_scale;
+        if let Some(slot) = self.layout.motor_rate() {
+            dydt[slot] = solve.omega_dot / c;
+        }
+        for (slot, a) in self.layout.body_rates().zip(&solve.motion.body_rates) {
+            dydt[slot] = a / c;
+        }
+        for (slot, a) in self.layout.joint_rates().zip(&solve.motion.joint_rates) {
+            dydt[slot] = a / c;
+        }
+        // the configuration's rates, and every rate checked finite
+        self.state_rates(time, y, &solve.u, solve.omega, dydt)?;
+        if !readout {
+            // the integrator's next Jacobian is usually taken at the state of its last rates
+            if self.inertial_jacobian_available() {
+                self.solve_cache.store(time, y, solve);
+            }
+            return Ok(None);
+        }
+        let InertialSolve { kin, u, dy, omega, motion, omega_dot, .. } = solve;
         let Motion { body_rates, joint_rates, motor_torque } = motion;
         let nb = self.body_free.len();
         let levels = dy.inertia.len();
         let mb = &dy.body_inertia;
-        let c = self.velocity_scale;
-        if let Some(slot) = self.layout.motor_rate() {
-            dydt[slot] = omega_dot / c;
-        }
-        for (slot, a) in self.layout.body_rates().zip(&body_rates) {
-            dydt[slot] = a / c;
-        }
-        for (slot, a) in self.layout.joint_rates().zip(&joint_rates) {
-            dydt[slot] = a / c;
-        }
-        // the configuration's rates, and every rate checked finite
-        self.state_rates(time, y, &u, omega, dydt)?;
-        if !readout {
-            return Ok(None);
-        }
         // the rate of change of the assembly's momentum about X: what the holding wrench adds
         let mut udot = DVector::<f64>::zeros(u.len());
         udot.rows_mut(0, nb).copy_from_slice(&body_rates);

@@ -61,7 +61,10 @@ impl Assembly {
     /// [`Assembly::inertial_jacobian_available`].
     pub fn inertial_jacobian(&self, time: f64, y: &[f64], jac: &mut DMatrix<f64>) -> std::result::Result<(), Stop> {
         debug_assert!(self.inertial_jacobian_available());
-        let s = self.inertial_solve(time, y)?;
+        let s = match self.solve_cache.take(time, y) {
+            Some(s) => s,
+            None => self.inertial_solve(time, y)?,
+        };
         let (cols, xi, dy, u) = (&s.kin.cols, &s.kin.xi, &s.dy, &s.u);
         let (m, r, v) = (&dy.inertia, &s.terms.resistance, &dy.twist);
         let nb = self.body_free.len();
@@ -81,6 +84,7 @@ impl Assembly {
             })
             .collect();
         let big_f = suffix_sums(&f);
+        let mv: Vec<Wrench> = (0..levels).map(|l| m[l] * v[l]).collect();
         let joints = &y[layout.joints()];
         let (mut rhs_joint, mut rhs_body) = (vec![0.0; self.n_joint], vec![0.0; nb]);
         let mut partial = vec![Wrench::zeros(); levels + 1];
@@ -107,11 +111,10 @@ impl Assembly {
             let g = motion_cross(&xi[col], &prefix_acc) - motion_cross(&mm, &prefix);
             partial[levels] = Wrench::zeros();
             for l in (lc..levels).rev() {
-                let mv = m[l] * v[l];
-                let df = m[l] * (g + motion_cross(&mm, &v[l]))
-                    + force_cross(&mm, &mv)
-                    + force_cross(&v[l], &(m[l] * mm))
-                    + r[l] * mm;
+                // M_ℓ times (g + m × V_ℓ) and m at once
+                let pair = m[l] * SMatrix::<f64, 6, 2>::from_columns(&[g + motion_cross(&mm, &v[l]), mm]);
+                let df =
+                    pair.column(0) + force_cross(&mm, &mv[l]) + force_cross(&v[l], &pair.column(1).into()) + r[l] * mm;
                 partial[l] = partial[l + 1] - df;
             }
             for a in (0..n_act).filter(|&a| a != nb) {
@@ -155,9 +158,10 @@ impl Assembly {
                     Some(true) => motion_cross(&xi[j], &v[l]),
                     Some(false) => motion_cross(&translation, &xi[j]) + motion_cross(&xi[j], &(v[l] - vb)),
                 };
-                let df = m[l] * db
-                    + force_cross(&xi[j], &(m[l] * v[l]))
-                    + force_cross(&v[l], &(m[l] * xi[j]))
+                let pair = m[l] * SMatrix::<f64, 6, 2>::from_columns(&[db, xi[j]]);
+                let df = pair.column(0)
+                    + force_cross(&xi[j], &mv[l])
+                    + force_cross(&v[l], &pair.column(1).into())
                     + r[l] * xi[j];
                 partial[l] = partial[l + 1] + df;
             }

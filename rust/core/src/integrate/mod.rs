@@ -134,6 +134,12 @@ pub trait OdeSystem {
     fn error_references(&self) -> Vec<Option<usize>> {
         Vec::new()
     }
+    /// Pairs (q, v, c) of components with f_q = c·y_v exactly, f_q depending on nothing else (the
+    /// coordinates and velocities of a second-order system): the integrator eliminates q from the
+    /// linear systems of its steps before factoring them (empty: none).
+    fn coordinate_pairs(&self) -> Vec<(usize, usize, f64)> {
+        Vec::new()
+    }
     /// Project a state back onto its manifold after a step (e.g. renormalize a quaternion).
     fn project(&self, _state: &mut [f64]) {}
     /// Called after each accepted step (and its outputs) at the new state: a system that keeps
@@ -248,6 +254,8 @@ struct Stepper<'a, S: OdeSystem> {
     /// The Jacobian's nonzero columns, and membership of each component.
     columns: Vec<usize>,
     in_block: Vec<bool>,
+    /// The coordinates eliminated from W's block before it is factored.
+    elim: step::Elimination,
     /// The error weights of the system (empty: all 1) and the references of its error scales.
     weights: Vec<f64>,
     references: Vec<Option<usize>>,
@@ -271,13 +279,16 @@ impl<'a, S: OdeSystem> Stepper<'a, S> {
         for &j in &columns {
             in_block[j] = true;
         }
+        let elim = step::Elimination::new(n, &columns, &system.coordinate_pairs());
+        let order = if elim.pairs.is_empty() { columns.len() } else { elim.kept.len() };
         Stepper {
             system,
             options,
             tab,
-            bc: DVector::zeros(columns.len()),
+            bc: DVector::zeros(order),
             columns,
             in_block,
+            elim,
             weights: system.error_weights(),
             references: system.error_references(),
             jac: DMatrix::zeros(n, n),
@@ -326,7 +337,7 @@ impl<'a, S: OdeSystem> Stepper<'a, S> {
             }
         }
         if (self.lu.is_none() || self.lu_h != h) && !self.columns.is_empty() {
-            self.lu = Some(step::factor(&self.jac, &self.columns, h * tab.gamma));
+            self.lu = Some(step::factor(&self.jac, &self.columns, h * tab.gamma, &self.elim));
             self.lu_h = h;
         }
         let block = step::BlockSolve {
@@ -335,6 +346,7 @@ impl<'a, S: OdeSystem> Stepper<'a, S> {
             in_block: &self.in_block,
             jac: &self.jac,
             hg: h * tab.gamma,
+            elim: &self.elim,
         };
         let bc = &mut self.bc;
         let solve = |rhs: &[f64], out: &mut [f64]| block.solve(rhs, out, bc);

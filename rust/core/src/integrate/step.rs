@@ -141,50 +141,121 @@ pub(super) fn jacobian<S: OdeSystem>(
     Ok(())
 }
 
-/// The LU factors of W_CC = I − hγ J_CC, the block of W in the Jacobian's nonzero `columns`.
+/// The coordinates of W's block eliminated before it is factored: pairs (q, v, c) of a
+/// second-order system ([`super::OdeSystem::coordinate_pairs`]) whose rows are q̇ = c·y_v, so that
+/// W's rows q are x_q − hγc x_v = b_q. With R the other columns of the block (`kept`),
+///
+/// ```text
+/// [I − hγ J_RR − (hγ)² Σ_q c J_Rq e_vᵀ] x_R = b_R + hγ Σ_q J_Rq b_q,   x_q = b_q + hγ c x_v
+/// ```
+///
+/// (Gaussian elimination on the unit pivots of the q rows): the factor is of the order of R.
+#[derive(Debug, Clone, Default)]
+pub(super) struct Elimination {
+    /// (q, v, c), both in the block.
+    pub pairs: Vec<(usize, usize, f64)>,
+    /// The block's other columns, in order.
+    pub kept: Vec<usize>,
+    /// Position of a state component in `kept`.
+    pub index: Vec<Option<usize>>,
+}
+
+impl Elimination {
+    /// The elimination of those `pairs` whose two components are both in `columns`; none when no
+    /// pair is (the block factored whole).
+    pub fn new(n: usize, columns: &[usize], pairs: &[(usize, usize, f64)]) -> Self {
+        let in_block = |i: usize| columns.contains(&i);
+        let pairs: Vec<(usize, usize, f64)> =
+            pairs.iter().copied().filter(|&(q, v, _)| q != v && in_block(q) && in_block(v)).collect();
+        let eliminated = |i: usize| pairs.iter().any(|&(q, _, _)| q == i);
+        let kept: Vec<usize> = columns.iter().copied().filter(|&j| !eliminated(j)).collect();
+        let mut index = vec![None; n];
+        for (a, &j) in kept.iter().enumerate() {
+            index[j] = Some(a);
+        }
+        Elimination { pairs, kept, index }
+    }
+}
+
+/// The LU factors of W_CC = I − hγ J_CC, the block of W in the Jacobian's nonzero `columns`, with
+/// the coordinates of `elim` eliminated (the factor of W_RR's Schur complement then).
 pub(super) fn factor(
     jac: &DMatrix<f64>,
     columns: &[usize],
     hg: f64,
+    elim: &Elimination,
 ) -> nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn> {
-    let nc = columns.len();
-    DMatrix::<f64>::from_fn(nc, nc, |a, b| f64::from(u8::from(a == b)) - hg * jac[(columns[a], columns[b])]).lu()
+    if elim.pairs.is_empty() {
+        let nc = columns.len();
+        return DMatrix::<f64>::from_fn(nc, nc, |a, b| f64::from(u8::from(a == b)) - hg * jac[(columns[a], columns[b])])
+            .lu();
+    }
+    let kept = &elim.kept;
+    let nk = kept.len();
+    let mut w = DMatrix::<f64>::from_fn(nk, nk, |a, b| f64::from(u8::from(a == b)) - hg * jac[(kept[a], kept[b])]);
+    for &(q, v, c) in &elim.pairs {
+        if let Some(b) = elim.index[v] {
+            for (a, &r) in kept.iter().enumerate() {
+                w[(a, b)] -= hg * hg * c * jac[(r, q)];
+            }
+        }
+    }
+    w.lu()
 }
 
-/// W = I − hγJ with J nonzero only in `columns`: the LU of that block, and the rest by
-/// substitution.
+/// W = I − hγJ with J nonzero only in `columns`: the LU of that block (its coordinates of
+/// `elim` eliminated), and the rest by substitution.
 pub(super) struct BlockSolve<'a> {
     pub lu: Option<&'a nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>>,
     pub columns: &'a [usize],
     pub in_block: &'a [bool],
     pub jac: &'a DMatrix<f64>,
     pub hg: f64,
+    pub elim: &'a Elimination,
 }
 
 impl BlockSolve<'_> {
     /// W_CC x_C = b_C, then x_i = b_i + hγ Σ_{j∈C} J_ij x_j for the other rows; None when W is
-    /// singular.
+    /// singular. `bc` has the order of the factor.
     pub fn solve(&self, rhs: &[f64], out: &mut [f64], bc: &mut DVector<f64>) -> Option<()> {
         out.copy_from_slice(rhs);
         if self.columns.is_empty() {
             return Some(());
         }
-        for (a, &j) in self.columns.iter().enumerate() {
-            bc[a] = rhs[j];
+        let hg = self.hg;
+        if self.elim.pairs.is_empty() {
+            for (a, &j) in self.columns.iter().enumerate() {
+                bc[a] = rhs[j];
+            }
+        } else {
+            for (a, &r) in self.elim.kept.iter().enumerate() {
+                bc[a] = rhs[r] + hg * self.elim.pairs.iter().map(|&(q, _, _)| self.jac[(r, q)] * rhs[q]).sum::<f64>();
+            }
         }
         if !self.lu?.solve_mut(bc) {
             return None;
         }
-        for (a, &j) in self.columns.iter().enumerate() {
-            out[j] = bc[a];
+        if self.elim.pairs.is_empty() {
+            for (a, &j) in self.columns.iter().enumerate() {
+                out[j] = bc[a];
+            }
+        } else {
+            for (a, &j) in self.elim.kept.iter().enumerate() {
+                out[j] = bc[a];
+            }
+            for &(q, v, c) in &self.elim.pairs {
+                out[q] = rhs[q] + hg * c * out[v];
+            }
         }
-        for (i, xi) in out.iter_mut().enumerate() {
+        for i in 0..out.len() {
             if self.in_block[i] {
                 continue;
             }
-            for (a, &j) in self.columns.iter().enumerate() {
-                *xi += self.hg * self.jac[(i, j)] * bc[a];
+            let mut x = rhs[i];
+            for &j in self.columns {
+                x += hg * self.jac[(i, j)] * out[j];
             }
+            out[i] = x;
         }
         Some(())
     }
@@ -256,9 +327,16 @@ mod tests {
             [("ros34pw2", ROS34PW2, ros34pw2_published()), ("rodas4", RODAS4, untransform(&RODAS4))]
         {
             for jac in [true_jac.clone(), &true_jac + &wrong] {
-                let lu = factor(&jac, &columns, h * tab.gamma);
-                let block =
-                    BlockSolve { lu: Some(&lu), columns: &columns, in_block: &[true; 3], jac: &jac, hg: h * tab.gamma };
+                let elim = Elimination::default();
+                let lu = factor(&jac, &columns, h * tab.gamma, &elim);
+                let block = BlockSolve {
+                    lu: Some(&lu),
+                    columns: &columns,
+                    in_block: &[true; 3],
+                    jac: &jac,
+                    hg: h * tab.gamma,
+                    elim: &elim,
+                };
                 let mut bc = DVector::zeros(3);
                 let mut st = Stages::new(3);
                 let mut evals = 0;
@@ -304,14 +382,53 @@ mod tests {
         let columns = [0usize, 2];
         let in_block = [true, false, true, false];
         let hg = 0.05;
-        let lu = factor(&jac, &columns, hg);
-        let block = BlockSolve { lu: Some(&lu), columns: &columns, in_block: &in_block, jac: &jac, hg };
+        let elim = Elimination::default();
+        let lu = factor(&jac, &columns, hg, &elim);
+        let block = BlockSolve { lu: Some(&lu), columns: &columns, in_block: &in_block, jac: &jac, hg, elim: &elim };
         let rhs = [1.0, -2.0, 0.5, 3.0];
         let mut out = [0.0; 4];
         block.solve(&rhs, &mut out, &mut DVector::zeros(2)).unwrap();
         let dense = (DMatrix::identity(4, 4) - hg * &jac).lu().solve(&DVector::from_row_slice(&rhs)).unwrap();
         for i in 0..4 {
             assert!((out[i] - dense[i]).abs() < 1e-15, "{i}: {} vs {}", out[i], dense[i]);
+        }
+    }
+
+    #[test]
+    fn eliminated_coordinates_give_the_dense_solve() {
+        // a second-order block: rows 0 and 1 are q̇ = c v with v = components 2 and 3; component
+        // 4 is in the block without a pair, component 5 outside it
+        let c = 2.5;
+        let mut jac = DMatrix::<f64>::zeros(6, 6);
+        jac[(0, 2)] = c;
+        jac[(1, 3)] = c;
+        let rest = [
+            [-3.0, 0.4, -40.0, 2.0, 0.3],
+            [0.7, -5.0, 1.5, -60.0, -0.2],
+            [0.1, -0.3, 0.6, 0.2, -2.0],
+            [0.5, 0.2, -0.1, 0.3, 0.4],
+        ];
+        for (i, row) in [2usize, 3, 4, 5].iter().zip(&rest) {
+            for (j, col) in [0usize, 1, 2, 3, 4].iter().enumerate() {
+                jac[(*i, *col)] = row[j];
+            }
+        }
+        let columns = [0usize, 1, 2, 3, 4];
+        let in_block = [true, true, true, true, true, false];
+        let elim = Elimination::new(6, &columns, &[(0, 2, c), (1, 3, c), (5, 4, 1.0)]);
+        assert_eq!(elim.pairs.len(), 2, "a pair outside the block is left out");
+        assert_eq!(elim.kept, vec![2, 3, 4]);
+        let rhs = [1.0, -2.0, 0.5, 3.0, -0.7, 0.4];
+        for hg in [1e-3, 0.05, 2.0] {
+            let lu = factor(&jac, &columns, hg, &elim);
+            assert_eq!(lu.l().nrows(), 3);
+            let block = BlockSolve { lu: Some(&lu), columns: &columns, in_block: &in_block, jac: &jac, hg, elim: &elim };
+            let mut out = [0.0; 6];
+            block.solve(&rhs, &mut out, &mut DVector::zeros(3)).unwrap();
+            let dense = (DMatrix::identity(6, 6) - hg * &jac).lu().solve(&DVector::from_row_slice(&rhs)).unwrap();
+            for i in 0..6 {
+                assert!((out[i] - dense[i]).abs() < 1e-13 * dense.amax(), "hγ {hg}, {i}: {} vs {}", out[i], dense[i]);
+            }
         }
     }
 }
