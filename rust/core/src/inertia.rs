@@ -267,8 +267,6 @@ pub(super) struct InertialSolve {
     pub(super) dy: Dynamics,
     /// The body's resistance (world, about X), when the body has free directions.
     pub(super) body_resistance: Option<Resistance>,
-    /// The factored chain of the level inertias.
-    pub(super) factor: Articulated,
     /// Accelerations of the free body directions and the joints, the motor torque.
     pub(super) motion: Motion,
     /// Motor acceleration θ̈ [rad/s²].
@@ -448,7 +446,7 @@ impl Assembly {
                 accel
             }
         };
-        Ok(InertialSolve { kin, terms, omega, u, dy, body_resistance, factor, motion, omega_dot })
+        Ok(InertialSolve { kin, terms, omega, u, dy, body_resistance, motion, omega_dot })
     }
 
     /// The equations of motion at (t, y): q̇ and u̇ into `dydt`, the read-out when asked.

@@ -43,7 +43,6 @@
 
 use super::inertia::force_cross;
 use super::*;
-use crate::multibody::Loads;
 
 impl Assembly {
     /// Whether [`Assembly::inertial_jacobian`] applies: inertia on, local drag in free space
@@ -59,6 +58,14 @@ impl Assembly {
     /// The exact Jacobian of the state rates in the joint and velocity columns (every row), written
     /// into `jac` (n × n, zeroed by the caller), with `inertia` (see the module docs). Requires
     /// [`Assembly::inertial_jacobian_available`].
+    ///
+    /// Every column's change of the level wrenches is M_ℓ x + K_ℓ z for two twists (x, z) of the
+    /// column, K_ℓ z = M_ℓ (z × V_ℓ) + z ×* (M_ℓ V_ℓ) + V_ℓ ×* (M_ℓ z) + R_ℓ z: a joint coordinate
+    /// has (x, z) = (−g, −m), a velocity u_j has (ξ̇_j − ξ_j × P_j, ξ_j) (a body translation
+    /// (0, ξ_j), a body rotation (T × ξ_j − ξ_j × V_b, ξ_j)). With the suffix sums CM and CK of M
+    /// and K, a row a outboard of the column's level reads (CM_ℓa ξ_a)·x + (CK_ℓaᵀ ξ_a)·z, so a
+    /// column costs O(N) dot products; the mass matrix of the free coordinates, assembled from
+    /// the same CM ξ_a, is factored once for all columns.
     pub fn inertial_jacobian(&self, time: f64, y: &[f64], jac: &mut DMatrix<f64>) -> std::result::Result<(), Stop> {
         debug_assert!(self.inertial_jacobian_available());
         let s = match self.solve_cache.take(time, y) {
@@ -77,26 +84,42 @@ impl Assembly {
         udot[nb] = s.omega_dot;
         udot.rows_mut(nb + 1, self.n_joint).copy_from_slice(&s.motion.joint_rates);
         let acc = level_twists(cols, xi, &udot, levels);
-        let f: Vec<Wrench> = (0..levels)
-            .map(|l| {
-                let a = acc[l] + dy.bias[l];
-                m[l] * a + force_cross(&v[l], &(m[l] * v[l])) + r[l] * v[l]
-            })
-            .collect();
-        let big_f = suffix_sums(&f);
-        let mv: Vec<Wrench> = (0..levels).map(|l| m[l] * v[l]).collect();
+        let mut k = Vec::with_capacity(levels);
+        let mut f = Vec::with_capacity(levels);
+        for l in 0..levels {
+            let mv = m[l] * v[l];
+            f.push(m[l] * (acc[l] + dy.bias[l]) + force_cross(&v[l], &mv) + r[l] * v[l]);
+            let mut kl = r[l];
+            for e in 0..6 {
+                let z = Twist::ith(e, 1.0);
+                let column =
+                    m[l] * motion_cross(&z, &v[l]) + force_cross(&z, &mv) + force_cross(&v[l], &m[l].column(e).into());
+                let mut target = kl.column_mut(e);
+                target += column;
+            }
+            k.push(kl);
+        }
+        let (big_f, cm, ck) = (suffix_sums(&f), suffix_sums(m), suffix_sums(&k));
+        let alpha: Vec<Twist> = (0..n_act).map(|a| cm[cols[a].level] * xi[a]).collect();
+        let beta: Vec<Twist> = (0..n_act).map(|a| ck[cols[a].level].tr_mul(&xi[a])).collect();
+        // the mass matrix of the free coordinates (the motor's rate is prescribed)
+        let free: Vec<usize> = (0..n_act).filter(|&a| a != nb).collect();
+        let nf = free.len();
+        let mb = &dy.body_inertia;
+        let mut mass = DMatrix::<f64>::zeros(nf, nf);
+        for (i, &a) in free.iter().enumerate() {
+            for (j, &b) in free.iter().enumerate().skip(i) {
+                let mut value =
+                    if cols[a].level >= cols[b].level { alpha[a].dot(&xi[b]) } else { xi[a].dot(&alpha[b]) };
+                if b < nb {
+                    value += mb[(self.body_free[a], self.body_free[b])];
+                }
+                mass[(i, j)] = value;
+                mass[(j, i)] = value;
+            }
+        }
         let joints = &y[layout.joints()];
-        let (mut rhs_joint, mut rhs_body) = (vec![0.0; self.n_joint], vec![0.0; nb]);
-        let mut partial = vec![Wrench::zeros(); levels + 1];
-        let solve_into = |rhs_body: &[f64], rhs_joint: &[f64], slot: usize, scale: f64, jac: &mut DMatrix<f64>| {
-            let motion = s.factor.solve(&Loads { motor_rate: 0.0, joint: rhs_joint, body: rhs_body, bias: None });
-            for (row, a) in layout.body_rates().zip(&motion.body_rates) {
-                jac[(row, slot)] = a * scale;
-            }
-            for (row, a) in layout.joint_rates().zip(&motion.joint_rates) {
-                jac[(row, slot)] = a * scale;
-            }
-        };
+        let mut rhs = DMatrix::<f64>::zeros(nf, self.n_joint + nf);
         // joint columns
         let (mut prefix, mut prefix_acc) = (Twist::zeros(), Twist::zeros());
         for col in 0..n_act {
@@ -109,28 +132,16 @@ impl Assembly {
             let lc = cols[col].level;
             let mm = motion_cross(&xi[col], &prefix);
             let g = motion_cross(&xi[col], &prefix_acc) - motion_cross(&mm, &prefix);
-            partial[levels] = Wrench::zeros();
-            for l in (lc..levels).rev() {
-                // M_ℓ times (g + m × V_ℓ) and m at once
-                let pair = m[l] * SMatrix::<f64, 6, 2>::from_columns(&[g + motion_cross(&mm, &v[l]), mm]);
-                let df =
-                    pair.column(0) + force_cross(&mm, &mv[l]) + force_cross(&v[l], &pair.column(1).into()) + r[l] * mm;
-                partial[l] = partial[l + 1] - df;
-            }
-            for a in (0..n_act).filter(|&a| a != nb) {
+            let at_lc = -(cm[lc] * g + ck[lc] * mm);
+            for (i, &a) in free.iter().enumerate() {
                 let did = if a <= col {
-                    -motion_cross(&xi[col], &xi[a]).dot(&big_f[lc]) + xi[a].dot(&partial[lc])
+                    -motion_cross(&xi[col], &xi[a]).dot(&big_f[lc]) + xi[a].dot(&at_lc)
                 } else {
-                    xi[a].dot(&partial[cols[a].level])
+                    -(alpha[a].dot(&g) + beta[a].dot(&mm))
                 };
                 let dq = if a == col { self.springs[jj].torque_derivative(joints[jj]) } else { 0.0 };
-                if a < nb {
-                    rhs_body[a] = dq - did;
-                } else {
-                    rhs_joint[a - nb - 1] = dq - did;
-                }
+                rhs[(i, jj)] = dq - did;
             }
-            solve_into(&rhs_body, &rhs_joint, layout.joints().start + jj, 1.0 / c, jac);
         }
         // velocity columns
         let (mut translation, mut rotation) = (Twist::zeros(), Twist::zeros());
@@ -141,30 +152,22 @@ impl Assembly {
                 rotation += xi[a] * u[a];
             }
         }
-        let (mb, vb) = (&dy.body_inertia, &dy.body_twist);
+        let vb = &dy.body_twist;
         let mut prefix = Twist::zeros();
-        let mut col_rates = DVector::<f64>::zeros(n_act - 1);
-        for j in 0..n_act {
+        for (jc, &j) in free.iter().enumerate() {
             prefix += xi[j] * u[j];
-            if j == nb {
-                continue;
+            if j == nb + 1 {
+                // the motor's (prescribed) rate is part of every later prefix
+                prefix += xi[nb] * u[nb];
             }
             let lj = cols[j].level;
             let body = (j < nb).then(|| self.body_free[j] < 3);
-            partial[levels] = Wrench::zeros();
-            for l in (lj..levels).rev() {
-                let db = match body {
-                    None => dy.xidot[j] + motion_cross(&xi[j], &(v[l] - prefix)),
-                    Some(true) => motion_cross(&xi[j], &v[l]),
-                    Some(false) => motion_cross(&translation, &xi[j]) + motion_cross(&xi[j], &(v[l] - vb)),
-                };
-                let pair = m[l] * SMatrix::<f64, 6, 2>::from_columns(&[db, xi[j]]);
-                let df = pair.column(0)
-                    + force_cross(&xi[j], &mv[l])
-                    + force_cross(&v[l], &pair.column(1).into())
-                    + r[l] * xi[j];
-                partial[l] = partial[l + 1] + df;
-            }
+            let x = match body {
+                None => dy.xidot[j] - motion_cross(&xi[j], &prefix),
+                Some(true) => Twist::zeros(),
+                Some(false) => motion_cross(&translation, &xi[j]) - motion_cross(&xi[j], vb),
+            };
+            let at_lj = cm[lj] * x + ck[lj] * xi[j];
             let body_wrench = match body {
                 None => Wrench::zeros(),
                 Some(translational) => {
@@ -180,20 +183,50 @@ impl Assembly {
                     w
                 }
             };
-            for a in (0..n_act).filter(|&a| a != nb) {
-                let la = cols[a].level.max(lj);
-                let did = xi[a].dot(&partial[la]);
+            for (i, &a) in free.iter().enumerate() {
+                let mut did =
+                    if cols[a].level > lj { alpha[a].dot(&x) + beta[a].dot(&xi[j]) } else { xi[a].dot(&at_lj) };
                 if a < nb {
-                    rhs_body[a] = -(did + body_wrench[self.body_free[a]]);
-                } else {
-                    rhs_joint[a - nb - 1] = -did;
+                    did += body_wrench[self.body_free[a]];
+                }
+                rhs[(i, self.n_joint + jc)] = -did;
+            }
+        }
+        let singular = || Stop { status: Status::NonFinite, message: format!("singular inertia matrix at t = {time}") };
+        match mass.clone().cholesky() {
+            Some(ch) => ch.solve_mut(&mut rhs),
+            None => {
+                if !mass.lu().solve_mut(&mut rhs) {
+                    return Err(singular());
                 }
             }
-            let slot = if j < nb { layout.body_rates().start + j } else { layout.joint_rates().start + (j - nb - 1) };
-            solve_into(&rhs_body, &rhs_joint, slot, 1.0, jac);
+        }
+        if !rhs.iter().all(|x| x.is_finite()) {
+            return Err(singular());
+        }
+        let row_slot = |i: usize| {
+            let a = free[i];
+            if a < nb {
+                layout.body_rates().start + a
+            } else {
+                layout.joint_rates().start + (a - nb - 1)
+            }
+        };
+        for jj in 0..self.n_joint {
+            let slot = layout.joints().start + jj;
+            for i in 0..nf {
+                jac[(row_slot(i), slot)] = rhs[(i, jj)] / c;
+            }
+        }
+        let mut col_rates = DVector::<f64>::zeros(nf);
+        for jc in 0..nf {
+            let slot = row_slot(jc);
+            for i in 0..nf {
+                jac[(row_slot(i), slot)] = rhs[(i, self.n_joint + jc)];
+            }
             // the configuration's rates: q̇ = c v
             col_rates.fill(0.0);
-            col_rates[if j < nb { j } else { j - 1 }] = c;
+            col_rates[jc] = c;
             self.add_rate_column(y, slot, &col_rates, 0.0, jac);
         }
         Ok(())

@@ -187,8 +187,10 @@ pub(super) fn factor(
 ) -> nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn> {
     if elim.pairs.is_empty() {
         let nc = columns.len();
-        return DMatrix::<f64>::from_fn(nc, nc, |a, b| f64::from(u8::from(a == b)) - hg * jac[(columns[a], columns[b])])
-            .lu();
+        return DMatrix::<f64>::from_fn(nc, nc, |a, b| {
+            f64::from(u8::from(a == b)) - hg * jac[(columns[a], columns[b])]
+        })
+        .lu();
     }
     let kept = &elim.kept;
     let nk = kept.len();
@@ -422,7 +424,8 @@ mod tests {
         for hg in [1e-3, 0.05, 2.0] {
             let lu = factor(&jac, &columns, hg, &elim);
             assert_eq!(lu.l().nrows(), 3);
-            let block = BlockSolve { lu: Some(&lu), columns: &columns, in_block: &in_block, jac: &jac, hg, elim: &elim };
+            let block =
+                BlockSolve { lu: Some(&lu), columns: &columns, in_block: &in_block, jac: &jac, hg, elim: &elim };
             let mut out = [0.0; 6];
             block.solve(&rhs, &mut out, &mut DVector::zeros(3)).unwrap();
             let dense = (DMatrix::identity(6, 6) - hg * &jac).lu().solve(&DVector::from_row_slice(&rhs)).unwrap();
