@@ -360,11 +360,16 @@ impl Assembly {
         }
         let bias = level_twists(cols, &xidot, u, levels);
         let body_bias = (0..nb).fold(Twist::zeros(), |s, a| s + xidot[a] * u[a]);
-        let b = wp.body_rotation;
-        let mut rot6 = Resistance::zeros();
-        rot6.fixed_view_mut::<3, 3>(0, 0).copy_from(&b);
-        rot6.fixed_view_mut::<3, 3>(3, 3).copy_from(&b);
-        let body_inertia = rot6 * masses.body * rot6.transpose();
+        // a held body (0 DOF) never moves: its inertia never enters
+        let body_inertia = if nb == 0 {
+            Resistance::zeros()
+        } else {
+            let b = wp.body_rotation;
+            let mut rot6 = Resistance::zeros();
+            rot6.fixed_view_mut::<3, 3>(0, 0).copy_from(&b);
+            rot6.fixed_view_mut::<3, 3>(3, 3).copy_from(&b);
+            rot6 * masses.body * rot6.transpose()
+        };
         let mut joints = Vec::with_capacity(self.chain.n_links());
         let mut a = nb + 1;
         for j in 0..self.chain.n_links() {
@@ -402,17 +407,24 @@ impl Assembly {
         let levels = dy.inertia.len();
         let bias: Vec<Wrench> = (0..levels)
             .map(|l| {
-                let m = &dy.inertia[l];
-                m * dy.bias[l] + force_cross(&dy.twist[l], &(m * dy.twist[l])) + terms.resistance[l] * dy.twist[l]
-                    - terms.weight[l]
+                // M_ℓ times the bias acceleration and the twist at once
+                let (t, m) = (&dy.twist[l], &dy.inertia[l]);
+                let pair = m * SMatrix::<f64, 6, 2>::from_columns(&[dy.bias[l], *t]);
+                pair.column(0) + force_cross(t, &pair.column(1).into()) + terms.resistance[l] * t - terms.weight[l]
             })
             .collect();
         let mb = &dy.body_inertia;
-        let mut body_wrench = mb * dy.body_bias + force_cross(&dy.body_twist, &(mb * dy.body_twist));
-        if let Some(r) = &body_resistance {
-            body_wrench += r * dy.body_twist;
+        let mut body_load = [0.0; 6];
+        if !self.body_free.is_empty() {
+            let mut body_wrench = mb * dy.body_bias + force_cross(&dy.body_twist, &(mb * dy.body_twist));
+            if let Some(r) = &body_resistance {
+                body_wrench += r * dy.body_twist;
+            }
+            for (load, &c) in body_load.iter_mut().zip(&self.body_free) {
+                *load = -body_wrench[c];
+            }
         }
-        let body_load: Vec<f64> = self.body_free.iter().map(|&c| -body_wrench[c]).collect();
+        let body_load = &body_load[..self.body_free.len()];
         let springs: Vec<f64> =
             y[self.layout.joints()].iter().zip(&self.springs).map(|(q, law)| law.torque(*q)).collect();
         let nb = self.body_free.len();
@@ -429,7 +441,7 @@ impl Assembly {
             DriveLaw::Rate(_) => self.drive.omega_rate_at(time),
             DriveLaw::Torque { .. } => 0.0,
         };
-        let loads = Loads { motor_rate: held, joint: &springs, body: &body_load, bias: Some(&bias) };
+        let loads = Loads { motor_rate: held, joint: &springs, body: body_load, bias: Some(&bias) };
         let mut motion = factor.solve(&loads);
         let omega_dot = match law {
             DriveLaw::Rate(_) => held,

@@ -193,14 +193,12 @@ impl Assembly {
             }
         }
         let singular = || Stop { status: Status::NonFinite, message: format!("singular inertia matrix at t = {time}") };
-        match mass.clone().cholesky() {
-            Some(ch) => ch.solve_mut(&mut rhs),
-            None => {
-                if !mass.lu().solve_mut(&mut rhs) {
-                    return Err(singular());
-                }
-            }
-        }
+        // one inverse for every column (cheaper than 2 (N + nf) triangular solves)
+        let inverse = match mass.clone().cholesky() {
+            Some(ch) => ch.inverse(),
+            None => mass.try_inverse().ok_or_else(singular)?,
+        };
+        let rhs = inverse * rhs;
         if !rhs.iter().all(|x| x.is_finite()) {
             return Err(singular());
         }
