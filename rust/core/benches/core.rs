@@ -9,8 +9,9 @@
 //!   the default `auto` picks here); and bench-flex-cyl (walls, gravity, 16 universal-joint
 //!   coordinates; the joint block of the Jacobian exact, the motor column by differences) with
 //!   both: RODAS takes 517 steps against ROS34PW2's 2 508 (`auto` keeps ROS34PW2 there).
-//! - `inertia`: thesis-flex, 10 revolutions, `inertia = true` (`auto`: ROS34PW2, finite-difference
-//!   Jacobian, velocity slots weighted in the error norm), against the same run without inertia.
+//! - `inertia`: thesis-flex, 10 revolutions, `inertia = true` (`auto`: RODAS4 with the exact
+//!   Jacobian of the equations of motion, joint-rate errors weighted as the displacement they
+//!   cause), against the same run without inertia.
 //! - `walls jacobian`: one exact joint Jacobian of bench-flex-cyl (walls and gravity) at its start
 //!   state, against the one of the same filament in free space without weight.
 //! - `flex lighthill N`: flexible tail (odd-power springs with m = 1.3·8/N, j = 11), 2 revolutions,

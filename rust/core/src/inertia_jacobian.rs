@@ -89,15 +89,7 @@ impl Assembly {
         for l in 0..levels {
             let mv = m[l] * v[l];
             f.push(m[l] * (acc[l] + dy.bias[l]) + force_cross(&v[l], &mv) + r[l] * v[l]);
-            let mut kl = r[l];
-            for e in 0..6 {
-                let z = Twist::ith(e, 1.0);
-                let column =
-                    m[l] * motion_cross(&z, &v[l]) + force_cross(&z, &mv) + force_cross(&v[l], &m[l].column(e).into());
-                let mut target = kl.column_mut(e);
-                target += column;
-            }
-            k.push(kl);
+            k.push(r[l] + velocity_product_matrix(&m[l], &v[l], &mv));
         }
         let (big_f, cm, ck) = (suffix_sums(&f), suffix_sums(m), suffix_sums(&k));
         let alpha: Vec<Twist> = (0..n_act).map(|a| cm[cols[a].level] * xi[a]).collect();
@@ -194,9 +186,15 @@ impl Assembly {
         }
         let singular = || Stop { status: Status::NonFinite, message: format!("singular inertia matrix at t = {time}") };
         // one inverse for every column (cheaper than 2 (N + nf) triangular solves)
-        let inverse = match mass.clone().cholesky() {
-            Some(ch) => ch.inverse(),
-            None => mass.try_inverse().ok_or_else(singular)?,
+        let mut factor: Vec<f64> = mass.transpose().as_slice().to_vec();
+        let inverse = if cholesky_in_place(&mut factor, nf) {
+            let mut inverse = DMatrix::<f64>::identity(nf, nf);
+            for column in inverse.as_mut_slice().chunks_mut(nf.max(1)) {
+                cholesky_solve_in_place(&factor, nf, column);
+            }
+            inverse
+        } else {
+            mass.try_inverse().ok_or_else(singular)?
         };
         let rhs = inverse * rhs;
         if !rhs.iter().all(|x| x.is_finite()) {
@@ -229,4 +227,24 @@ impl Assembly {
         }
         Ok(())
     }
+}
+
+/// The 6×6 matrix of z ↦ M (z × V) + z ×* (M V) + V ×* (M z) (the velocity-product part of
+/// K_ℓ), in 3×3 blocks: with M = [A B; Bᵀ C], V = (v, ω), M V = (F, τ) and [x] the cross-product
+/// matrix, z × V = −[V×] z with [V×] = [[ω] [v]; 0 [ω]], z ×* (F, τ) = [0 −[F]; −[F] −[τ]] z and
+/// V ×* = [[ω] 0; [v] [ω]].
+fn velocity_product_matrix(m: &Resistance, v: &Twist, mv: &Wrench) -> Resistance {
+    let skew = |x: Vector3<f64>| x.cross_matrix();
+    let (vx, wx) = (skew(Vector3::new(v[0], v[1], v[2])), skew(Vector3::new(v[3], v[4], v[5])));
+    let (fx, tx) = (skew(Vector3::new(mv[0], mv[1], mv[2])), skew(Vector3::new(mv[3], mv[4], mv[5])));
+    let a: Matrix3<f64> = m.fixed_view::<3, 3>(0, 0).into();
+    let b: Matrix3<f64> = m.fixed_view::<3, 3>(0, 3).into();
+    let c: Matrix3<f64> = m.fixed_view::<3, 3>(3, 3).into();
+    let bt = b.transpose();
+    let mut k = Resistance::zeros();
+    k.fixed_view_mut::<3, 3>(0, 0).copy_from(&(wx * a - a * wx));
+    k.fixed_view_mut::<3, 3>(0, 3).copy_from(&(wx * b - a * vx - b * wx - fx));
+    k.fixed_view_mut::<3, 3>(3, 0).copy_from(&(vx * a + wx * bt - bt * wx - fx));
+    k.fixed_view_mut::<3, 3>(3, 3).copy_from(&(vx * b + wx * c - bt * vx - c * wx - tx));
+    k
 }
