@@ -7,6 +7,8 @@ Each figure is reported next to a baseline measured in the same process, as a ra
   (ω = 3…12 rad/s) and a mixed grid (ω = 3…20 × stiffness ×0.5…4, some points need fallbacks);
 * the machine's own ceiling for that efficiency: the same steady sweep on 1 thread in two
   processes at once against one alone (no shared state at all: what two cores give this work);
+* the same efficiency against a 1-thread sweep pinned to one CPU (the textbook baseline: a
+  1-thread sweep on two cores runs its table and Parquet work on the idle core);
 * the analytic grids (rft and lighthill, thesis-rigid, ω × amplitude) on 1 and 2 threads;
 * the chunk path (overrides in and results out as columns, ``run_chunk``) vs the per-point path
   (one JSON text of overrides in and one dict out per point, the table built row by row), on the
@@ -25,6 +27,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import resource
 import subprocess
 import sys
@@ -83,7 +86,11 @@ print(next(int(l.split()[1]) for l in open("/proc/self/status") if l.startswith(
 
 
 SWEEP_ALONE = r"""
-import sys, tempfile, time
+import os, sys, tempfile, time
+if len(sys.argv) > 3:
+    # pinned to one CPU before any thread exists: the whole sweep (workers, Python, Parquet) on
+    # one core, the baseline of a parallel efficiency in its textbook sense, T(1 core) / (p T(p))
+    os.sched_setaffinity(0, {int(sys.argv[3])})
 from pathlib import Path
 import flagellum
 n, start = int(sys.argv[1]), float(sys.argv[2])
@@ -124,6 +131,20 @@ def machine_ceiling(n: int) -> tuple[float, float]:
     return alone, together
 
 
+def one_core_rate(n: int) -> float:
+    """Steady-sweep points per second of one 1-thread process pinned to one CPU (best of 3 in
+    it): every part of the sweep on one core, where a 1-thread sweep on two cores runs its table
+    and Parquet work on the idle one."""
+    cpu = min(os.sched_getaffinity(0))
+    proc = subprocess.run(
+        [sys.executable, "-c", SWEEP_ALONE, str(n), str(time.time()), str(cpu)],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    return float(proc.stdout)
+
+
 def _steady_grid(n: int):
     return flagellum.Grid.from_toml_text(f"""
 base = "thesis-flex"
@@ -140,15 +161,20 @@ def steady_sweep(n_steady: int, rounds: int) -> dict[str, float]:
     their parallel efficiency, and the machine's ceiling for it (:func:`machine_ceiling`)."""
     steady_grid = _steady_grid(n_steady)
     steady_rates: dict[int, float] = {1: 0.0, 2: 0.0}
-    for threads in (2, 1) * rounds:
-        with tempfile.TemporaryDirectory() as tmp:
-            r = flagellum.sweep(steady_grid, Path(tmp) / "out", threads=threads, progress=False)
-            steady_rates[threads] = max(steady_rates[threads], r.points_per_second)
+    one_core = 0.0
+    for _ in range(rounds):
+        for threads in (2, 1):
+            with tempfile.TemporaryDirectory() as tmp:
+                r = flagellum.sweep(steady_grid, Path(tmp) / "out", threads=threads, progress=False)
+                steady_rates[threads] = max(steady_rates[threads], r.points_per_second)
+        one_core = max(one_core, one_core_rate(n_steady))
     out = dict(
         steady_sweep_points=len(steady_grid),
         steady_sweep_pps_1_thread=steady_rates[1],
         steady_sweep_pps_2_threads=steady_rates[2],
         steady_sweep_efficiency=steady_rates[2] / (2 * steady_rates[1]),
+        steady_sweep_pps_1_core=one_core,
+        steady_sweep_efficiency_vs_1_core=steady_rates[2] / (2 * one_core),
     )
     alone, together = machine_ceiling(n_steady)
     out.update(
