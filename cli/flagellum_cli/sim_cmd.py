@@ -208,8 +208,9 @@ def simulate(
       flagellum simulate bench-flex-rec --set solver.method=rodas4 --set solver.rtol=1e-6
 
     The integration formula is solver.method: auto (default: rodas4 for a flexible tail in free
-    space without gravity, ros34pw2 otherwise), ros34pw2 or rodas4; each has its own default
-    solver.rtol (1e-6, 1e-5) giving the same accuracy (docs/simulator.md).
+    space without gravity, with inertia also on a rate drive; ros34pw2 otherwise), ros34pw2 or
+    rodas4; each has its own default solver.rtol (1e-6, 1e-5) giving the same accuracy
+    (docs/simulator.md).
     """
     m = build_model(
         model,

@@ -695,8 +695,9 @@ impl From<Dof> for u8 {
 #[serde(rename_all = "kebab-case")]
 pub enum IntegratorMethod {
     /// `rodas4` for a flexible tail where the exact Jacobian of the joint block is available
-    /// (local drag, no walls, no container, no gravity), `ros34pw2` otherwise (and for rigid
-    /// tails): the faster of the two at equal accuracy for each kind of set-up. The default.
+    /// (local drag, no walls, no container, no gravity; with inertia also a rate drive: the
+    /// joint and velocity columns), `ros34pw2` otherwise (and for rigid tails): the faster of the
+    /// two at equal accuracy for each kind of set-up. The default.
     #[default]
     Auto,
     /// ROS34PW2, an order-3(2) W-method: the Jacobian may be stale, so it is reused over
