@@ -186,7 +186,8 @@ impl Assembly {
         }
         let singular = || Stop { status: Status::NonFinite, message: format!("singular inertia matrix at t = {time}") };
         // one inverse for every column (cheaper than 2 (N + nf) triangular solves)
-        let mut factor: Vec<f64> = mass.transpose().as_slice().to_vec();
+        // symmetric: its column-major storage is the row-major matrix the factor takes
+        let mut factor: Vec<f64> = mass.as_slice().to_vec();
         let inverse = if cholesky_in_place(&mut factor, nf) {
             let mut inverse = DMatrix::<f64>::identity(nf, nf);
             for column in inverse.as_mut_slice().chunks_mut(nf.max(1)) {
