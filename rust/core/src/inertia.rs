@@ -559,18 +559,20 @@ impl Assembly {
         (rate.is_finite() && rate > 0.0).then_some(rate)
     }
 
-    /// The error weight of the velocity slots (1 without inertia): a velocity error δv (the slots
-    /// hold u/|ω|) dies out at a rate of at least λ_min/2 (λ_min the slowest viscous relaxation
-    /// rate of the velocities, [`Assembly::velocity_relaxation_rate`] at the start pose; with the
-    /// springs the fast modes of m s² + ζ s + k decay at ≥ ζ/(2m), overdamped or not), so it
-    /// displaces the chain by at most about 2|ω| δv/λ_min before it has gone: the weight
-    /// min(1, 2|ω|/λ_min) measures it as that displacement, in the units of the coordinates'
-    /// tolerance.
+    /// The error weight of the velocity slots (1 without inertia): the displacement a velocity
+    /// error causes, per unit of it. An error δu in a mode m ẍ + ζ ẋ + k x = 0 (x(0) = 0,
+    /// ẋ(0) = δu) displaces it by at most m δu/ζ for every spring k ≥ 0, overdamped or not:
+    /// while x ≥ 0, (m ẋ + ζ x)˙ = −k x ≤ 0, so at the first maximum ζ x_max ≤ m δu, and the
+    /// energy ½mẋ² + ½kx² only decreases after it, so no later excursion is larger. With
+    /// ζ/m ≥ λ_min (the slowest viscous relaxation rate of the velocities,
+    /// [`Assembly::velocity_relaxation_rate`] at the start pose) and the slots holding u/|ω|, a
+    /// slot error δv displaces the chain by at most |ω| δv/λ_min: the weight min(1, |ω|/λ_min)
+    /// measures it as that displacement, in the units of the coordinates' tolerance.
     pub fn velocity_error_weight(&self) -> f64 {
         let Some(rate) = self.velocity_relaxation_rate(&self.initial_state()) else {
             return 1.0;
         };
-        let w = 2.0 * self.velocity_scale / rate;
+        let w = self.velocity_scale / rate;
         if w > 0.0 && w.is_finite() {
             w.min(1.0)
         } else {

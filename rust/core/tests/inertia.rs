@@ -455,7 +455,7 @@ fn the_velocity_error_weight_and_the_answer_it_gives() {
     let (on, _) = Assembly::new(&on_model).unwrap();
     let rate = on.velocity_relaxation_rate(&on.initial_state()).unwrap();
     let w = on.velocity_error_weight();
-    assert!((w - (4.0 * PI / rate).min(1.0)).abs() < 1e-15 && w < 1.0, "{w} from λ_min = {rate}");
+    assert!((w - (2.0 * PI / rate).min(1.0)).abs() < 1e-15 && w < 1.0, "{w} from λ_min = {rate}");
     let weights = on.error_weights();
     let l = on.layout();
     assert!(weights[..l.velocities().start].iter().all(|x| *x == 1.0));
