@@ -51,7 +51,7 @@ use crate::model::{
     Application, BodySpec, Dof, DriveLaw, DriveSpec, Hydrodynamics, IntegratorMethod, JointKind, Model,
 };
 use crate::multibody::{
-    force_wrench, piece_resistance_about, twist, Articulated, Chain as MultibodyChain, Loads, MotionSubspace,
+    add_piece_resistance_about, force_wrench, twist, Articulated, Chain as MultibodyChain, Loads, MotionSubspace,
     Resistance, Twist, Wrench,
 };
 use crate::state::StateLayout;
@@ -176,7 +176,63 @@ pub struct Assembly {
     /// Error weight of the velocity slots ([`Assembly::velocity_error_weight`]; 1 without them).
     velocity_weight: f64,
     /// With inertia: the last solve of the equations of motion, for the Jacobian at its state.
-    solve_cache: inertia::SolveCache,
+    solve_cache: StateCache<inertia::InertialSolve>,
+    /// Without inertia (local drag): the last balance of the integrator's rates, for the
+    /// Jacobian at its state.
+    balance_cache: StateCache<BalanceParts>,
+}
+
+/// The last result computed at one (time, state), for a later call at exactly that point — the
+/// integrator takes its next Jacobian at the state of its last rates (interior mutability,
+/// `Send + Sync`; a clone starts empty).
+pub(super) struct StateCache<T>(Mutex<Option<(f64, Vec<f64>, T)>>);
+
+impl<T> Default for StateCache<T> {
+    fn default() -> Self {
+        StateCache(Mutex::new(None))
+    }
+}
+
+impl<T> StateCache<T> {
+    /// Keep `value`, computed at (`time`, `y`).
+    pub(super) fn store(&self, time: f64, y: &[f64], value: T) {
+        if let Ok(mut entry) = self.0.lock() {
+            let mut state = match entry.take() {
+                Some((_, state, _)) => state,
+                None => Vec::with_capacity(y.len()),
+            };
+            state.clear();
+            state.extend_from_slice(y);
+            *entry = Some((time, state, value));
+        }
+    }
+    /// The value kept for exactly (`time`, `y`), if it is the last one stored.
+    pub(super) fn take(&self, time: f64, y: &[f64]) -> Option<T> {
+        let mut entry = self.0.lock().ok()?;
+        match entry.as_ref() {
+            Some((t, state, _)) if *t == time && state.as_slice() == y => entry.take().map(|(_, _, v)| v),
+            _ => None,
+        }
+    }
+}
+
+impl<T> Clone for StateCache<T> {
+    fn clone(&self) -> Self {
+        StateCache::default()
+    }
+}
+
+impl<T> std::fmt::Debug for StateCache<T> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("StateCache")
+    }
+}
+
+/// One inertialess balance: its kinematics, level terms and solution.
+struct BalanceParts {
+    kin: Kinematics,
+    terms: LevelTerms,
+    solution: Solution,
 }
 
 /// The instantaneous balance at one state.
@@ -533,7 +589,8 @@ impl Assembly {
             velocity_scale: model.rate_scale(),
             masses: if model.inertia { Some(inertia::MassModel::new(model)?) } else { None },
             velocity_weight: 1.0,
-            solve_cache: inertia::SolveCache::default(),
+            solve_cache: StateCache::default(),
+            balance_cache: StateCache::default(),
         };
         let mut assembly = assembly;
         if assembly.masses.is_some() {
@@ -798,17 +855,15 @@ impl Assembly {
         let b = quaternion_matrix(&qn);
         let h = self.chain.hand;
         let g = b * rot_z(-h * y[l.motor()]);
-        let mut pose = self.chain.pose(&y[l.joints()]);
-        pose.points.iter_mut().for_each(|p| *p = x + g * *p);
-        pose.axes.iter_mut().for_each(|a| a.axis = g * a.axis);
+        let pose = self.chain.pose_in(&y[l.joints()], &g, &x);
         WorldPose {
             body_centre: x,
             body_axis: b.column(2).into_owned(),
             body_rotation: b,
             motor_axis: -h * b.column(2).into_owned(),
             points: pose.points,
-            tangents: pose.frames.iter().map(|f| g * f.column(2)).collect(),
-            frames: pose.frames.iter().map(|f| g * f).collect(),
+            tangents: pose.frames.iter().map(|f| f.column(2).into_owned()).collect(),
+            frames: pose.frames,
             axes: pose.axes,
             crank_base: x + g * self.chain.attachment,
         }
@@ -873,6 +928,10 @@ impl Assembly {
         }
         if !self.analytic_jacobian_available() {
             return None;
+        }
+        if let Some(parts) = self.balance_cache.take(time, y) {
+            let BalanceParts { kin, terms, solution } = &parts;
+            return Some(self.fill_joint_jacobian(time, y, kin, terms, solution, jacobian));
         }
         let mut rates = vec![0.0; y.len()];
         Some(self.balance(time, y, Some(jacobian), Reuse::Step, &mut rates, false, Solver::Recursive).map(|_| ()))
@@ -1148,7 +1207,13 @@ impl Assembly {
         }
         let kin = self.kinematics(y)?;
         let terms = self.level_terms(&kin);
+        let keep = jacobian.is_none() && !readout && reuse == Reuse::Step && self.analytic_jacobian_available();
         let (solution, omega) = self.solve_at(time, y, &kin, &terms, jacobian, reuse, dydt, solver)?;
+        if keep && solver == Solver::Recursive {
+            // the integrator's next Jacobian is usually taken at the state of its last rates
+            self.balance_cache.store(time, y, BalanceParts { kin, terms, solution });
+            return Ok(None);
+        }
         if !readout {
             return Ok(None);
         }
@@ -1244,7 +1309,7 @@ impl Assembly {
         for (k, s) in kin.states.iter().enumerate() {
             let rel = s.centre - kin.wp.body_centre;
             if local {
-                resistance[s.level] += piece_resistance_about(&s.resistance, &s.tangent, &rel);
+                add_piece_resistance_about(&mut resistance[s.level], &s.resistance, &s.tangent, &rel);
             }
             if let (Some(weights), Some(i)) = (&self.link_weights, self.pieces[k].link) {
                 weight[s.level] += force_wrench(&weights[i], &rel);

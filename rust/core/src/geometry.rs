@@ -17,6 +17,12 @@ pub fn rot_x(angle: f64) -> Matrix3<f64> {
     let (s, c) = angle.sin_cos();
     Matrix3::new(1.0, 0.0, 0.0, 0.0, c, -s, 0.0, s, c)
 }
+/// `frame` · [`rot_x`]`(angle)`, column by column (the first column is unchanged).
+fn turn_x(frame: &Matrix3<f64>, angle: f64) -> Matrix3<f64> {
+    let (s, c) = angle.sin_cos();
+    let (c1, c2) = (frame.column(1), frame.column(2));
+    Matrix3::from_columns(&[frame.column(0).into_owned(), c * c1 + s * c2, c * c2 - s * c1])
+}
 /// Rotation about y by `angle` [rad].
 pub fn rot_y(angle: f64) -> Matrix3<f64> {
     let (s, c) = angle.sin_cos();
@@ -106,32 +112,38 @@ impl Chain {
 
     /// Forward kinematics for joint coordinates `q` (empty for locked joints).
     pub fn pose(&self, q: &[f64]) -> ChainPose {
+        self.pose_in(q, &Matrix3::identity(), &Vector3::zeros())
+    }
+
+    /// [`Chain::pose`] carried by the rigid motion x ↦ `origin` + `rotation` x: points, frames
+    /// and axes in those (world) axes, without a second pass over them.
+    pub fn pose_in(&self, q: &[f64], rotation: &Matrix3<f64>, origin: &Vector3<f64>) -> ChainPose {
         let n = self.n_links();
         let h = self.hand;
         let mut points = Vec::with_capacity(n + 1);
         let mut frames = Vec::with_capacity(n);
         let mut axes = Vec::with_capacity(q.len());
-        let mut p = self.attachment + self.crank;
-        let mut parent = self.base_frame;
+        let mut p = origin + rotation * (self.attachment + self.crank);
+        let mut parent = rotation * self.base_frame;
         for i in 0..n {
             points.push(p);
             let frame = match self.joint {
-                JointKind::Locked => parent * rot_x(h * self.locked[i]),
+                JointKind::Locked => turn_x(&parent, h * self.locked[i]),
                 JointKind::Revolute => {
                     axes.push(JointAxis { axis: h * parent.column(0).into_owned(), joint: i });
-                    parent * rot_x(h * q[i])
+                    turn_x(&parent, h * q[i])
                 }
                 JointKind::Universal => {
                     let (a, b) = (q[2 * i], q[2 * i + 1]);
                     axes.push(JointAxis { axis: h * parent.column(0).into_owned(), joint: i });
-                    let fa = parent * rot_x(h * a);
+                    let fa = turn_x(&parent, h * a);
                     axes.push(JointAxis { axis: fa.column(1).into_owned(), joint: i });
                     fa * rot_y(b)
                 }
                 JointKind::Spherical => {
                     let (a, b, c) = (q[3 * i], q[3 * i + 1], q[3 * i + 2]);
                     axes.push(JointAxis { axis: h * parent.column(0).into_owned(), joint: i });
-                    let fa = parent * rot_x(h * a);
+                    let fa = turn_x(&parent, h * a);
                     axes.push(JointAxis { axis: fa.column(1).into_owned(), joint: i });
                     let fb = fa * rot_y(b);
                     axes.push(JointAxis { axis: h * fb.column(2).into_owned(), joint: i });

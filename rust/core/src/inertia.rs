@@ -216,46 +216,6 @@ pub(super) struct Dynamics {
     pub(super) joints: Vec<MotionSubspace>,
 }
 
-/// The last solve of the equations of motion with its time and state, for the Jacobian at the
-/// same point (interior mutability, `Send + Sync`; a clone starts empty).
-#[derive(Default)]
-pub(super) struct SolveCache(Mutex<Option<(f64, Vec<f64>, InertialSolve)>>);
-
-impl SolveCache {
-    /// Keep `solve`, made at (`time`, `y`).
-    fn store(&self, time: f64, y: &[f64], solve: InertialSolve) {
-        if let Ok(mut entry) = self.0.lock() {
-            let mut state = match entry.take() {
-                Some((_, state, _)) => state,
-                None => Vec::with_capacity(y.len()),
-            };
-            state.clear();
-            state.extend_from_slice(y);
-            *entry = Some((time, state, solve));
-        }
-    }
-    /// The solve kept for exactly (`time`, `y`), if it is the last one stored.
-    pub(super) fn take(&self, time: f64, y: &[f64]) -> Option<InertialSolve> {
-        let mut entry = self.0.lock().ok()?;
-        match entry.as_ref() {
-            Some((t, state, _)) if *t == time && state.as_slice() == y => entry.take().map(|(_, _, s)| s),
-            _ => None,
-        }
-    }
-}
-
-impl Clone for SolveCache {
-    fn clone(&self) -> Self {
-        SolveCache::default()
-    }
-}
-
-impl std::fmt::Debug for SolveCache {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str("SolveCache")
-    }
-}
-
 /// One solve of the equations of motion: the terms at the state and the accelerations.
 pub(super) struct InertialSolve {
     pub(super) kin: Kinematics,
@@ -333,7 +293,7 @@ impl Assembly {
                     moment_axial: p.rotary[2] - p.rotary[0],
                 };
                 let t: Vector3<f64> = frame.column(2).into();
-                inertia[level] += piece_resistance_about(&form, &t, &(centre - x));
+                add_piece_resistance_about(&mut inertia[level], &form, &t, &(centre - x));
             } else {
                 let a = frame * Matrix3::from_diagonal(&Vector3::from(p.linear)) * frame.transpose();
                 let b = frame * Matrix3::from_diagonal(&Vector3::from(p.rotary)) * frame.transpose();

@@ -63,29 +63,40 @@ pub fn rotation_twist(axis: &Vector3<f64>, point: &Vector3<f64>, reference: &Vec
 /// [ [r]×A    B − [r]×A[r]×    ]      B − [r]×A[r]× = (γ + α r²) I + δ ttᵀ − α rrᵀ + β wwᵀ, w = r × t
 /// ```
 pub fn piece_resistance_about(r: &LinkResistance, t: &Vector3<f64>, rel: &Vector3<f64>) -> Resistance {
-    let (alpha, beta, gamma, delta) = (r.force_isotropic, r.force_axial, r.moment_isotropic, r.moment_axial);
-    let tr = t.cross(rel);
-    let w = rel.cross(t);
-    let r2 = rel.norm_squared();
-    let cross = [[0.0, -rel.z, rel.y], [rel.z, 0.0, -rel.x], [-rel.y, rel.x, 0.0]];
     let mut out = Resistance::zeros();
+    add_piece_resistance_about(&mut out, r, t, rel);
+    out
+}
+
+/// Adds [`piece_resistance_about`] to `out` (a level's sum of its pieces, without the temporary).
+pub fn add_piece_resistance_about(out: &mut Resistance, r: &LinkResistance, t: &Vector3<f64>, rel: &Vector3<f64>) {
+    let (a, b, g, d) = (r.force_isotropic, r.force_axial, r.moment_isotropic, r.moment_axial);
+    let tr = t.cross(rel);
+    let w = -tr;
+    let diag = g + a * rel.norm_squared();
+    // the symmetric blocks, upper triangle (i ≤ j), mirrored
     for i in 0..3 {
-        for j in 0..3 {
-            let off = -alpha * cross[i][j] - beta * t[i] * tr[j];
-            out[(i, j + 3)] = off;
-            out[(j + 3, i)] = off;
-            if j >= i {
-                let id = f64::from(u8::from(i == j));
-                let ff = alpha * id + beta * t[i] * t[j];
-                let mm = (gamma + alpha * r2) * id + delta * t[i] * t[j] - alpha * rel[i] * rel[j] + beta * w[i] * w[j];
-                out[(i, j)] = ff;
-                out[(j, i)] = ff;
-                out[(i + 3, j + 3)] = mm;
-                out[(j + 3, i + 3)] = mm;
+        for j in i..3 {
+            let ff = b * t[i] * t[j];
+            let mm = d * t[i] * t[j] - a * rel[i] * rel[j] + b * w[i] * w[j];
+            let (ff, mm) = if i == j { (ff + a, mm + diag) } else { (ff, mm) };
+            out[(i, j)] += ff;
+            out[(i + 3, j + 3)] += mm;
+            if i != j {
+                out[(j, i)] += ff;
+                out[(j + 3, i + 3)] += mm;
             }
         }
     }
-    out
+    // the coupling block −α[r]× − β t (t × r)ᵀ and its transpose
+    let cross = [[0.0, -rel.z, rel.y], [rel.z, 0.0, -rel.x], [-rel.y, rel.x, 0.0]];
+    for i in 0..3 {
+        for j in 0..3 {
+            let off = -a * cross[i][j] - b * t[i] * tr[j];
+            out[(i, j + 3)] += off;
+            out[(j + 3, i)] += off;
+        }
+    }
 }
 
 /// The wrench (F, r × F) about the reference point of a force `force` acting at `rel` from it.
@@ -263,22 +274,37 @@ fn joint_inverse(d: &Matrix3<f64>, k: usize) -> Option<Matrix3<f64>> {
     inv.iter().all(|v| v.is_finite()).then_some(inv)
 }
 
-/// One joint of the backward pass: its factor and the part of `child` (R^A outboard of it)
-/// that the parent sees, R^A − U D⁻¹ Uᵀ (symmetric: the upper triangle, mirrored).
+/// One joint of the backward pass: its factor, and `articulated` (R^A outboard of it) replaced
+/// by the part the parent sees, R^A − U D⁻¹ Uᵀ (symmetric); `None` when D is singular.
 fn factor_joint(
     subspace: &MotionSubspace,
-    child: &Resistance,
+    articulated: &mut Resistance,
     offset: usize,
     out: &mut Vec<JointFactor>,
-) -> Option<Resistance> {
+) -> Option<()> {
     let k = subspace.dim();
+    if k == 1 {
+        // revolute: u = R^A s, d = s·u, and a rank-one update R^A − u uᵀ/d
+        let s = subspace.columns.fixed_view::<6, 1>(0, 0);
+        let col = *articulated * s;
+        let d = s.dot(&col);
+        if d.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) || !(1.0 / d).is_finite() {
+            return None;
+        }
+        let d_inv = 1.0 / d;
+        articulated.ger(-d_inv, &col, &col, 1.0);
+        let mut u = SMatrix::<f64, 6, 3>::zeros();
+        u.set_column(0, &col);
+        let mut di = Matrix3::identity();
+        di[(0, 0)] = d_inv;
+        out.push(JointFactor { subspace: *subspace, u, d_inv: di, offset });
+        return Some(());
+    }
     // the subspace's columns beyond k are zero, so are U's: the fixed-size products below need
     // no case per joint kind (and D is padded with the identity there)
     let mut u = SMatrix::<f64, 6, 3>::zeros();
-    if k == 1 {
-        u.set_column(0, &(child * subspace.columns.column(0)));
-    } else if k > 1 {
-        u = child * subspace.columns;
+    if k > 1 {
+        u = *articulated * subspace.columns;
     }
     let mut d = Matrix3::identity();
     for i in 0..k {
@@ -287,21 +313,13 @@ fn factor_joint(
         }
     }
     let d_inv = joint_inverse(&d, k)?;
-    let passed = if k == 1 {
-        // revolute: a rank-one update R^A − u uᵀ/d
-        let col = u.column(0);
-        let mut p = *child;
-        p.ger(-d_inv[(0, 0)], &col, &col, 1.0);
-        p
-    } else if k > 0 {
+    if k > 0 {
         // R^A − U D⁻¹ Uᵀ, symmetrized against round-off
-        let p = child - u * d_inv * u.transpose();
-        (p + p.transpose()) * 0.5
-    } else {
-        *child
-    };
+        let p = *articulated - u * d_inv * u.transpose();
+        *articulated = (p + p.transpose()) * 0.5;
+    }
     out.push(JointFactor { subspace: *subspace, u, d_inv, offset });
-    Some(passed)
+    Some(())
 }
 
 impl Articulated {
@@ -316,8 +334,8 @@ impl Articulated {
         let mut offset = n_coords;
         for j in (0..chain.joints.len()).rev() {
             offset -= chain.joints[j].dim();
-            let passed = factor_joint(&chain.joints[j], &articulated, offset, &mut joints)?;
-            articulated = chain.levels[j] + passed;
+            factor_joint(&chain.joints[j], &mut articulated, offset, &mut joints)?;
+            articulated += chain.levels[j];
         }
         let nb = chain.body_free.len();
         let mut body_free = [0usize; 6];
