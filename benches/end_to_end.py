@@ -9,6 +9,10 @@ Each figure is reported next to a baseline measured in the same process, as a ra
   processes at once against one alone (no shared state at all: what two cores give this work);
 * the same efficiency against a 1-thread sweep pinned to one CPU (the textbook baseline: a
   1-thread sweep on two cores runs its table and Parquet work on the idle core);
+* the sweep's own serial work per point (the table built from the core's columns, the shard
+  written) against the core's time per point, and the efficiency bound they set with the
+  machine's ceiling: ceiling × c/(c + o), c the core's and o the serial time per point (the
+  1-thread sweep hides o on the idle core, two threads have to carry it);
 * the analytic grids (rft and lighthill, thesis-rigid, ω × amplitude) on 1 and 2 threads;
 * the chunk path (overrides in and results out as columns, ``run_chunk``) vs the per-point path
   (one JSON text of overrides in and one dict out per point, the table built row by row), on the
@@ -155,6 +159,46 @@ dof = 0
 """)
 
 
+def serial_work(grid, repeat: int) -> tuple[float, float, float]:
+    """Seconds per point of the core (``_core.run_point_columns`` on 1 thread), of the rest of
+    building each chunk's table (:func:`flagellum.sweep.run_chunk` less the core), and of writing
+    the shards (``_write_shard``): best of ``repeat`` passes over every chunk of ``grid``."""
+    import importlib
+
+    from flagellum import _core
+
+    sweep_module = importlib.import_module("flagellum.sweep")
+    core_call = _core.run_point_columns
+    spent = [0.0]
+
+    def timed(*args, **kwargs):
+        t0 = time.perf_counter()
+        try:
+            return core_call(*args, **kwargs)
+        finally:
+            spent[0] += time.perf_counter() - t0
+
+    best = (math.inf, math.inf, math.inf)
+    _core.run_point_columns = timed
+    try:
+        for _ in range(repeat):
+            spent[0] = 0.0
+            t0 = time.perf_counter()
+            tables = [sweep_module.run_chunk(grid, c, 1) for c in range(grid.n_chunks)]
+            total = time.perf_counter() - t0
+            with tempfile.TemporaryDirectory() as tmp:
+                t1 = time.perf_counter()
+                for c, table in enumerate(tables):
+                    sweep_module._write_shard(Path(tmp), c, table)
+                write = time.perf_counter() - t1
+            n = len(grid)
+            here = (spent[0] / n, (total - spent[0]) / n, write / n)
+            best = tuple(min(a, b) for a, b in zip(best, here))
+    finally:
+        _core.run_point_columns = core_call
+    return best
+
+
 def steady_sweep(n_steady: int, rounds: int) -> dict[str, float]:
     """The steady sweep of the throughput target (thesis-flex, 0 DOF, omega = 3…12 rad/s,
     default shards): best points per second of ``rounds`` alternating 2- and 1-thread sweeps,
@@ -177,10 +221,16 @@ def steady_sweep(n_steady: int, rounds: int) -> dict[str, float]:
         steady_sweep_efficiency_vs_1_core=steady_rates[2] / (2 * one_core),
     )
     alone, together = machine_ceiling(n_steady)
+    core, table, write = serial_work(steady_grid, rounds)
+    ceiling = together / alone
     out.update(
         steady_sweep_pps_1_process_alone=alone,
         steady_sweep_pps_each_of_2_processes=together,
-        machine_two_core_ceiling=together / alone,
+        machine_two_core_ceiling=ceiling,
+        steady_sweep_core_us_per_point=core * 1e6,
+        steady_sweep_table_us_per_point=table * 1e6,
+        steady_sweep_write_us_per_point=write * 1e6,
+        steady_sweep_efficiency_bound=ceiling * core / (core + table + write),
     )
     return out
 
