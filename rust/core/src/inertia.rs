@@ -523,9 +523,10 @@ impl Assembly {
     /// error causes, per unit of it. An error δu in a mode m ẍ + ζ ẋ + k x = 0 (x(0) = 0,
     /// ẋ(0) = δu) displaces it by at most m δu/ζ for every spring k ≥ 0, overdamped or not:
     /// while x ≥ 0, (m ẋ + ζ x)˙ = −k x ≤ 0, so at the first maximum ζ x_max ≤ m δu, and the
-    /// energy ½mẋ² + ½kx² only decreases after it, so no later excursion is larger. With
-    /// ζ/m ≥ λ_min (the slowest viscous relaxation rate of the velocities,
-    /// [`Assembly::velocity_relaxation_rate`] at the start pose) and the slots holding u/|ω|, a
+    /// energy ½mẋ² + ½kx² only decreases after it, so no later excursion is larger. Along any
+    /// direction x of the velocities ζ/m = xᵀDx/xᵀMx ≥ λ_min (the Rayleigh quotient of the drag
+    /// and mass matrices: λ_min is the slowest viscous relaxation rate of the velocities,
+    /// [`Assembly::velocity_relaxation_rate`] at the start pose); with the slots holding u/|ω|, a
     /// slot error δv displaces the chain by at most |ω| δv/λ_min: the weight min(1, |ω|/λ_min)
     /// measures it as that displacement, in the units of the coordinates' tolerance.
     pub fn velocity_error_weight(&self) -> f64 {
