@@ -118,3 +118,43 @@ fn the_integrator_is_given_the_exact_joint_block_with_walls() {
     assert_eq!(jac, direct);
     assert!(jac.columns(8, n - 8).amax() > 0.0);
 }
+
+#[test]
+fn the_jacobian_from_the_last_rates_is_the_fresh_one() {
+    // the integrator takes its next Jacobian at the state of its last rates, and the Jacobian
+    // starts from that balance: the same matrix bit for bit, and only at exactly that state
+    for model in [preset("thesis-flex").unwrap(), preset("bench-flex-cyl").unwrap()] {
+        let (assembly, _) = Assembly::new(&model).unwrap();
+        let n = assembly.dimension();
+        let y = bent_state(&assembly);
+        let fresh = |t: f64, y: &[f64]| {
+            let (assembly, _) = Assembly::new(&model).unwrap();
+            let mut jac = DMatrix::<f64>::zeros(n, n);
+            assembly.joint_jacobian(t, y, &mut jac).expect("available").unwrap();
+            jac
+        };
+        let mut dydt = vec![0.0; n];
+        let mut jac = DMatrix::<f64>::zeros(n, n);
+        assembly.rates(0.5, &y, &mut dydt).unwrap();
+        assembly.joint_jacobian(0.5, &y, &mut jac).expect("available").unwrap();
+        assert_eq!(jac, fresh(0.5, &y));
+        // rates at another state (and another time) are not taken for this one
+        let mut other = y.clone();
+        other[9] += 0.05;
+        assembly.rates(0.5, &other, &mut dydt).unwrap();
+        jac.fill(0.0);
+        assembly.joint_jacobian(0.5, &y, &mut jac).expect("available").unwrap();
+        assert_eq!(jac, fresh(0.5, &y));
+        assembly.rates(0.25, &y, &mut dydt).unwrap();
+        jac.fill(0.0);
+        assembly.joint_jacobian(0.5, &y, &mut jac).expect("available").unwrap();
+        assert_eq!(jac, fresh(0.5, &y));
+        // and the kept balance is used once: a second Jacobian at the state is computed afresh
+        assembly.rates(0.5, &y, &mut dydt).unwrap();
+        let mut first = DMatrix::<f64>::zeros(n, n);
+        assembly.joint_jacobian(0.5, &y, &mut first).expect("available").unwrap();
+        let mut second = DMatrix::<f64>::zeros(n, n);
+        assembly.joint_jacobian(0.5, &y, &mut second).expect("available").unwrap();
+        assert_eq!(first, second);
+    }
+}
