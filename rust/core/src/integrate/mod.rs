@@ -254,6 +254,8 @@ struct Stepper<'a, S: OdeSystem> {
     /// The Jacobian's nonzero columns, and membership of each component.
     columns: Vec<usize>,
     in_block: Vec<bool>,
+    /// The rows outside the block that the Jacobian couples to it.
+    coupled: Vec<usize>,
     /// The coordinates eliminated from W's block before it is factored.
     elim: step::Elimination,
     /// The error weights of the system (empty: all 1) and the references of its error scales.
@@ -288,6 +290,7 @@ impl<'a, S: OdeSystem> Stepper<'a, S> {
             bc: DVector::zeros(order),
             columns,
             in_block,
+            coupled: Vec::new(),
             elim,
             weights: system.error_weights(),
             references: system.error_references(),
@@ -323,6 +326,7 @@ impl<'a, S: OdeSystem> Stepper<'a, S> {
             let (columns, weights) = (&self.columns, &self.weights);
             step::jacobian(system, self.options, t, y, f0, columns, weights, &mut self.jac, scratch, f_scratch, evals)?;
             stats.jacobian_evals += 1;
+            self.coupled = step::coupled_rows(&self.jac, &self.columns, &self.in_block);
             self.jac_age.evaluated();
             self.lu = None;
         }
@@ -343,7 +347,7 @@ impl<'a, S: OdeSystem> Stepper<'a, S> {
         let block = step::BlockSolve {
             lu: self.lu.as_ref(),
             columns: &self.columns,
-            in_block: &self.in_block,
+            coupled: &self.coupled,
             jac: &self.jac,
             hg: h * tab.gamma,
             elim: &self.elim,

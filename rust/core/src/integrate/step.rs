@@ -210,10 +210,17 @@ pub(super) fn factor(
 pub(super) struct BlockSolve<'a> {
     pub lu: Option<&'a nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>>,
     pub columns: &'a [usize],
-    pub in_block: &'a [bool],
+    /// The rows outside the block that J couples to it ([`coupled_rows`]); the others are
+    /// x_i = b_i.
+    pub coupled: &'a [usize],
     pub jac: &'a DMatrix<f64>,
     pub hg: f64,
     pub elim: &'a Elimination,
+}
+
+/// The rows outside the block (`in_block` false) with a nonzero entry of `jac` in its `columns`.
+pub(super) fn coupled_rows(jac: &DMatrix<f64>, columns: &[usize], in_block: &[bool]) -> Vec<usize> {
+    (0..jac.nrows()).filter(|&i| !in_block[i] && columns.iter().any(|&j| jac[(i, j)] != 0.0)).collect()
 }
 
 impl BlockSolve<'_> {
@@ -249,10 +256,7 @@ impl BlockSolve<'_> {
                 out[q] = rhs[q] + hg * c * out[v];
             }
         }
-        for i in 0..out.len() {
-            if self.in_block[i] {
-                continue;
-            }
+        for &i in self.coupled {
             let mut x = rhs[i];
             for &j in self.columns {
                 x += hg * self.jac[(i, j)] * out[j];
@@ -334,7 +338,7 @@ mod tests {
                 let block = BlockSolve {
                     lu: Some(&lu),
                     columns: &columns,
-                    in_block: &[true; 3],
+                    coupled: &coupled_rows(&jac, &columns, &[true; 3]),
                     jac: &jac,
                     hg: h * tab.gamma,
                     elim: &elim,
@@ -386,7 +390,14 @@ mod tests {
         let hg = 0.05;
         let elim = Elimination::default();
         let lu = factor(&jac, &columns, hg, &elim);
-        let block = BlockSolve { lu: Some(&lu), columns: &columns, in_block: &in_block, jac: &jac, hg, elim: &elim };
+        let block = BlockSolve {
+            lu: Some(&lu),
+            columns: &columns,
+            coupled: &coupled_rows(&jac, &columns, &in_block),
+            jac: &jac,
+            hg,
+            elim: &elim,
+        };
         let rhs = [1.0, -2.0, 0.5, 3.0];
         let mut out = [0.0; 4];
         block.solve(&rhs, &mut out, &mut DVector::zeros(2)).unwrap();
@@ -424,8 +435,14 @@ mod tests {
         for hg in [1e-3, 0.05, 2.0] {
             let lu = factor(&jac, &columns, hg, &elim);
             assert_eq!(lu.l().nrows(), 3);
-            let block =
-                BlockSolve { lu: Some(&lu), columns: &columns, in_block: &in_block, jac: &jac, hg, elim: &elim };
+            let block = BlockSolve {
+                lu: Some(&lu),
+                columns: &columns,
+                coupled: &coupled_rows(&jac, &columns, &in_block),
+                jac: &jac,
+                hg,
+                elim: &elim,
+            };
             let mut out = [0.0; 6];
             block.solve(&rhs, &mut out, &mut DVector::zeros(3)).unwrap();
             let dense = (DMatrix::identity(6, 6) - hg * &jac).lu().solve(&DVector::from_row_slice(&rhs)).unwrap();
