@@ -380,7 +380,12 @@ impl Articulated {
         for (idx, jf) in self.joints.iter().enumerate() {
             let j = n_joints - 1 - idx;
             let k = jf.subspace.dim();
-            if k > 0 {
+            if k == 1 {
+                let (s, u) = (jf.subspace.columns.fixed_view::<6, 1>(0, 0), jf.u.fixed_view::<6, 1>(0, 0));
+                let zi = jf.d_inv[(0, 0)] * (loads.joint[jf.offset] - s.dot(&p));
+                z[jf.offset] = zi;
+                p += u * zi;
+            } else if k > 0 {
                 let mut r = SVector::<f64, 3>::zeros();
                 for i in 0..k {
                     r[i] = loads.joint[jf.offset + i] - jf.subspace.columns.column(i).dot(&p);
@@ -437,7 +442,12 @@ impl Articulated {
         };
         for jf in self.joints.iter().rev() {
             let k = jf.subspace.dim();
-            if k > 0 {
+            if k == 1 {
+                let (s, u) = (jf.subspace.columns.fixed_view::<6, 1>(0, 0), jf.u.fixed_view::<6, 1>(0, 0));
+                let rate = joint_rates[jf.offset] - jf.d_inv[(0, 0)] * u.dot(&t);
+                joint_rates[jf.offset] = rate;
+                t += s * rate;
+            } else if k > 0 {
                 let mut rhs = SVector::<f64, 3>::zeros();
                 for i in 0..k {
                     rhs[i] = jf.u.column(i).dot(&t);
