@@ -524,7 +524,7 @@ impl Assembly {
     /// ẋ(0) = δu) displaces it by at most m δu/ζ for every spring k ≥ 0, overdamped or not:
     /// while x ≥ 0, (m ẋ + ζ x)˙ = −k x ≤ 0, so at the first maximum ζ x_max ≤ m δu, and the
     /// energy ½mẋ² + ½kx² only decreases after it, so no later excursion is larger. Along any
-    /// direction x of the velocities ζ/m = xᵀDx/xᵀMx ≥ λ_min (the Rayleigh quotient of the drag
+    /// direction e of the velocities ζ/m = eᵀDe/eᵀMe ≥ λ_min (the Rayleigh quotient of the drag
     /// and mass matrices: λ_min is the slowest viscous relaxation rate of the velocities,
     /// [`Assembly::velocity_relaxation_rate`] at the start pose); with the slots holding u/|ω|, a
     /// slot error δv displaces the chain by at most |ω| δv/λ_min: the weight min(1, |ω|/λ_min)
