@@ -9,10 +9,11 @@ Each figure is reported next to a baseline measured in the same process, as a ra
   processes at once against one alone (no shared state at all: what two cores give this work);
 * the same efficiency against a 1-thread sweep pinned to one CPU (the textbook baseline: a
   1-thread sweep on two cores runs its table and Parquet work on the idle core);
-* the sweep's own serial work per point (the table built from the core's columns, the shard
-  written) against the core's time per point, and the efficiency bound they set with the
-  machine's ceiling: ceiling × c/(c + o), c the core's and o the serial time per point (the
-  1-thread sweep hides o on the idle core, two threads have to carry it);
+* the sweep's own serial work per point o (the table built from the core's columns, the shard
+  written) against the core's time per point c: its share o/(c + o), and the scaling of the two
+  cores themselves that the ceiling implies, ceiling × (c + o)/c (a 1-thread process alone runs
+  o on the idle core, two processes at once have to carry it, so the ceiling is at most
+  c/(c + o) even on cores that scale perfectly);
 * the analytic grids (rft and lighthill, thesis-rigid, ω × amplitude) on 1 and 2 threads;
 * the chunk path (overrides in and results out as columns, ``run_chunk``) vs the per-point path
   (one JSON text of overrides in and one dict out per point, the table built row by row), on the
@@ -230,7 +231,8 @@ def steady_sweep(n_steady: int, rounds: int) -> dict[str, float]:
         steady_sweep_core_us_per_point=core * 1e6,
         steady_sweep_table_us_per_point=table * 1e6,
         steady_sweep_write_us_per_point=write * 1e6,
-        steady_sweep_efficiency_bound=ceiling * core / (core + table + write),
+        steady_sweep_serial_share=(table + write) / (core + table + write),
+        steady_sweep_core_scaling=ceiling * (core + table + write) / core,
     )
     return out
 
