@@ -1207,10 +1207,14 @@ impl Assembly {
         }
         let kin = self.kinematics(y)?;
         let terms = self.level_terms(&kin);
-        let keep = jacobian.is_none() && !readout && reuse == Reuse::Step && self.analytic_jacobian_available();
+        // the integrator's rates: its next Jacobian is usually taken at their state
+        let keep = jacobian.is_none()
+            && !readout
+            && reuse == Reuse::Step
+            && solver == Solver::Recursive
+            && self.analytic_jacobian_available();
         let (solution, omega) = self.solve_at(time, y, &kin, &terms, jacobian, reuse, dydt, solver)?;
-        if keep && solver == Solver::Recursive {
-            // the integrator's next Jacobian is usually taken at the state of its last rates
+        if keep {
             self.balance_cache.store(time, y, BalanceParts { kin, terms, solution });
             return Ok(None);
         }
