@@ -23,8 +23,11 @@ Each figure is reported next to a baseline measured in the same process, as a ra
   peak RSS of whole rft sweeps of 1e4 and 1e5 points, each in a fresh process (flat in grid size).
 
 Run: ``python benches/end_to_end.py`` (add ``--quick`` for a short run; ``--steady-sweep`` for
-the steady sweep and its machine ceiling alone, ``--rounds N`` for N alternations of it). Results are printed as
-one JSON object and a readable table; record them in benches/RESULTS.md.
+the steady sweep and its machine ceiling alone, ``--rounds N`` for N alternations of it,
+``--points N`` for a steady grid of N points instead of 2000: a 2000-point sweep takes about a
+tenth of a second, of which the sweep's fixed costs — lock, records, schema, about 7.5 ms on
+either thread count — are a twentieth; 20 000 points measure the throughput of a design grid).
+Results are printed as one JSON object and a readable table; record them in benches/RESULTS.md.
 """
 
 from __future__ import annotations
@@ -260,11 +263,18 @@ def main() -> None:
         default=3,
         help="alternating 2-thread / 1-thread sweeps of the steady grid (best of each; default 3)",
     )
+    ap.add_argument(
+        "--points",
+        type=int,
+        default=None,
+        help="points of the steady grid (default 2000, 400 with --quick)",
+    )
     args = ap.parse_args()
+    n_steady = args.points or (400 if args.quick else 2000)
     repeat = 3 if args.quick else 10
     out: dict[str, float] = {}
     if args.steady_sweep:
-        out.update(steady_sweep(400 if args.quick else 2000, args.rounds))
+        out.update(steady_sweep(n_steady, args.rounds))
         report(out)
         return
 
@@ -290,8 +300,8 @@ def main() -> None:
     t_rigid = best_of(lambda: flagellum.simulate("thesis-rigid", omega=math.pi), repeat * 10)
     out["rigid_transient_s"] = t_rigid
 
-    out.update(steady_sweep(400 if args.quick else 2000, args.rounds))
-    steady_grid = _steady_grid(400 if args.quick else 2000)
+    out.update(steady_sweep(n_steady, args.rounds))
+    steady_grid = _steady_grid(n_steady)
 
     n_omega = 50 if args.quick else 250
     grid_text = f"""

@@ -107,7 +107,7 @@ def _check_timeout(ctx: click.Context, param: click.Parameter, value: float) -> 
     "--chunk-size",
     type=int,
     default=None,
-    help="Points per shard (overrides the grid file; default by mode: simulate 32, steady 1024, rft and lighthill 4096).",
+    help="Points per shard (overrides the grid file; default by mode: simulate 32, steady, rft and lighthill 4096).",
 )
 @click.option(
     "--hydrodynamics",

@@ -7,7 +7,7 @@ A grid is described in TOML::
     mode = "steady"                   # steady | simulate | rft | lighthill
     dof  = 0
     chunk_size = 1024                 # points per Parquet shard (optional; default by mode:
-                                      # 32 for simulate, 1024 for steady, 4096 for rft/lighthill)
+                                      # 32 for simulate, 4096 for steady, rft and lighthill)
     threads = 4                       # optional: default thread count of a sweep of this grid
     description = "what the grid asks" # optional: kept in _grid.json, the manifest and read()
     [overrides]                       # fixed changes to the base model
@@ -85,7 +85,7 @@ DERIVED_AXES = {
 #: Points per shard when the grid does not say: a shard of about a tenth of a second to a few
 #: seconds of work, so that per-shard costs (thread pool, Parquet write) stay small and an
 #: interrupted sweep loses little.
-DEFAULT_CHUNK_SIZE = {"simulate": 32, "steady": 1024, "rft": 4096, "lighthill": 4096}
+DEFAULT_CHUNK_SIZE = {"simulate": 32, "steady": 4096, "rft": 4096, "lighthill": 4096}
 
 MAX_AXIS_VALUES = 1_000_000
 """Values of one axis or zip group (a ``{start, stop, num}`` table is refused above this before

@@ -1,5 +1,5 @@
 //! Time the 10-revolution `thesis-flex` transient (0 DOF), best of `count` runs:
-//! `cargo run -r -p flagellum-core --example transient_timing -- [count] [inertia] [rodas4|ros34pw2]`
+//! `cargo run -r -p flagellum-core --example transient_timing -- [count] [inertia] [rodas4|ros34pw2] [reuse=K] [rtol=R] [atol=A]`
 //! (`inertia`: the same run with `inertia = true`; the formula defaults to `auto`).
 use std::time::Instant;
 
@@ -19,6 +19,9 @@ fn main() {
     }
     if let Some(r) = args.iter().find_map(|a| a.strip_prefix("rtol=")) {
         model.solver.rtol = Some(r.parse().unwrap());
+    }
+    if let Some(a) = args.iter().find_map(|a| a.strip_prefix("atol=")) {
+        model.solver.atol = a.parse().unwrap();
     }
     let mut best = f64::INFINITY;
     let mut stats = None;
