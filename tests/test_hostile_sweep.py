@@ -701,7 +701,7 @@ def fake(mode, base, overrides, threads):
             for _ in overrides]
 core.run_point_overrides = fake
 import numpy as np
-def fake_columns(mode, dof, base, n, overrides, rejected, threads, cancel=None):
+def fake_columns(mode, dof, base, n, overrides, rejected, threads, cancel=None, progress=None):
     out = {}
     for name, kind, _unit in core.output_columns(mode, dof):
         valid = np.full(n, name == "propulsive_force")

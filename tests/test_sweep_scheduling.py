@@ -81,3 +81,48 @@ def test_two_chunks_at_once_on_one_pool_equal_each_alone() -> None:
         together = list(pool.map(lambda c: _rows(run_chunk(grid, c, 2)), range(grid.n_chunks)))
     assert together == alone
     assert sum(len(rows) for rows in alone) == 69
+
+
+class _RecordingBar:
+    """A progress bar that keeps the position after every update."""
+
+    def __init__(self) -> None:
+        self.positions: list[int] = []
+
+    def update(self, n: int) -> None:
+        assert n > 0, "the bar never moves back or stands still on an update"
+        self.positions.append((self.positions[-1] if self.positions else 0) + n)
+
+    def set_postfix(self, **kwargs: object) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+def test_the_bar_moves_within_a_shard(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # one shard of transients (tens of milliseconds each) read every 5 ms: the bar must show
+    # finished points before the shard is done, and end at the grid's size
+    import importlib
+
+    sweep_module = importlib.import_module("flagellum.sweep")
+    bar = _RecordingBar()
+    monkeypatch.setattr(sweep_module, "_progress_bar", lambda total, show: bar)
+    monkeypatch.setattr(sweep_module, "PROGRESS_INTERVAL", 0.005)
+    grid = flagellum.Grid.from_toml_text("""
+base = "thesis-flex"
+mode = "simulate"
+dof = 0
+chunk_size = 64
+[overrides]
+"solver.revolutions" = 2
+[axes]
+"drive.omega" = { start = 3.0, stop = 12.0, num = 24 }
+""")
+    assert grid.n_chunks == 1
+    result = flagellum.sweep(grid, tmp_path / "out", threads=1, progress=True)
+    assert result.rows == 24
+    assert bar.positions[-1] == 24
+    within = [p for p in bar.positions if 0 < p < 24]
+    assert within, f"the bar moved only when the shard was done: {bar.positions}"
+    assert bar.positions == sorted(bar.positions)

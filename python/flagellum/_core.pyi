@@ -43,6 +43,7 @@ __all__ = [
     "run_point_overrides",
     "run_point_columns",
     "BatchCancel",
+    "BatchProgress",
     "continuation_parameters",
     "rotating_frame_rates",
     "steady",
@@ -191,6 +192,7 @@ def run_point_columns(
     rejected: list[tuple[int, str]],
     threads: int,
     cancel: BatchCancel | None = None,
+    progress: BatchProgress | None = None,
 ) -> dict[str, Any]: ...
 
 @final
@@ -199,6 +201,12 @@ class BatchCancel:
     def cancel(self) -> None: ...
     @property
     def cancelled(self) -> bool: ...
+
+@final
+class BatchProgress:
+    def __init__(self) -> None: ...
+    @property
+    def done(self) -> int: ...
 
 def output_columns(mode: str, dof: int) -> list[tuple[str, str, str]]: ...
 def point_modes() -> list[tuple[str, list[int]]]: ...

@@ -399,6 +399,7 @@ def run_chunk(
     threads: int = 1,
     evaluator: Evaluator | None = None,
     cancel: Any = None,
+    progress: Any = None,
 ) -> pa.Table:
     """Compute one chunk of the grid as an Arrow table (the unit of work, local or on Dask).
 
@@ -408,7 +409,8 @@ def run_chunk(
     work per point. ``evaluator(mode, models, threads)`` replaces that with a function of the
     full model dicts (each result a dict with ``status``, ``message``, ``wall_time`` and the
     mode's outputs). ``cancel`` (a ``_core.BatchCancel``) stops the chunk from another thread
-    (KeyboardInterrupt is raised here when it does)."""
+    (KeyboardInterrupt is raised here when it does); ``progress`` (a ``_core.BatchProgress``)
+    counts the chunk's finished points while it runs."""
     start = chunk * grid.shard_size
     stop = min(len(grid), start + grid.shard_size)
     dof = grid.dof if grid.dof is not None else int(grid.base["dof"])
@@ -428,6 +430,7 @@ def run_chunk(
         rejected,
         int(threads),
         cancel,
+        progress,
     )
     status = _strings(n, out["status"])
     keep = pc.is_in(status, value_set=pa.array(OUTPUT_STATUSES)).to_numpy(zero_copy_only=False)
@@ -1037,7 +1040,9 @@ def sweep(
         Delete an existing dataset at ``output`` first: only files a sweep provably wrote; any
         other file there makes the sweep refuse, naming it.
     progress : bool, optional
-        Progress bar on stderr (default: when stderr is a terminal).
+        Progress bar on stderr (default: when stderr is a terminal). On the local executor it
+        counts finished points, within a shard too (read every :data:`PROGRESS_INTERVAL`
+        seconds); on Dask it moves by whole shards.
     connect_timeout : float
         Seconds to wait for the Dask scheduler (``address``, ``scheduler_file``).
 
@@ -1200,7 +1205,15 @@ def _sweep_locked(
             max_workers=writers, thread_name_prefix="flagellum-shard-writer"
         )
         pending: deque[Future[None]] = deque()
-        results = _run(client, grid, todo, threads, evaluator)
+        shown = [0]  # points of this run the bar shows
+
+        def advance(points: int) -> None:
+            # the bar moves with the points finished, within a chunk too; never back
+            if points > shown[0]:
+                bar.update(points - shown[0])
+                shown[0] = points
+
+        results = _run(client, grid, todo, threads, evaluator, advance)
         try:
             for chunk, table in results:
                 while len(pending) >= writers or (pending and pending[0].done()):
@@ -1211,7 +1224,7 @@ def _sweep_locked(
                     {str(v["values"]): int(v["counts"]) for v in statuses_here.to_pylist()}
                 )
                 computed_points += table.num_rows
-                bar.update(table.num_rows)
+                advance(computed_points)
                 bar.set_postfix(failed=failed_points(counts), refresh=False)
             while pending:
                 pending.popleft().result()
@@ -1311,10 +1324,18 @@ def _executor(
 
 
 def _run(
-    client: Any, grid: Grid, chunks: list[int], threads: int, evaluator: Evaluator | None
+    client: Any,
+    grid: Grid,
+    chunks: list[int],
+    threads: int,
+    evaluator: Evaluator | None,
+    on_progress: Callable[[int], None] | None = None,
 ) -> Iterable[tuple[int, pa.Table]]:
+    """The computed chunks as (chunk, table), in the order they finish; a local run also tells
+    ``on_progress`` the points it has finished so far, within the chunks too (a Dask run only
+    by the chunks it yields)."""
     if client is None:
-        yield from _run_local(grid, chunks, threads, evaluator)
+        yield from _run_local(grid, chunks, threads, evaluator, on_progress)
         return
     from dask.distributed import as_completed
 
@@ -1344,17 +1365,34 @@ chunk until none is left, then of the next, so a chunk's table is built and writ
 next one is computed, and only the last chunk's remains when the points are done."""
 
 
+PROGRESS_INTERVAL = 0.2
+"""Seconds between two readings of the points a local sweep's chunks in flight have finished."""
+
+
 def _run_local(
-    grid: Grid, chunks: list[int], threads: int, evaluator: Evaluator | None
+    grid: Grid,
+    chunks: list[int],
+    threads: int,
+    evaluator: Evaluator | None,
+    on_progress: Callable[[int], None] | None = None,
 ) -> Iterator[tuple[int, pa.Table]]:
     """The chunks, computed :data:`LOCAL_CHUNKS_IN_FLIGHT` at a time on worker threads, each
     yielded as soon as it is done (the next one submitted first), so that its shard is written
-    while the others are computed. Ctrl-C reaches the main thread only: it cancels the chunks in
-    flight (their points not yet started come back cancelled and are not written) and is
-    re-raised."""
-    if evaluator is not None or len(chunks) <= 1:
+    while the others are computed. Every :data:`PROGRESS_INTERVAL` seconds, and before each
+    chunk is yielded, ``on_progress`` gets the points finished so far (the chunks yielded and the
+    finished points of those in flight). Ctrl-C reaches the main thread only: it cancels the
+    chunks in flight (their points not yet started come back cancelled and are not written) and
+    is re-raised."""
+    finished = 0
+    if evaluator is not None:
         for c in chunks:
-            yield c, run_chunk(grid, c, threads, evaluator)
+            table = run_chunk(grid, c, threads, evaluator)
+            finished += table.num_rows
+            if on_progress is not None:
+                on_progress(finished)
+            yield c, table
+        return
+    if not chunks:
         return
     from flagellum import _core
 
@@ -1362,23 +1400,34 @@ def _run_local(
     pool = ThreadPoolExecutor(
         max_workers=LOCAL_CHUNKS_IN_FLIGHT, thread_name_prefix="flagellum-chunk"
     )
-    futures: dict[Future[pa.Table], int] = {}
+    futures: dict[Future[pa.Table], tuple[int, Any]] = {}
     todo = iter(chunks)
 
     def submit() -> None:
         c = next(todo, None)
         if c is not None:
-            futures[pool.submit(run_chunk, grid, c, threads, None, cancel)] = c
+            progress = _core.BatchProgress()
+            future = pool.submit(run_chunk, grid, c, threads, None, cancel, progress)
+            futures[future] = (c, progress)
+
+    def report() -> None:
+        if on_progress is not None:
+            on_progress(finished + sum(p.done for _, p in futures.values()))
 
     try:
         for _ in range(LOCAL_CHUNKS_IN_FLIGHT):
             submit()
         while futures:
-            done, _ = wait(futures, return_when=FIRST_COMPLETED)
-            for future in sorted(done, key=futures.__getitem__):
-                c = futures.pop(future)
+            done, _ = wait(futures, timeout=PROGRESS_INTERVAL, return_when=FIRST_COMPLETED)
+            if not done:
+                report()
+                continue
+            for future in sorted(done, key=lambda f: futures[f][0]):
+                c, _ = futures.pop(future)
                 table = future.result()
+                finished += table.num_rows
                 submit()
+                report()
                 yield c, table
     except BaseException:
         # Ctrl-C, a failed chunk, or the sweep stopping early (GeneratorExit): stop the rest

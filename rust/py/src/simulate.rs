@@ -129,21 +129,50 @@ impl BatchCancel {
     }
 }
 
+/// The points a batch running on another Python thread has finished, readable while it runs
+/// (a sweep's progress bar moves within a shard): given to `run_point_columns`, `done` counts
+/// its finished points, updated every few tens of milliseconds and equal to the batch's size when
+/// it returns.
+#[pyclass(module = "flagellum._core", frozen)]
+pub struct BatchProgress {
+    done: Arc<AtomicUsize>,
+}
+
+#[pymethods]
+impl BatchProgress {
+    #[new]
+    fn new() -> Self {
+        BatchProgress { done: Arc::new(AtomicUsize::new(0)) }
+    }
+
+    /// Points of the batch finished so far.
+    #[getter]
+    fn done(&self) -> usize {
+        self.done.load(Ordering::Relaxed)
+    }
+}
+
 /// Run a batch on a worker thread while this thread polls for Ctrl-C (which cancels the points
 /// not yet started and re-raises KeyboardInterrupt). `shared` is a flag another thread may set
-/// to the same effect (the batch then ends with KeyboardInterrupt too).
-fn run_batch<T, F>(py: Python<'_>, shared: Option<Arc<AtomicBool>>, work: F) -> PyResult<T>
+/// to the same effect (the batch then ends with KeyboardInterrupt too); `counter`, when given,
+/// receives the batch's finished points as it runs.
+fn run_batch<T, F>(
+    py: Python<'_>,
+    shared: Option<Arc<AtomicBool>>,
+    counter: Option<Arc<AtomicUsize>>,
+    work: F,
+) -> PyResult<T>
 where
     T: Send,
     F: FnOnce(&Arc<AtomicBool>, &AtomicUsize) -> flagellum_core::Result<T> + Send,
 {
     let cancel = shared.unwrap_or_else(|| Arc::new(AtomicBool::new(false)));
-    let progress = AtomicUsize::new(0);
+    let progress = counter.unwrap_or_else(|| Arc::new(AtomicUsize::new(0)));
     std::thread::scope(|scope| -> PyResult<T> {
         let (tx, rx) = mpsc::channel();
         let rx = std::sync::Mutex::new(rx);
         let cancel_ref = &cancel;
-        let progress_ref = &progress;
+        let progress_ref: &AtomicUsize = &progress;
         scope.spawn(move || {
             let out = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| work(cancel_ref, progress_ref)));
             let _ = tx.send(out);
@@ -196,7 +225,7 @@ fn run_point_overrides<'py>(
 ) -> PyResult<Bound<'py, PyList>> {
     let mode = mode.to_string();
     let base = base.to_string();
-    let rows = run_batch(py, None, move |cancel, progress| {
+    let rows = run_batch(py, None, None, move |cancel, progress| {
         flagellum_core::points::run_point_overrides(&mode, &base, &overrides, threads, cancel, progress)
     })?;
     let json = py.import("json")?;
@@ -323,9 +352,10 @@ fn columns_dict(py: Python<'_>, c: PointColumns) -> PyResult<Bound<'_, PyDict>> 
 /// and `message` as (int32 offsets, utf-8 bytes), `within_validity` as (values, valid),
 /// `model_level` as (int32 offsets, utf-8 bytes; "" for a refused point), `wall_time` as an
 /// array. Ctrl-C as for `run_point_overrides`; called from another thread
-/// than the main one (where Ctrl-C does not arrive), `cancel` (a `BatchCancel`) stops it.
+/// than the main one (where Ctrl-C does not arrive), `cancel` (a `BatchCancel`) stops it, and
+/// `progress` (a `BatchProgress`) counts its finished points while it runs.
 #[pyfunction]
-#[pyo3(signature = (mode, dof, base, points, overrides, rejected, threads, cancel=None))]
+#[pyo3(signature = (mode, dof, base, points, overrides, rejected, threads, cancel=None, progress=None))]
 #[allow(clippy::too_many_arguments)]
 fn run_point_columns<'py>(
     py: Python<'py>,
@@ -337,6 +367,7 @@ fn run_point_columns<'py>(
     rejected: Vec<(usize, String)>,
     threads: usize,
     cancel: Option<PyRef<'py, BatchCancel>>,
+    progress: Option<PyRef<'py, BatchProgress>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let overrides = overrides
         .iter()
@@ -344,7 +375,8 @@ fn run_point_columns<'py>(
         .collect::<PyResult<Vec<_>>>()?;
     let mode = mode.to_string();
     let base = base.to_string();
-    let columns = run_batch(py, cancel.map(|c| c.flag.clone()), move |cancel, progress| {
+    let counter = progress.map(|p| p.done.clone());
+    let columns = run_batch(py, cancel.map(|c| c.flag.clone()), counter, move |cancel, progress| {
         flagellum_core::points::run_point_columns(
             &mode, dof, &base, points, &overrides, &rejected, threads, cancel, progress,
         )
@@ -389,5 +421,6 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run_point_overrides, m)?)?;
     m.add_function(wrap_pyfunction!(run_point_columns, m)?)?;
     m.add_class::<BatchCancel>()?;
+    m.add_class::<BatchProgress>()?;
     Ok(())
 }
