@@ -37,6 +37,7 @@ import json
 import math
 import os
 import resource
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -206,21 +207,29 @@ def serial_work(grid, repeat: int) -> tuple[float, float, float]:
 def steady_sweep(n_steady: int, rounds: int) -> dict[str, float]:
     """The steady sweep of the throughput target (thesis-flex, 0 DOF, omega = 3…12 rad/s,
     default shards): best points per second of ``rounds`` alternating 2- and 1-thread sweeps,
-    their parallel efficiency, and the machine's ceiling for it (:func:`machine_ceiling`)."""
+    their parallel efficiency (of the best of each, and the median over the rounds of each
+    round's own pair), and the machine's ceiling for it (:func:`machine_ceiling`)."""
     steady_grid = _steady_grid(n_steady)
     steady_rates: dict[int, float] = {1: 0.0, 2: 0.0}
     one_core = 0.0
+    round_efficiencies = []
     for _ in range(rounds):
+        here = {}
         for threads in (2, 1):
             with tempfile.TemporaryDirectory() as tmp:
                 r = flagellum.sweep(steady_grid, Path(tmp) / "out", threads=threads, progress=False)
                 steady_rates[threads] = max(steady_rates[threads], r.points_per_second)
+                here[threads] = r.points_per_second
+        # the two sweeps of a round ran seconds apart: their ratio is less exposed to a machine
+        # whose speed drifts between rounds than the ratio of the best of each
+        round_efficiencies.append(here[2] / (2 * here[1]))
         one_core = max(one_core, one_core_rate(n_steady))
     out = dict(
         steady_sweep_points=len(steady_grid),
         steady_sweep_pps_1_thread=steady_rates[1],
         steady_sweep_pps_2_threads=steady_rates[2],
         steady_sweep_efficiency=steady_rates[2] / (2 * steady_rates[1]),
+        steady_sweep_efficiency_median_of_rounds=statistics.median(round_efficiencies),
         steady_sweep_pps_1_core=one_core,
         steady_sweep_efficiency_vs_1_core=steady_rates[2] / (2 * one_core),
     )
