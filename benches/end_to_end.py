@@ -213,9 +213,11 @@ def steady_sweep(n_steady: int, rounds: int) -> dict[str, float]:
     steady_rates: dict[int, float] = {1: 0.0, 2: 0.0}
     one_core = 0.0
     round_efficiencies = []
-    for _ in range(rounds):
+    for k in range(rounds):
         here = {}
-        for threads in (2, 1):
+        # the order alternates, so that a machine speeding up or slowing down within a round
+        # favours neither thread count in the median
+        for threads in (2, 1) if k % 2 == 0 else (1, 2):
             with tempfile.TemporaryDirectory() as tmp:
                 r = flagellum.sweep(steady_grid, Path(tmp) / "out", threads=threads, progress=False)
                 steady_rates[threads] = max(steady_rates[threads], r.points_per_second)
