@@ -13,7 +13,7 @@ from flagellum import _core
 scipy_integrate = pytest.importorskip("scipy.integrate")
 
 
-@pytest.mark.parametrize("method", ["ros34pw2", "rodas4"])
+@pytest.mark.parametrize("method", ["ros34pw2", "rodas4", "rodas5"])
 def test_transient_matches_scipy_radau(method: str) -> None:
     """thesis-flex, 0 DOF, ω = 2π, three revolutions from the straight start: the joint angles
     of each Rosenbrock formula agree with SciPy's Radau IIA (order 5) integrating the core's own
@@ -41,21 +41,27 @@ def test_transient_matches_scipy_radau(method: str) -> None:
 
 
 def test_formulas_agree_and_differ_in_cost() -> None:
-    """At a tight tolerance the two formulas reach the same state (both converge to one answer);
-    the fourth-order RODAS needs fewer steps than the third-order ROS34PW2."""
+    """At a tight tolerance the three formulas reach the same state (all converge to one
+    answer); the fourth-order RODAS needs fewer steps than the third-order ROS34PW2, and the
+    fifth-order RODAS5 fewer steps and fewer evaluations than RODAS."""
     runs = {
         m: flagellum.simulate(
             "thesis-flex", revolutions=2, solver__rtol=1e-9, solver__atol=1e-12, solver__method=m
         )
-        for m in ("ros34pw2", "rodas4")
+        for m in ("ros34pw2", "rodas4", "rodas5")
     }
-    ros, rodas = runs["ros34pw2"], runs["rodas4"]
-    assert ros.finished and rodas.finished
+    ros, rodas, rodas5 = runs["ros34pw2"], runs["rodas4"], runs["rodas5"]
+    assert ros.finished and rodas.finished and rodas5.finished
     np.testing.assert_allclose(rodas.joint_angles[-1], ros.joint_angles[-1], atol=1e-7)
+    np.testing.assert_allclose(rodas5.joint_angles[-1], ros.joint_angles[-1], atol=1e-7)
     assert rodas.stats["steps"] < ros.stats["steps"] / 2
+    assert rodas5.stats["steps"] < rodas.stats["steps"] * 0.75
+    assert rodas5.stats["rhs_evals"] < rodas.stats["rhs_evals"]
 
 
 def test_unknown_formula_is_refused() -> None:
-    """Only the two tableaus are selectable; another name is refused with the valid ones."""
-    with pytest.raises(flagellum.InvalidParameterError, match=r"solver\.method.*ros34pw2.*rodas4"):
+    """Only the three tableaus are selectable; another name is refused with the valid ones."""
+    with pytest.raises(
+        flagellum.InvalidParameterError, match=r"solver\.method.*ros34pw2.*rodas4.*rodas5"
+    ):
         flagellum.simulate("thesis-flex", revolutions=1, solver__method="ode23s")

@@ -125,16 +125,18 @@ def test_both_integration_formulas_give_the_same_tail() -> None:
 
 
 def test_auto_picks_the_formula_by_set_up() -> None:
-    # free space, no gravity: the exact joint Jacobian exists and `auto` is RODAS (a fresh
+    # free space, no gravity: the exact joint Jacobian exists and `auto` is RODAS5 (a fresh
     # Jacobian every step); with walls and gravity (the bench model) it is ROS34PW2 (reused)
     free = flagellum.simulate("thesis-flex", revolutions=1)
     bench = flagellum.simulate("bench-flex-rec", revolutions=1)
     assert free.stats["jacobian_evals"] >= free.stats["steps"]
     assert bench.stats["jacobian_evals"] < bench.stats["steps"] / 5
     explicit = flagellum.simulate(
-        "thesis-flex", revolutions=1, solver__method="rodas4", solver__rtol=1e-5
+        "thesis-flex", revolutions=1, solver__method="rodas5", solver__rtol=1e-5
     )
     assert explicit.stats == free.stats
+    rodas4 = flagellum.simulate("thesis-flex", revolutions=1, solver__method="rodas4")
+    assert rodas4.stats["steps"] > free.stats["steps"]
 
 
 def test_unknown_preset_lists_the_valid_ones() -> None:

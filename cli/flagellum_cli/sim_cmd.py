@@ -207,10 +207,10 @@ def simulate(
       flagellum simulate thesis-rigid --hydrodynamics stokeslet --json
       flagellum simulate bench-flex-rec --set solver.method=rodas4 --set solver.rtol=1e-6
 
-    The integration formula is solver.method: auto (default: rodas4 for a flexible tail in free
-    space without gravity, with inertia also on a rate drive; ros34pw2 otherwise), ros34pw2 or
-    rodas4; each has its own default solver.rtol (1e-6, 1e-5) giving the same accuracy
-    (docs/simulator.md).
+    The integration formula is solver.method: auto (default: rodas5 for a flexible tail in free
+    space without gravity, with inertia also on a rate drive; ros34pw2 otherwise), ros34pw2,
+    rodas4 or rodas5; each has its own default solver.rtol (1e-6, 1e-5, 1e-5)
+    (docs/simulator.md). solver.method=rodas4 gives the results of the default before rodas5.
     """
     m = build_model(
         model,

@@ -4,12 +4,13 @@
 //! - `thesis-rigid`: the locked tail, one revolution.
 //! - `rigid lighthill N`: cost of the balance against the number of links (locked tail, Lighthill
 //!   drag so that short links stay valid, one revolution): the O(N²) assembly and O(N³) solve.
-//! - `formula`: thesis-flex, 10 revolutions, each formula at its default rtol (equal accuracy:
-//!   thrust within ~5e-6 of the converged answer): ROS34PW2 at 1e-6 and RODAS at 1e-5 (what
-//!   the default `auto` picks here); and bench-flex-cyl (walls, gravity, 16 universal-joint
-//!   coordinates; the joint block of the Jacobian exact, the motor column by differences) with
-//!   both: RODAS takes 517 steps against ROS34PW2's 2 508 (`auto` keeps ROS34PW2 there).
-//! - `inertia`: thesis-flex, 10 revolutions, `inertia = true` (`auto`: RODAS4 with the exact
+//! - `formula`: thesis-flex, 10 revolutions, each formula at its default rtol (about equal
+//!   accuracy: thrust within ~5e-6 of the converged answer): ROS34PW2 at 1e-6, RODAS4 and RODAS5
+//!   at 1e-5 (RODAS5 is what the default `auto` picks here); and bench-flex-cyl (walls, gravity,
+//!   16 universal-joint coordinates; the joint block of the Jacobian exact, the motor column by
+//!   differences) with ROS34PW2 and RODAS4: RODAS4 takes 517 steps against ROS34PW2's 2 508
+//!   (`auto` keeps ROS34PW2 there).
+//! - `inertia`: thesis-flex, 10 revolutions, `inertia = true` (`auto`: RODAS5 with the exact
 //!   Jacobian of the equations of motion, joint-rate errors weighted as the displacement they
 //!   cause), against the same run without inertia.
 //! - `walls jacobian`: one exact joint Jacobian of bench-flex-cyl (walls and gravity) at its start
@@ -120,6 +121,9 @@ fn benches(c: &mut Criterion) {
     let mut rodas = flex.clone();
     rodas.solver.method = IntegratorMethod::Rodas4;
     group.bench_function("rodas4 rtol 1e-5", |b| b.iter(|| simulate(black_box(&rodas)).unwrap()));
+    let mut rodas5 = flex.clone();
+    rodas5.solver.method = IntegratorMethod::Rodas5;
+    group.bench_function("rodas5 rtol 1e-5", |b| b.iter(|| simulate(black_box(&rodas5)).unwrap()));
     // walls and gravity: finite-difference Jacobians, where ROS34PW2 is the faster (`auto`'s choice)
     let cyl = preset("bench-flex-cyl").unwrap();
     for (name, method) in [("ros34pw2", IntegratorMethod::Ros34pw2), ("rodas4", IntegratorMethod::Rodas4)] {

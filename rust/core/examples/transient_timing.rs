@@ -1,5 +1,5 @@
 //! Time the 10-revolution `thesis-flex` transient (0 DOF), best of `count` runs:
-//! `cargo run -r -p flagellum-core --example transient_timing -- [count] [inertia] [rodas4|ros34pw2] [reuse=K] [rtol=R] [atol=A]`
+//! `cargo run -r -p flagellum-core --example transient_timing -- [count] [inertia] [rodas4|rodas5|ros34pw2] [reuse=K] [rtol=R] [atol=A]`
 //! (`inertia`: the same run with `inertia = true`; the formula defaults to `auto`).
 use std::time::Instant;
 
@@ -10,6 +10,9 @@ fn main() {
     model.inertia = args.iter().any(|a| a == "inertia");
     if args.iter().any(|a| a == "rodas4") {
         model.solver.method = flagellum_core::model::IntegratorMethod::Rodas4;
+    }
+    if args.iter().any(|a| a == "rodas5") {
+        model.solver.method = flagellum_core::model::IntegratorMethod::Rodas5;
     }
     if args.iter().any(|a| a == "ros34pw2") {
         model.solver.method = flagellum_core::model::IntegratorMethod::Ros34pw2;

@@ -1946,7 +1946,7 @@ impl OdeSystem for Assembly {
         let count = self.resistance_evals();
         self.cache.seen.swap(count, Ordering::Relaxed) != count
     }
-    /// The joint block always. RODAS (not a W-method) needs every column that f depends on and
+    /// The joint block always. RODAS4 and RODAS5 (not W-methods) needs every column that f depends on and
     /// that moves: the body orientation when the body is free, the motor angle when walls or
     /// gravity break the symmetry about the motor axis or when the body moves sideways (6 DOF:
     /// its velocity turns with the tail), the body position when walls break
@@ -1955,7 +1955,7 @@ impl OdeSystem for Assembly {
     fn jacobian_columns(&self) -> Vec<usize> {
         let mut columns = Vec::new();
         let l = &self.layout;
-        if self.method == IntegratorMethod::Rodas4 {
+        if matches!(self.method, IntegratorMethod::Rodas4 | IntegratorMethod::Rodas5) {
             let bounded = !self.model.walls.is_empty() || self.model.container.is_some();
             if self.model.dof != Dof::Fixed {
                 if bounded {

@@ -694,10 +694,9 @@ impl From<Dof> for u8 {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
 pub enum IntegratorMethod {
-    /// `rodas4` for a flexible tail where the exact Jacobian of the joint block is available
+    /// `rodas5` for a flexible tail where the exact Jacobian of the joint block is available
     /// (local drag, no walls, no container, no gravity; with inertia also a rate drive: the
-    /// joint and velocity columns), `ros34pw2` otherwise (and for rigid tails): the faster of the
-    /// two at equal accuracy for each kind of set-up. The default.
+    /// joint and velocity columns), `ros34pw2` otherwise (and for rigid tails). The default.
     #[default]
     Auto,
     /// ROS34PW2, an order-3(2) W-method: the Jacobian may be stale, so it is reused over
@@ -708,13 +707,18 @@ pub enum IntegratorMethod {
     /// accurate than ROS34PW2 at the same `rtol`; default `rtol` 1e-5, which gives the accuracy
     /// of ROS34PW2 at 1e-6.
     Rodas4,
+    /// RODAS5, order 5(4), stiffly accurate, 8 stages, with its own order-4 dense output: like
+    /// `rodas4` a fresh Jacobian every step, exact in the joint block where available. At the
+    /// same `rtol` (default 1e-5) fewer steps and evaluations than `rodas4` and a more accurate
+    /// time series on the flexible presets.
+    Rodas5,
 }
 
 impl IntegratorMethod {
     /// `Auto` resolved for a set-up where the exact joint Jacobian is (or is not) available.
     pub fn resolved(self, exact_jacobian: bool) -> IntegratorMethod {
         match self {
-            IntegratorMethod::Auto if exact_jacobian => IntegratorMethod::Rodas4,
+            IntegratorMethod::Auto if exact_jacobian => IntegratorMethod::Rodas5,
             IntegratorMethod::Auto => IntegratorMethod::Ros34pw2,
             other => other,
         }
@@ -723,13 +727,14 @@ impl IntegratorMethod {
     pub fn method(self) -> crate::integrate::Method {
         match self {
             IntegratorMethod::Rodas4 => crate::integrate::Method::Rodas4,
+            IntegratorMethod::Rodas5 => crate::integrate::Method::Rodas5,
             IntegratorMethod::Ros34pw2 | IntegratorMethod::Auto => crate::integrate::Method::Ros34pw2,
         }
     }
     /// Accepted steps per Jacobian when `solver.jacobian_reuse` is not given.
     pub fn default_jacobian_reuse(self) -> usize {
         match self {
-            IntegratorMethod::Rodas4 => 1,
+            IntegratorMethod::Rodas4 | IntegratorMethod::Rodas5 => 1,
             IntegratorMethod::Ros34pw2 | IntegratorMethod::Auto => 10,
         }
     }
@@ -737,7 +742,7 @@ impl IntegratorMethod {
     /// accuracy (thesis-flex thrust within ~5e-6 of a converged run).
     pub fn default_rtol(self) -> f64 {
         match self {
-            IntegratorMethod::Rodas4 => 1e-5,
+            IntegratorMethod::Rodas4 | IntegratorMethod::Rodas5 => 1e-5,
             IntegratorMethod::Ros34pw2 | IntegratorMethod::Auto => 1e-6,
         }
     }

@@ -1,5 +1,6 @@
 //! Step-size control and the Jacobian-reuse policy of the integrator.
 
+use super::tableau::MAX_STAGES;
 use super::Options;
 
 /// The weighted RMS norm of the error estimate: √(Σ (w_i e_i / sc_i)² / n) with
@@ -145,6 +146,29 @@ pub(super) fn hermite(s: f64, step: f64, y0: &[f64], f0: &[f64], y1: &[f64], f1:
     let (h00, h10, h01, h11) = (2.0 * s3 - 3.0 * s2 + 1.0, s3 - 2.0 * s2 + s, -2.0 * s3 + 3.0 * s2, s3 - s2);
     for i in 0..out.len() {
         out[i] = h00 * y0[i] + h10 * step * f0[i] + h01 * y1[i] + h11 * step * f1[i];
+    }
+}
+
+/// K_r = Σ_j h_rj u_j (r = 1, 2, 3) of a formula's own dense output from the step's stage
+/// increments `u` ([`super::tableau::Tableau::dense`]).
+pub(super) fn dense_terms(rows: &[[f64; MAX_STAGES]; 3], stages: usize, u: &[Vec<f64>], k: &mut [Vec<f64>]) {
+    for (kr, hr) in k.iter_mut().zip(rows) {
+        kr.iter_mut().for_each(|x| *x = 0.0);
+        for (uj, &h) in u[..stages].iter().zip(hr) {
+            if h != 0.0 {
+                for (x, v) in kr.iter_mut().zip(uj) {
+                    *x += h * v;
+                }
+            }
+        }
+    }
+}
+
+/// y(t + sh) = (1 − s) y₀ + s (y₁ + (1 − s)(K₁ + s (K₂ + s K₃))) into `out`.
+pub(super) fn stage_interpolant(s: f64, y0: &[f64], y1: &[f64], k: &[Vec<f64>], out: &mut [f64]) {
+    let r = 1.0 - s;
+    for i in 0..out.len() {
+        out[i] = r * y0[i] + s * (y1[i] + r * (k[0][i] + s * (k[1][i] + s * k[2][i])));
     }
 }
 

@@ -186,6 +186,10 @@ pub enum Method {
     /// stiffly accurate, L-stable. Not a W-method: its order needs a Jacobian close to the true
     /// one, so the error estimate asks for a fresh one sooner when it is reused.
     Rodas4,
+    /// RODAS5 (Di Marzo 1993, the coefficients of OrdinaryDiffEq.jl's `Rodas5`): order 5 with
+    /// an embedded order-4 estimate, 8 stages (7 new evaluations per step plus f at the new
+    /// point), stiffly accurate, L-stable; not a W-method.
+    Rodas5,
 }
 
 impl Method {
@@ -194,6 +198,7 @@ impl Method {
         match self {
             Method::Ros34pw2 => &tableau::ROS34PW2,
             Method::Rodas4 => &tableau::RODAS4,
+            Method::Rodas5 => &tableau::RODAS5,
         }
     }
 }
@@ -419,6 +424,8 @@ pub fn integrate<S: OdeSystem, F: FnMut(f64, &[f64])>(
     let mut h = control.initial(options, &y, &f0, t_end - t0);
     let mut stepper = Stepper::new(system, options, tab);
     let mut sample = vec![0.0; n];
+    // K₁, K₂, K₃ of the formula's own dense output, when it has one
+    let mut dense_k = if options.dense_output && tab.dense.is_some() { vec![vec![0.0; n]; 3] } else { Vec::new() };
     let mut consecutive_bad = 0usize;
     loop {
         if crate::cancel::interrupted() {
@@ -470,11 +477,21 @@ pub fn integrate<S: OdeSystem, F: FnMut(f64, &[f64])>(
         stats.steps += 1;
         let t_new = if hit_output { t_out } else { t + h };
         if options.dense_output {
+            let mut have_k = false;
             while out_index < output_times.len() && output_times[out_index] < t_new {
                 let tau = output_times[out_index];
                 let span = t_new - t;
                 let s = ((tau - t) / span).clamp(0.0, 1.0);
-                controller::hermite(s, span, &y, &f0, &stages.y_new, &f_new, &mut sample);
+                match &tab.dense {
+                    Some(rows) => {
+                        if !have_k {
+                            controller::dense_terms(rows, tab.stages, &stages.u, &mut dense_k);
+                            have_k = true;
+                        }
+                        controller::stage_interpolant(s, &y, &stages.y_new, &dense_k, &mut sample);
+                    }
+                    None => controller::hermite(s, span, &y, &f0, &stages.y_new, &f_new, &mut sample),
+                }
                 system.project(&mut sample);
                 observer(tau, &sample);
                 out_index += 1;
@@ -530,8 +547,19 @@ mod tests {
 
     /// Observed convergence orders of fixed-step runs of `system` to t = 2.
     fn observed_orders<S: OdeSystem>(system: &S, method: Method, y0: &[f64], exact: &[f64]) -> Vec<f64> {
+        observed_orders_from(system, method, y0, exact, &[20, 40, 80, 160])
+    }
+
+    /// The same over the step counts `counts`.
+    fn observed_orders_from<S: OdeSystem>(
+        system: &S,
+        method: Method,
+        y0: &[f64],
+        exact: &[f64],
+        counts: &[usize],
+    ) -> Vec<f64> {
         let mut errors = Vec::new();
-        for steps in [20usize, 40, 80, 160] {
+        for &steps in counts {
             let h = 2.0 / steps as f64;
             let opts = Options { fixed_step: Some(h), method, ..Options::default() };
             let out = integrate(system, 0.0, y0, &[2.0], &opts, |_, _| {});
@@ -558,6 +586,39 @@ mod tests {
         for order in observed_orders(&Forced, Method::Rodas4, &[1.0], &exact) {
             assert!(order > 3.6, "rodas4 observed order {order}");
         }
+    }
+
+    #[test]
+    fn rodas5_is_fifth_order_on_linear_and_forced_odes() {
+        // fewer steps than for the lower orders: at 80 steps the error is near round-off
+        let counts = [4, 8, 16, 32];
+        let orders = observed_orders_from(&Linear, Method::Rodas5, &[1.0, 0.0], &linear_exact(2.0), &counts);
+        for order in &orders {
+            assert!((order - 5.0).abs() < 0.3, "rodas5 observed order {order} ({orders:?})");
+        }
+        // the forced equation made autonomous (τ' = 1) with its exact Jacobian: the nonlinear
+        // order conditions, without the forward-difference ∂f/∂t that limits `Forced`
+        let exact = [2.0 - (-2.0f64).exp(), 2.0];
+        let orders = observed_orders_from(&ForcedAutonomous, Method::Rodas5, &[1.0, 0.0], &exact, &[8, 16, 32, 64]);
+        for order in &orders {
+            assert!((order - 5.0).abs() < 0.3, "rodas5 observed order {order} ({orders:?})");
+        }
+    }
+
+    #[test]
+    fn rodas5_needs_fewer_steps_than_rodas4_at_tight_tolerance() {
+        let run = |method: Method| {
+            let opts = Options { rtol: 1e-9, atol: 1e-12, method, ..Options::default() };
+            integrate(&Linear, 0.0, &[1.0, 0.0], &[2.0], &opts, |_, _| {})
+        };
+        let (rodas4, rodas5) = (run(Method::Rodas4), run(Method::Rodas5));
+        let ex = linear_exact(2.0);
+        for out in [&rodas4, &rodas5] {
+            assert_eq!(out.status, Status::Ok);
+            assert!((out.state[0] - ex[0]).abs() < 1e-8 && (out.state[1] - ex[1]).abs() < 1e-8, "{:?}", out.state);
+        }
+        // 7 new evaluations a step against 5: fewer evaluations in all
+        assert!(rodas5.stats.rhs_evals < rodas4.stats.rhs_evals, "{:?} vs {:?}", rodas5.stats, rodas4.stats);
     }
 
     #[test]
@@ -608,6 +669,27 @@ mod tests {
         }
     }
 
+    /// `Forced` with time as a state, τ' = 1, and the exact Jacobian [[−1, 2τ], [0, 0]].
+    struct ForcedAutonomous;
+    impl OdeSystem for ForcedAutonomous {
+        fn dimension(&self) -> usize {
+            2
+        }
+        fn rates(&self, _t: f64, y: &[f64], d: &mut [f64]) -> Result<(), Stop> {
+            d[0] = -y[0] + y[1] * y[1];
+            d[1] = 1.0;
+            Ok(())
+        }
+        fn jacobian(&self, _t: f64, y: &[f64], jacobian: &mut DMatrix<f64>) -> Option<Result<Vec<usize>, Stop>> {
+            jacobian[(0, 0)] = -1.0;
+            jacobian[(0, 1)] = 2.0 * y[1];
+            Some(Ok(vec![0, 1]))
+        }
+        fn is_autonomous_at(&self, _t: f64) -> bool {
+            true
+        }
+    }
+
     #[test]
     fn non_autonomous_order() {
         let exact = [4.0 - 4.0 + 2.0 - (-2.0f64).exp()];
@@ -642,7 +724,7 @@ mod tests {
 
     #[test]
     fn robertson_stiff_problem() {
-        for method in [Method::Ros34pw2, Method::Rodas4] {
+        for method in [Method::Ros34pw2, Method::Rodas4, Method::Rodas5] {
             let opts = Options { rtol: 1e-6, atol: 1e-10, method, ..Options::default() };
             let out = integrate(&Robertson, 0.0, &[1.0, 0.0, 0.0], &[40.0], &opts, |_, _| {});
             assert_eq!(out.status, Status::Ok);
@@ -685,6 +767,10 @@ mod tests {
         let rodas = run(1e-5, 1e-8, Method::Rodas4);
         assert_eq!(rodas.status, Status::Ok);
         assert!((rodas.state[0] - tight.state[0]).abs() < 1e-3, "{} {}", rodas.state[0], tight.state[0]);
+        let rodas5 = run(1e-5, 1e-8, Method::Rodas5);
+        assert_eq!(rodas5.status, Status::Ok);
+        assert!((rodas5.state[0] - tight.state[0]).abs() < 1e-3, "{} {}", rodas5.state[0], tight.state[0]);
+        assert!(rodas5.stats.steps < 5000, "{:?}", rodas5.stats);
         assert!((ros.state[0] - tight.state[0]).abs() < 1e-3, "{} {}", ros.state[0], tight.state[0]);
         assert!(ros.stats.steps < 5000 && rodas.stats.steps < 5000, "{:?} {:?}", ros.stats, rodas.stats);
     }

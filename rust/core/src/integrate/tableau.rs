@@ -14,7 +14,7 @@
 //! transformation, the order conditions and a step against the published form).
 
 /// Most stages of any tableau.
-pub(super) const MAX_STAGES: usize = 6;
+pub(super) const MAX_STAGES: usize = 8;
 
 /// A Rosenbrock method in transformed form (see the module documentation).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -38,6 +38,10 @@ pub(super) struct Tableau {
     /// The power of h in the local error estimate (the order of the embedded solution plus one);
     /// the step controller's exponent is 1/this.
     pub estimate_order: f64,
+    /// The method's own dense output, where it has one: rows h_r of
+    /// y(t + θh) = (1 − θ) y + θ (y₊ + (1 − θ)(K₁ + θ (K₂ + θ K₃))), K_r = Σ_j h_rj u_j.
+    /// `None`: the outputs between steps are cubic Hermite interpolants.
+    pub dense: Option<[[f64; MAX_STAGES]; 3]>,
 }
 
 /// ROS34PW2 (Rang & Angermann, BIT 45 (2005) 761–787, Table 4.1): order 3 with an embedded
@@ -49,25 +53,30 @@ pub(super) const ROS34PW2: Tableau = Tableau {
     gamma: 0.435866521508459,
     a: [
         [0.0; MAX_STAGES],
-        [2.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-        [1.4192173174557647, -0.2592322116729697, 0.0, 0.0, 0.0, 0.0],
-        [4.18476048231916, -0.28519201735549593, 2.294280360279042, 0.0, 0.0, 0.0],
+        [2.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [1.4192173174557647, -0.2592322116729697, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [4.18476048231916, -0.28519201735549593, 2.294280360279042, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [0.0; MAX_STAGES],
+        [0.0; MAX_STAGES],
         [0.0; MAX_STAGES],
         [0.0; MAX_STAGES],
     ],
     c_coupling: [
         [0.0; MAX_STAGES],
-        [-4.588560720558084, 0.0, 0.0, 0.0, 0.0, 0.0],
-        [-4.18476048231916, 0.28519201735549593, 0.0, 0.0, 0.0, 0.0],
-        [-6.368179200128358, -6.795620944466836, 2.870098604331056, 0.0, 0.0, 0.0],
+        [-4.588560720558084, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [-4.18476048231916, 0.28519201735549593, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [-6.368179200128358, -6.795620944466836, 2.870098604331056, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [0.0; MAX_STAGES],
+        [0.0; MAX_STAGES],
         [0.0; MAX_STAGES],
         [0.0; MAX_STAGES],
     ],
-    c: [0.0, 0.871733043016918, 0.7315799577888524, 1.0, 0.0, 0.0],
-    d: [0.435866521508459, -0.435866521508459, -0.4133333762338865, 0.0, 0.0, 0.0],
-    m: [4.18476048231916, -0.2851920173554959, 2.2942803602790414, 1.0, 0.0, 0.0],
-    m_error: [0.2777499476479681, -1.403239895175999, 1.7726301276675507, 0.5, 0.0, 0.0],
+    c: [0.0, 0.871733043016918, 0.7315799577888524, 1.0, 0.0, 0.0, 0.0, 0.0],
+    d: [0.435866521508459, -0.435866521508459, -0.4133333762338865, 0.0, 0.0, 0.0, 0.0, 0.0],
+    m: [4.18476048231916, -0.2851920173554959, 2.2942803602790414, 1.0, 0.0, 0.0, 0.0, 0.0],
+    m_error: [0.2777499476479681, -1.403239895175999, 1.7726301276675507, 0.5, 0.0, 0.0, 0.0, 0.0],
     estimate_order: 3.0,
+    dense: None,
 };
 
 /// RODAS (Hairer & Wanner, Solving ODEs II, §VI.4, code `rodas.f`, method 1; the same numbers
@@ -80,18 +89,20 @@ pub(super) const RODAS4: Tableau = Tableau {
     gamma: 0.25,
     a: [
         [0.0; MAX_STAGES],
-        [1.544, 0.0, 0.0, 0.0, 0.0, 0.0],
-        [0.946_678_528_081_582_6, 0.255_701_169_898_328_4, 0.0, 0.0, 0.0, 0.0],
-        [3.314_825_187_068_521, 2.896_124_015_972_201, 0.998_641_913_997_781_7, 0.0, 0.0, 0.0],
-        [1.221_224_509_226_641, 6.019_134_481_288_629, 12.537_083_329_320_87, -0.687_886_036_105_895, 0.0, 0.0],
-        [1.221_224_509_226_641, 6.019_134_481_288_629, 12.537_083_329_320_87, -0.687_886_036_105_895, 1.0, 0.0],
+        [1.544, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [0.946_678_528_081_582_6, 0.255_701_169_898_328_4, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [3.314_825_187_068_521, 2.896_124_015_972_201, 0.998_641_913_997_781_7, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [1.221_224_509_226_641, 6.019_134_481_288_629, 12.537_083_329_320_87, -0.687_886_036_105_895, 0.0, 0.0, 0.0, 0.0],
+        [1.221_224_509_226_641, 6.019_134_481_288_629, 12.537_083_329_320_87, -0.687_886_036_105_895, 1.0, 0.0, 0.0, 0.0],
+        [0.0; MAX_STAGES],
+        [0.0; MAX_STAGES],
     ],
     c_coupling: [
         [0.0; MAX_STAGES],
-        [-5.6688, 0.0, 0.0, 0.0, 0.0, 0.0],
-        [-2.430_093_356_833_875, -0.206_359_915_709_191_5, 0.0, 0.0, 0.0, 0.0],
-        [-0.107_352_905_815_137_5, -9.594_562_251_023_355, -20.470_286_148_096_16, 0.0, 0.0, 0.0],
-        [7.496_443_313_967_647, -10.246_804_314_643_52, -33.999_903_528_199_05, 11.708_908_932_061_6, 0.0, 0.0],
+        [-5.6688, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [-2.430_093_356_833_875, -0.206_359_915_709_191_5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [-0.107_352_905_815_137_5, -9.594_562_251_023_355, -20.470_286_148_096_16, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [7.496_443_313_967_647, -10.246_804_314_643_52, -33.999_903_528_199_05, 11.708_908_932_061_6, 0.0, 0.0, 0.0, 0.0],
         [
             8.083_246_795_921_522,
             -7.981_132_988_064_893,
@@ -99,13 +110,88 @@ pub(super) const RODAS4: Tableau = Tableau {
             16.319_305_431_231_36,
             -6.058_818_238_834_054,
             0.0,
+            0.0,
+            0.0,
         ],
+        [0.0; MAX_STAGES],
+        [0.0; MAX_STAGES],
     ],
-    c: [0.0, 0.386, 0.21, 0.63, 1.0, 1.0],
-    d: [0.25, -0.1043, 0.1035, -0.0362, 0.0, 0.0],
-    m: [1.221_224_509_226_641, 6.019_134_481_288_629, 12.537_083_329_320_87, -0.687_886_036_105_895, 1.0, 1.0],
-    m_error: [0.0, 0.0, 0.0, 0.0, 0.0, 1.0],
+    c: [0.0, 0.386, 0.21, 0.63, 1.0, 1.0, 0.0, 0.0],
+    d: [0.25, -0.1043, 0.1035, -0.0362, 0.0, 0.0, 0.0, 0.0],
+    m: [1.221_224_509_226_641, 6.019_134_481_288_629, 12.537_083_329_320_87, -0.687_886_036_105_895, 1.0, 1.0, 0.0, 0.0],
+    m_error: [0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0],
     estimate_order: 4.0,
+    dense: None,
+};
+
+/// RODAS5 (Di Marzo 1993; Hairer & Wanner's `rodas5` family; the coefficients of
+/// OrdinaryDiffEq.jl's `Rodas5`): order 5 with an embedded order-4 estimate, 8 stages (7 new
+/// evaluations per step), stiffly accurate: stages 7 and 8 are evaluated at the stage-6 point
+/// plus u_6 and plus u_6 + u_7, the embedded solution is the point of stage 8 and y₊ adds u_8
+/// to it, so the error estimate is u_8. Published in this form.
+#[allow(clippy::excessive_precision)]
+pub(super) const RODAS5: Tableau = Tableau {
+    stages: 8,
+    gamma: 0.19,
+    a: [
+        [0.0; MAX_STAGES],
+        [2.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [3.040894194418781, 1.041747909077569, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [2.576417536461461, 1.622083060776640, -0.9089668560264532, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [2.760842080225597, 1.446624659844071, -0.3036980084553738, 0.2877498600325443, 0.0, 0.0, 0.0, 0.0],
+        [-14.09640773051259, 6.925207756232704, -41.47510893210728, 2.343771018586405, 24.13215229196062, 0.0, 0.0, 0.0],
+        [-14.09640773051259, 6.925207756232704, -41.47510893210728, 2.343771018586405, 24.13215229196062, 1.0, 0.0, 0.0],
+        [-14.09640773051259, 6.925207756232704, -41.47510893210728, 2.343771018586405, 24.13215229196062, 1.0, 1.0, 0.0],
+    ],
+    c_coupling: [
+        [0.0; MAX_STAGES],
+        [-10.31323885133993, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [-21.04823117650003, -7.234992135176716, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [32.22751541853323, -4.943732386540191, 19.44922031041879, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [-20.69865579590063, -8.816374604402768, 1.260436877740897, -0.7495647613787146, 0.0, 0.0, 0.0, 0.0],
+        [-46.22004352711257, -17.49534862857472, -289.6389582892057, 93.60855400400906, 318.3822534212147, 0.0, 0.0, 0.0],
+        [34.20013733472935, -14.15535402717690, 57.82335640988400, 25.83362985412365, 1.408950972071624, -6.551835421242162, 0.0, 0.0],
+        [42.57076742291101, -13.80770672017997, 93.98938432427124, 18.77919633714503, -31.58359187223370, -6.685968952921985, -5.810979938412932, 0.0],
+    ],
+    c: [0.0, 0.38, 0.3878509998321533, 0.4839718937873840, 0.4570477008819580, 1.0, 1.0, 1.0],
+    d: [0.19, -0.1823079225333714636, -0.319231832186874912, 0.3449828624725343, -0.377417564392089818, 0.0, 0.0, 0.0],
+    m: [-14.09640773051259, 6.925207756232704, -41.47510893210728, 2.343771018586405, 24.13215229196062, 1.0, 1.0, 1.0],
+    m_error: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0],
+    estimate_order: 5.0,
+    // the order-4 interpolant of OrdinaryDiffEq.jl's `Rodas5` (its h21…h48); the tests check
+    // the order conditions of y(t + θh) up to order 4
+    dense: Some([
+        [
+            27.354592673333357,
+            -6.925207756232857,
+            26.40037733258859,
+            0.5635230501052979,
+            -4.699151156849391,
+            -1.6008677469422725,
+            -1.5306074446748028,
+            -1.3929872940716344,
+        ],
+        [
+            44.19024239501722,
+            1.3677947663381929e-13,
+            202.93261852171622,
+            -35.5669339789154,
+            -181.91095152160645,
+            3.4116351403665033,
+            2.5793540257308067,
+            2.2435122582734066,
+        ],
+        [
+            -44.0988150021747,
+            -5.755396159656812e-13,
+            -181.26175034586677,
+            56.99302194811676,
+            183.21182741427398,
+            -7.480257918273637,
+            -5.792426076169686,
+            -5.32503859794143,
+        ],
+    ]),
 };
 
 #[cfg(test)]
@@ -214,7 +300,7 @@ pub(super) mod tests {
 
     #[test]
     fn stage_times_and_t_coefficients_are_the_row_sums() {
-        for t in [ROS34PW2, RODAS4] {
+        for t in [ROS34PW2, RODAS4, RODAS5] {
             let p = untransform(&t);
             for i in 0..t.stages {
                 let alpha_i: f64 = p.alpha.row(i).sum();
@@ -242,11 +328,70 @@ pub(super) mod tests {
         // ROS34PW2 is not of order 4
         let p = untransform(&ROS34PW2);
         assert!(order_residuals(&p, &p.b, 4).iter().any(|r| r.abs() > 1e-3));
+        // RODAS5: solution and embedded solution both of order 4 at least (these conditions go
+        // to order 4; its fifth order is observed in `rodas5_is_fifth_order_on_linear_and_forced_odes`),
+        // and the two differ
+        let p = untransform(&RODAS5);
+        for (w, what) in [(&p.b, "solution"), (&p.b_hat, "embedded")] {
+            for r in order_residuals(&p, w, 4) {
+                assert!(r.abs() < 1e-9, "rodas5 {what}: residual {r}");
+            }
+        }
+        assert!((&p.b - &p.b_hat).abs().max() > 1e-3);
+        assert_eq!(RODAS5.estimate_order, 5.0);
+    }
+
+    /// The weights b(θ) (published form) of a tableau's dense output at θ: y(t + θh) = y +
+    /// Σ m_j(θ) u_j with m(θ) = θ m + θ(1 − θ)(h₁ + θ h₂ + θ² h₃), and b(θ) = Γᵀ m(θ).
+    fn dense_weights(t: &Tableau, p: &Published, theta: f64) -> DVector<f64> {
+        let h = t.dense.expect("a dense output");
+        let m = DVector::from_fn(t.stages, |j, _| {
+            theta * t.m[j] + theta * (1.0 - theta) * (h[0][j] + theta * (h[1][j] + theta * h[2][j]))
+        });
+        p.big_gamma.transpose() * m
+    }
+
+    #[test]
+    fn rodas5_dense_output_is_of_order_four() {
+        let p = untransform(&RODAS5);
+        let g = p.gamma;
+        for theta in [0.1, 0.3, 0.5, 0.7, 0.9] {
+            let b = dense_weights(&RODAS5, &p, theta);
+            // the conditions at θ: Σ b_i(θ) Φ_i(t) = θ^ρ(t)/γ(t), written with β = α + Γ less its
+            // diagonal as in `order_residuals`, whose right-hand sides are the θ = 1 values
+            let s = b.len();
+            let alpha = &p.alpha;
+            let beta = DMatrix::from_fn(s, s, |i, j| if j < i { alpha[(i, j)] + p.big_gamma[(i, j)] } else { 0.0 });
+            let (ai, bi) = (alpha.column_sum(), beta.column_sum());
+            let one = DVector::from_element(s, 1.0);
+            let sq = |v: &DVector<f64>| v.component_mul(v);
+            let (t2, t3, t4) = (theta * theta, theta.powi(3), theta.powi(4));
+            let residuals = [
+                b.dot(&one) - theta,
+                b.dot(&bi) - (t2 / 2.0 - g * theta),
+                b.dot(&sq(&ai)) - t3 / 3.0,
+                b.dot(&(&beta * &bi)) - (t3 / 6.0 - g * t2 + g * g * theta),
+                b.dot(&ai.component_mul(&sq(&ai))) - t4 / 4.0,
+                b.dot(&ai.component_mul(&(alpha * &bi))) - (t4 / 8.0 - g * t3 / 3.0),
+                b.dot(&(&beta * sq(&ai))) - (t4 / 12.0 - g * t3 / 3.0),
+                b.dot(&(&beta * (&beta * &bi))) - (t4 / 24.0 - g * t3 / 2.0 + 1.5 * g * g * t2 - g.powi(3) * theta),
+            ];
+            for (k, r) in residuals.iter().enumerate() {
+                assert!(r.abs() < 1e-11, "θ = {theta}, condition {k}: residual {r}");
+            }
+            // the θ = 1 forms are the method's conditions: at θ = 1 the weights are b
+            assert!((dense_weights(&RODAS5, &p, 1.0) - &p.b).abs().max() < 1e-13);
+            // and in the stiff limit it amplifies nothing: |R(θ, ∞)| = |1 − b(θ)ᵀB⁻¹1| < 1
+            // (at most 0.79 on (0, 1], near θ = 0.89; 0 at θ = 1, where it is L-stable)
+            let big_b = &p.alpha + &p.big_gamma;
+            let r_inf = 1.0 - b.dot(&big_b.try_inverse().unwrap().column_sum());
+            assert!(r_inf.abs() < 0.8, "θ = {theta}: R(θ, ∞) = {r_inf}");
+        }
     }
 
     #[test]
     fn stiffly_accurate_and_l_stable() {
-        for t in [ROS34PW2, RODAS4] {
+        for t in [ROS34PW2, RODAS4, RODAS5] {
             let s = t.stages;
             // m = last row of A plus e_s: y₊ is the last stage point plus u_s
             for j in 0..s {
