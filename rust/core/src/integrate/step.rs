@@ -329,13 +329,11 @@ mod tests {
         let true_jac = DMatrix::from_row_slice(3, 3, &[-2.0, -0.4, 0.0, -0.2, -0.2, 0.0, 1.0, 0.0, -3.75]);
         let wrong = DMatrix::from_row_slice(3, 3, &[0.3, -0.1, 0.7, 0.2, 0.0, -0.5, -0.4, 0.9, 0.1]);
         let columns = [0usize, 1, 2];
-        for (name, tab, published) in
-        [
+        for (name, tab, published) in [
             ("ros34pw2", ROS34PW2, ros34pw2_published()),
             ("rodas4", RODAS4, untransform(&RODAS4)),
             ("rodas5", RODAS5, untransform(&RODAS5)),
-        ]
-        {
+        ] {
             for jac in [true_jac.clone(), &true_jac + &wrong] {
                 let elim = Elimination::default();
                 let lu = factor(&jac, &columns, h * tab.gamma, &elim);
