@@ -38,7 +38,7 @@ cylinder = flagellum.Model.preset("bench-flex-cyl").replace(
 )
 for n in (8, 128, 1024):
     long = cylinder.replace({"tail.n_links": n})
-    out[f"steady cylinder N={n} [ms]"] = 1e3 * best(lambda: flagellum.steady(long), 5)
+    out[f"steady cylinder N={n} [ms]"] = 1e3 * best(lambda m=long: flagellum.steady(m), 5)
 for threads in (1, 2):
     g = flagellum.Grid(
         base=m,
