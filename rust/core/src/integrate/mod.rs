@@ -606,6 +606,31 @@ mod tests {
     }
 
     #[test]
+    fn rodas5_interpolates_between_its_steps_to_its_own_order() {
+        // fixed steps, outputs inside the steps: the interpolant's error falls like h⁵ (its
+        // order 4 locally, h⁵ per step), where the cubic Hermite one of RODAS4 falls like h⁴
+        let times: Vec<f64> = (0..12).map(|k| 0.07 + 0.161 * k as f64).collect();
+        let max_error = |method: Method, steps: usize| {
+            let opts =
+                Options { fixed_step: Some(2.0 / steps as f64), dense_output: true, method, ..Options::default() };
+            let mut worst = 0.0f64;
+            let out = integrate(&Linear, 0.0, &[1.0, 0.0], &times, &opts, |t, y| {
+                let ex = linear_exact(t);
+                worst = worst.max((y[0] - ex[0]).abs().max((y[1] - ex[1]).abs()));
+            });
+            assert_eq!(out.status, Status::Ok);
+            worst
+        };
+        for (method, low, high) in [(Method::Rodas5, 4.5, 6.0), (Method::Rodas4, 3.5, 4.5)] {
+            let e: Vec<f64> = [5, 10, 20].iter().map(|&s| max_error(method, s)).collect();
+            for w in e.windows(2) {
+                let order = (w[0] / w[1]).log2();
+                assert!(order > low && order < high, "{method:?}: interpolated outputs of order {order} ({e:?})");
+            }
+        }
+    }
+
+    #[test]
     fn rodas5_needs_fewer_steps_than_rodas4_at_tight_tolerance() {
         let run = |method: Method| {
             let opts = Options { rtol: 1e-9, atol: 1e-12, method, ..Options::default() };
