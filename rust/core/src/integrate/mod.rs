@@ -630,34 +630,26 @@ mod tests {
         }
     }
 
+    /// The linear system to t = 2 at rtol 1e-9, atol 1e-12, checked against its exact solution to `tol`.
+    fn tight_linear_run(method: Method, tol: f64) -> Outcome {
+        let opts = Options { rtol: 1e-9, atol: 1e-12, method, ..Options::default() };
+        let out = integrate(&Linear, 0.0, &[1.0, 0.0], &[2.0], &opts, |_, _| {});
+        let ex = linear_exact(2.0);
+        assert_eq!(out.status, Status::Ok);
+        assert!((out.state[0] - ex[0]).abs() < tol && (out.state[1] - ex[1]).abs() < tol, "{:?}", out.state);
+        out
+    }
+
     #[test]
     fn rodas5_needs_fewer_steps_than_rodas4_at_tight_tolerance() {
-        let run = |method: Method| {
-            let opts = Options { rtol: 1e-9, atol: 1e-12, method, ..Options::default() };
-            integrate(&Linear, 0.0, &[1.0, 0.0], &[2.0], &opts, |_, _| {})
-        };
-        let (rodas4, rodas5) = (run(Method::Rodas4), run(Method::Rodas5));
-        let ex = linear_exact(2.0);
-        for out in [&rodas4, &rodas5] {
-            assert_eq!(out.status, Status::Ok);
-            assert!((out.state[0] - ex[0]).abs() < 1e-8 && (out.state[1] - ex[1]).abs() < 1e-8, "{:?}", out.state);
-        }
+        let (rodas4, rodas5) = (tight_linear_run(Method::Rodas4, 1e-8), tight_linear_run(Method::Rodas5, 1e-8));
         // 7 new evaluations a step against 5: fewer evaluations in all
         assert!(rodas5.stats.rhs_evals < rodas4.stats.rhs_evals, "{:?} vs {:?}", rodas5.stats, rodas4.stats);
     }
 
     #[test]
     fn rodas4_needs_fewer_steps_than_ros34pw2_at_tight_tolerance() {
-        let run = |method: Method| {
-            let opts = Options { rtol: 1e-9, atol: 1e-12, method, ..Options::default() };
-            integrate(&Linear, 0.0, &[1.0, 0.0], &[2.0], &opts, |_, _| {})
-        };
-        let (ros, rodas) = (run(Method::Ros34pw2), run(Method::Rodas4));
-        let ex = linear_exact(2.0);
-        for out in [&ros, &rodas] {
-            assert_eq!(out.status, Status::Ok);
-            assert!((out.state[0] - ex[0]).abs() < 1e-7 && (out.state[1] - ex[1]).abs() < 1e-7, "{:?}", out.state);
-        }
+        let (ros, rodas) = (tight_linear_run(Method::Ros34pw2, 1e-7), tight_linear_run(Method::Rodas4, 1e-7));
         assert!(2 * rodas.stats.steps < ros.stats.steps, "{:?} vs {:?}", rodas.stats, ros.stats);
     }
 

@@ -351,6 +351,12 @@ pub(super) mod tests {
     /// Residuals of the order conditions of a Rosenbrock method (Hairer & Wanner II, Table
     /// IV.7.1) for the weights `b`, up to `order` ≤ 4.
     pub fn order_residuals(p: &Published, b: &DVector<f64>, order: usize) -> Vec<f64> {
+        order_residuals_at(p, b, order, 1.0)
+    }
+
+    /// The same for the weights b(θ) of a dense output at θ: each condition's right-hand side
+    /// θ^ρ(t)/γ(t) written, as in the table, with β = α + Γ less its diagonal (θ = 1: the table).
+    pub fn order_residuals_at(p: &Published, b: &DVector<f64>, order: usize, theta: f64) -> Vec<f64> {
         let s = b.len();
         let g = p.gamma;
         let alpha = &p.alpha;
@@ -360,19 +366,20 @@ pub(super) mod tests {
         let bi = beta.column_sum();
         let one = DVector::from_element(s, 1.0);
         let sq = |v: &DVector<f64>| v.component_mul(v);
-        let mut r = vec![b.dot(&one) - 1.0];
+        let (t2, t3, t4) = (theta * theta, theta.powi(3), theta.powi(4));
+        let mut r = vec![b.dot(&one) - theta];
         if order >= 2 {
-            r.push(b.dot(&bi) - (0.5 - g));
+            r.push(b.dot(&bi) - (t2 / 2.0 - g * theta));
         }
         if order >= 3 {
-            r.push(b.dot(&sq(&ai)) - 1.0 / 3.0);
-            r.push(b.dot(&(&beta * &bi)) - (1.0 / 6.0 - g + g * g));
+            r.push(b.dot(&sq(&ai)) - t3 / 3.0);
+            r.push(b.dot(&(&beta * &bi)) - (t3 / 6.0 - g * t2 + g * g * theta));
         }
         if order >= 4 {
-            r.push(b.dot(&ai.component_mul(&sq(&ai))) - 0.25);
-            r.push(b.dot(&ai.component_mul(&(alpha * &bi))) - (1.0 / 8.0 - g / 3.0));
-            r.push(b.dot(&(&beta * sq(&ai))) - (1.0 / 12.0 - g / 3.0));
-            r.push(b.dot(&(&beta * (&beta * &bi))) - (1.0 / 24.0 - g / 2.0 + 1.5 * g * g - g * g * g));
+            r.push(b.dot(&ai.component_mul(&sq(&ai))) - t4 / 4.0);
+            r.push(b.dot(&ai.component_mul(&(alpha * &bi))) - (t4 / 8.0 - g * t3 / 3.0));
+            r.push(b.dot(&(&beta * sq(&ai))) - (t4 / 12.0 - g * t3 / 3.0));
+            r.push(b.dot(&(&beta * (&beta * &bi))) - (t4 / 24.0 - g * t3 / 2.0 + 1.5 * g * g * t2 - g * g * g * theta));
         }
         r
     }
@@ -444,28 +451,10 @@ pub(super) mod tests {
     #[test]
     fn rodas5_dense_output_is_of_order_four() {
         let p = untransform(&RODAS5);
-        let g = p.gamma;
         for theta in [0.1, 0.3, 0.5, 0.7, 0.9] {
             let b = dense_weights(&RODAS5, &p, theta);
-            // the conditions at θ: Σ b_i(θ) Φ_i(t) = θ^ρ(t)/γ(t), written with β = α + Γ less its
-            // diagonal as in `order_residuals`, whose right-hand sides are the θ = 1 values
-            let s = b.len();
-            let alpha = &p.alpha;
-            let beta = DMatrix::from_fn(s, s, |i, j| if j < i { alpha[(i, j)] + p.big_gamma[(i, j)] } else { 0.0 });
-            let (ai, bi) = (alpha.column_sum(), beta.column_sum());
-            let one = DVector::from_element(s, 1.0);
-            let sq = |v: &DVector<f64>| v.component_mul(v);
-            let (t2, t3, t4) = (theta * theta, theta.powi(3), theta.powi(4));
-            let residuals = [
-                b.dot(&one) - theta,
-                b.dot(&bi) - (t2 / 2.0 - g * theta),
-                b.dot(&sq(&ai)) - t3 / 3.0,
-                b.dot(&(&beta * &bi)) - (t3 / 6.0 - g * t2 + g * g * theta),
-                b.dot(&ai.component_mul(&sq(&ai))) - t4 / 4.0,
-                b.dot(&ai.component_mul(&(alpha * &bi))) - (t4 / 8.0 - g * t3 / 3.0),
-                b.dot(&(&beta * sq(&ai))) - (t4 / 12.0 - g * t3 / 3.0),
-                b.dot(&(&beta * (&beta * &bi))) - (t4 / 24.0 - g * t3 / 2.0 + 1.5 * g * g * t2 - g.powi(3) * theta),
-            ];
+            // the conditions at θ: Σ b_i(θ) Φ_i(t) = θ^ρ(t)/γ(t)
+            let residuals = order_residuals_at(&p, &b, 4, theta);
             for (k, r) in residuals.iter().enumerate() {
                 assert!(r.abs() < 1e-11, "θ = {theta}, condition {k}: residual {r}");
             }
