@@ -51,8 +51,8 @@ use crate::model::{
     Application, BodySpec, Dof, DriveLaw, DriveSpec, Hydrodynamics, IntegratorMethod, JointKind, Model,
 };
 use crate::multibody::{
-    add_piece_resistance_about, force_wrench, twist, Articulated, Chain as MultibodyChain, Loads, MotionSubspace,
-    Resistance, Twist, Wrench,
+    add_piece_resistance_about, force_wrench, twist, Articulated, Chain as MultibodyChain, Loads, Resistance, Twist,
+    Wrench,
 };
 use crate::state::StateLayout;
 use crate::stokeslet::{
@@ -162,6 +162,8 @@ pub struct Assembly {
     application: Application,
     drive: DriveSpec,
     n_joint: usize,
+    /// Coordinates of every joint (the same for all: the model's joint kind).
+    joint_dims: Vec<usize>,
     hydrodynamics: Hydrodynamics,
     /// Reuse the cached Stokeslet resistance while max |q − q_cached| < this [rad].
     pub resistance_tolerance: f64,
@@ -342,6 +344,44 @@ struct Kinematics {
 struct LevelTerms {
     resistance: Vec<Resistance>,
     weight: Vec<Wrench>,
+}
+
+thread_local! {
+    /// Level buffers of dropped [`LevelTerms`] of this thread, for the next ones: a chain's levels
+    /// are larger than the allocator's per-thread cache keeps, and an evaluation needs them anew.
+    static SPARE_LEVELS: std::cell::RefCell<Vec<(Vec<Resistance>, Vec<Wrench>)>> =
+        const { std::cell::RefCell::new(Vec::new()) };
+}
+
+impl LevelTerms {
+    /// Zero terms for `levels` levels, in a spare buffer of this thread if there is one.
+    fn zeros(levels: usize) -> LevelTerms {
+        let (mut resistance, mut weight) = SPARE_LEVELS
+            .try_with(|spare| spare.try_borrow_mut().ok().and_then(|mut s| s.pop()))
+            .ok()
+            .flatten()
+            .unwrap_or_default();
+        resistance.clear();
+        resistance.resize(levels, Resistance::zeros());
+        weight.clear();
+        weight.resize(levels, Wrench::zeros());
+        LevelTerms { resistance, weight }
+    }
+}
+
+impl Drop for LevelTerms {
+    fn drop(&mut self) {
+        let buffers = (std::mem::take(&mut self.resistance), std::mem::take(&mut self.weight));
+        // a few are enough (an evaluation holds at most three at once); nothing to do while the
+        // thread is being torn down
+        let _ = SPARE_LEVELS.try_with(|spare| {
+            if let Ok(mut spare) = spare.try_borrow_mut() {
+                if spare.len() < 4 {
+                    spare.push(buffers);
+                }
+            }
+        });
+    }
 }
 
 /// The factor of the free block, for further right-hand sides (the Jacobian's columns).
@@ -581,6 +621,7 @@ impl Assembly {
             application: model.drag.resolved().1,
             drive: model.drive,
             n_joint: model.joint_coordinates(),
+            joint_dims: vec![model.tail.joint.coordinates(); model.tail.n_links],
             hydrodynamics: model.hydrodynamics,
             resistance_tolerance: model.solver.resistance_tolerance,
             method: model.solver.method,
@@ -1306,9 +1347,8 @@ impl Assembly {
     /// Per level (crank, then link by link) the local resistance about X (zero with Stokeslets)
     /// and the net weight wrench about X.
     fn level_terms(&self, kin: &Kinematics) -> LevelTerms {
-        let levels = self.chain.n_links() + 1;
-        let mut resistance = vec![Resistance::zeros(); levels];
-        let mut weight = vec![Wrench::zeros(); levels];
+        let mut terms = LevelTerms::zeros(self.chain.n_links() + 1);
+        let LevelTerms { resistance, weight } = &mut terms;
         let local = self.hydrodynamics == Hydrodynamics::Local;
         for (k, s) in kin.states.iter().enumerate() {
             let rel = s.centre - kin.wp.body_centre;
@@ -1319,7 +1359,7 @@ impl Assembly {
                 weight[s.level] += force_wrench(&weights[i], &rel);
             }
         }
-        LevelTerms { resistance, weight }
+        terms
     }
 
     /// The body's resistance in world axes about its centre, when it has free directions.
@@ -1395,24 +1435,14 @@ impl Assembly {
     ) -> std::result::Result<Solution, Stop> {
         let nb = self.body_free.len();
         thread_local! {
-            /// The joint subspaces and spring torques of the last solve on this thread (reused).
-            static SCRATCH: std::cell::RefCell<(Vec<MotionSubspace>, Vec<f64>)> =
-                const { std::cell::RefCell::new((Vec::new(), Vec::new())) };
+            /// The spring torques of the last solve on this thread (reused).
+            static SCRATCH: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
         }
-        let mut scratch = SCRATCH.with(|s| std::mem::take(&mut *s.borrow_mut()));
-        let (joints, springs) = &mut scratch;
-        joints.clear();
-        let mut a = nb + 1;
-        for j in 0..self.chain.n_links() {
-            let start = a;
-            while a < kin.cols.len() && kin.cols[a].level == j + 1 {
-                a += 1;
-            }
-            joints.push(MotionSubspace::from_twists(&kin.xi[start..a]));
-        }
+        let mut springs = SCRATCH.with(|s| std::mem::take(&mut *s.borrow_mut()));
         let chain = MultibodyChain {
             levels: &terms.resistance,
-            joints: joints.as_slice(),
+            joint_dims: &self.joint_dims,
+            coordinates: &kin.xi[nb + 1..],
             body: self.body_world(&kin.wp).unwrap_or_else(Resistance::zeros),
             body_free: &self.body_free,
             motor: kin.xi[nb],
@@ -1430,7 +1460,7 @@ impl Assembly {
         let body = [0.0; 6];
         let loads = Loads {
             motor_rate: omega,
-            joint: springs,
+            joint: &springs,
             body: &body[..nb],
             bias: self.link_weights.as_ref().map(|_| bias.as_slice()),
         };
@@ -1439,7 +1469,7 @@ impl Assembly {
             let (body_rates, rest) = u.as_mut_slice().split_at_mut(nb);
             f.solve_into(&loads, body_rates, &mut rest[1..])
         });
-        SCRATCH.with(|s| *s.borrow_mut() = scratch);
+        SCRATCH.with(|s| *s.borrow_mut() = springs);
         let (factor, motor_torque) = (factor.ok_or_else(singular)?, motor_torque.unwrap_or_default());
         u[nb] = omega;
         Ok(Solution {

@@ -23,6 +23,18 @@ fn turn_x(frame: &Matrix3<f64>, angle: f64) -> Matrix3<f64> {
     let (c1, c2) = (frame.column(1), frame.column(2));
     Matrix3::from_columns(&[frame.column(0).into_owned(), c * c1 + s * c2, c * c2 - s * c1])
 }
+/// `frame` · [`rot_y`]`(angle)`, column by column (the second column is unchanged).
+fn turn_y(frame: &Matrix3<f64>, angle: f64) -> Matrix3<f64> {
+    let (s, c) = angle.sin_cos();
+    let (c0, c2) = (frame.column(0), frame.column(2));
+    Matrix3::from_columns(&[c * c0 - s * c2, frame.column(1).into_owned(), s * c0 + c * c2])
+}
+/// `frame` · `rz` for a rotation `rz` about z, column by column (the third column is unchanged).
+fn turn_by_z(frame: &Matrix3<f64>, rz: &Matrix3<f64>) -> Matrix3<f64> {
+    let (c, s) = (rz[(0, 0)], rz[(1, 0)]);
+    let (c0, c1) = (frame.column(0), frame.column(1));
+    Matrix3::from_columns(&[c * c0 + s * c1, c * c1 - s * c0, frame.column(2).into_owned()])
+}
 /// Rotation about y by `angle` [rad].
 pub fn rot_y(angle: f64) -> Matrix3<f64> {
     let (s, c) = angle.sin_cos();
@@ -138,20 +150,20 @@ impl Chain {
                     axes.push(JointAxis { axis: h * parent.column(0).into_owned(), joint: i });
                     let fa = turn_x(&parent, h * a);
                     axes.push(JointAxis { axis: fa.column(1).into_owned(), joint: i });
-                    fa * rot_y(b)
+                    turn_y(&fa, b)
                 }
                 JointKind::Spherical => {
                     let (a, b, c) = (q[3 * i], q[3 * i + 1], q[3 * i + 2]);
                     axes.push(JointAxis { axis: h * parent.column(0).into_owned(), joint: i });
                     let fa = turn_x(&parent, h * a);
                     axes.push(JointAxis { axis: fa.column(1).into_owned(), joint: i });
-                    let fb = fa * rot_y(b);
+                    let fb = turn_y(&fa, b);
                     axes.push(JointAxis { axis: h * fb.column(2).into_owned(), joint: i });
-                    fb * rot_z(h * c)
+                    turn_by_z(&fb, &rot_z(h * c))
                 }
             };
             p += self.lengths[i] * frame.column(2);
-            parent = frame * self.twists[i];
+            parent = turn_by_z(&frame, &self.twists[i]);
             frames.push(frame);
         }
         points.push(p);

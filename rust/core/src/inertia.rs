@@ -212,8 +212,6 @@ pub(super) struct Dynamics {
     pub(super) body_inertia: Resistance,
     pub(super) body_twist: Twist,
     pub(super) body_bias: Twist,
-    /// The joints' motion subspaces.
-    pub(super) joints: Vec<MotionSubspace>,
 }
 
 /// One solve of the equations of motion: the terms at the state and the accelerations.
@@ -330,25 +328,7 @@ impl Assembly {
             rot6.fixed_view_mut::<3, 3>(3, 3).copy_from(&b);
             rot6 * masses.body * rot6.transpose()
         };
-        let mut joints = Vec::with_capacity(self.chain.n_links());
-        let mut a = nb + 1;
-        for j in 0..self.chain.n_links() {
-            let start = a;
-            while a < cols.len() && cols[a].level == j + 1 {
-                a += 1;
-            }
-            joints.push(MotionSubspace::from_twists(&xi[start..a]));
-        }
-        Dynamics {
-            inertia,
-            twist: twist_l,
-            bias,
-            xidot,
-            body_inertia,
-            body_twist: twist(&body_u, &body_w),
-            body_bias,
-            joints,
-        }
+        Dynamics { inertia, twist: twist_l, bias, xidot, body_inertia, body_twist: twist(&body_u, &body_w), body_bias }
     }
 
     /// The terms of the equations of motion at (t, y) and the accelerations they give.
@@ -390,7 +370,8 @@ impl Assembly {
         let nb = self.body_free.len();
         let chain = MultibodyChain {
             levels: &dy.inertia,
-            joints: &dy.joints,
+            joint_dims: &self.joint_dims,
+            coordinates: &kin.xi[nb + 1..],
             body: *mb,
             body_free: &self.body_free,
             motor: kin.xi[nb],
@@ -655,7 +636,8 @@ impl Assembly {
             y[self.layout.joints()].iter().zip(&self.springs).map(|(q, law)| law.torque(*q)).collect();
         let chain = MultibodyChain {
             levels: &terms.resistance,
-            joints: &dy.joints,
+            joint_dims: &self.joint_dims,
+            coordinates: &kin.xi[nb + 1..],
             body: self.body_world(&kin.wp).unwrap_or_else(Resistance::zeros),
             body_free: &self.body_free,
             motor: kin.xi[nb],

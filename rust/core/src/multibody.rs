@@ -12,7 +12,7 @@
 //! centre): a [`Twist`] is (v_X, ω), a [`Wrench`] is (F, τ_X), and a resistance maps twists to
 //! the wrench the piece needs to move so (the fluid exerts its negative). With one reference
 //! point no transforms between link frames are needed: the twist of a child is its parent's
-//! plus the joint's [`MotionSubspace`] times the joint rates.
+//! plus the joint's motion subspace times the joint rates.
 //!
 //! # The recursion
 //! Levels ℓ = 0 … n: level 0 is the rotor (the crank, turning with the motor), level j + 1 is
@@ -34,7 +34,7 @@
 //! prescribed motor rate and the external generalized forces only.
 
 use crate::drag::LinkResistance;
-use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
+use nalgebra::{SMatrix, SVector, Vector3};
 
 /// A rigid motion (v at the reference point, ω), world axes.
 pub type Twist = SVector<f64, 6>;
@@ -104,71 +104,42 @@ pub fn force_wrench(force: &Vector3<f64>, rel: &Vector3<f64>) -> Wrench {
     twist(force, &rel.cross(force))
 }
 
-/// The motion subspace of a joint: the unit-rate twists of its 0 (locked), 1 (revolute),
-/// 2 (universal) or 3 (spherical) coordinates, as the columns of a 6×3 matrix (unused columns
-/// zero).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MotionSubspace {
-    columns: SMatrix<f64, 6, 3>,
-    dim: usize,
+/// One joint coordinate of the backward pass, a rank-one factor: its unit-rate twist s, u = R^A s
+/// (R^A outboard of the coordinate) and 1/d, d = s·u.
+///
+/// A joint of k coordinates is factored as k one-coordinate joints in a row with nothing between
+/// them (the last coordinate outboard): the Schur complements of its block D = SᵀR^A S in turn,
+/// R^A − U D⁻¹ Uᵀ = R^A − Σ_c u_c u_cᵀ / d_c with u_c = R^A_c s_c taken on the resistance left by
+/// the coordinates outboard of c. The massless links between the coordinates carry no resistance
+/// and no bias, so the rates are those of the block solve; d_c > 0 for every c is D > 0.
+#[derive(Debug, Clone, Copy)]
+struct CoordinateFactor {
+    s: Twist,
+    u: Twist,
+    d_inv: f64,
+    /// The coordinate's slot among the joint coordinates.
+    slot: usize,
 }
 
-impl MotionSubspace {
-    /// A locked joint: no coordinates.
-    pub fn locked() -> Self {
-        MotionSubspace { columns: SMatrix::zeros(), dim: 0 }
-    }
-    /// A revolute joint with the unit-rate twist `s`.
-    pub fn revolute(s: &Twist) -> Self {
-        Self::from_twists(std::slice::from_ref(s))
-    }
-    /// A universal joint with the twists of its two axes.
-    pub fn universal(s1: &Twist, s2: &Twist) -> Self {
-        Self::from_twists(&[*s1, *s2])
-    }
-    /// A spherical joint with the twists of its three axes.
-    pub fn spherical(s1: &Twist, s2: &Twist, s3: &Twist) -> Self {
-        Self::from_twists(&[*s1, *s2, *s3])
-    }
-    /// The subspace spanned by up to three twists (in coordinate order).
-    ///
-    /// # Panics
-    /// With more than three twists.
-    pub fn from_twists(twists: &[Twist]) -> Self {
-        assert!(twists.len() <= 3, "a joint has at most three coordinates");
-        let mut columns = SMatrix::<f64, 6, 3>::zeros();
-        for (i, s) in twists.iter().enumerate() {
-            columns.set_column(i, s);
-        }
-        MotionSubspace { columns, dim: twists.len() }
-    }
-    /// Number of coordinates.
-    pub fn dim(&self) -> usize {
-        self.dim
-    }
-    /// The twist S q̇ of joint rates `rates` (`dim` values).
-    pub fn motion(&self, rates: &[f64]) -> Twist {
-        (0..self.dim).fold(Twist::zeros(), |t, i| t + self.columns.column(i) * rates[i])
-    }
-}
-
-/// One joint of the backward pass: S, U = R^A S and D⁻¹ (padded to 3×3 with the identity).
-#[derive(Debug, Clone)]
+/// The coordinate factors of one joint: `count` of them from `start`, outboard coordinate first.
+#[derive(Debug, Clone, Copy)]
 struct JointFactor {
-    subspace: MotionSubspace,
-    u: SMatrix<f64, 6, 3>,
-    d_inv: Matrix3<f64>,
-    /// Offset of the joint's first coordinate.
-    offset: usize,
+    start: usize,
+    count: usize,
 }
 
-/// The chain to solve: per level its resistance, per joint its motion subspace, and the body.
+/// The chain to solve: per level its resistance, per joint its motion subspace (the unit-rate
+/// twists of its coordinates), and the body.
 #[derive(Debug, Clone)]
 pub struct Chain<'a> {
     /// Resistance of every level (rotor first), about the reference point.
     pub levels: &'a [Resistance],
-    /// Joint j joins level j to level j + 1 (`levels.len() − 1` joints).
-    pub joints: &'a [MotionSubspace],
+    /// Number of coordinates of every joint: 0 (locked), 1 (revolute), 2 (universal) or 3
+    /// (spherical); joint j joins level j to level j + 1 (`levels.len() − 1` joints).
+    pub joint_dims: &'a [usize],
+    /// The unit-rate twist of every joint coordinate, joint by joint in coordinate order (the
+    /// columns of the joints' motion subspaces S_j; Σ `joint_dims` of them).
+    pub coordinates: &'a [Twist],
     /// The body's resistance about the reference point (used in its free directions).
     pub body: Resistance,
     /// Free body directions (0..6: U_x, U_y, U_z, Ω_x, Ω_y, Ω_z).
@@ -210,6 +181,8 @@ pub struct Motion {
 pub struct Articulated {
     /// The joints from the tip to the root.
     joints: Vec<JointFactor>,
+    /// Their coordinates' factors, in the order of `joints`.
+    coordinates: Vec<CoordinateFactor>,
     /// R^A_0 (the rotor and everything outboard).
     root: Resistance,
     /// Inverse of the free body block (the first `n_body` rows and columns), when there is one.
@@ -222,32 +195,36 @@ pub struct Articulated {
 }
 
 thread_local! {
-    /// The joint-factor buffer of the last dropped [`Articulated`] of this thread.
-    static SPARE_JOINTS: std::cell::RefCell<Vec<JointFactor>> = const { std::cell::RefCell::new(Vec::new()) };
+    /// The factor buffers of the last dropped [`Articulated`] of this thread.
+    static SPARE: std::cell::RefCell<(Vec<JointFactor>, Vec<CoordinateFactor>)> =
+        const { std::cell::RefCell::new((Vec::new(), Vec::new())) };
 }
 
 impl Drop for Articulated {
     fn drop(&mut self) {
-        let joints = std::mem::take(&mut self.joints);
-        // keep the larger buffer; nothing to do while the thread is being torn down
-        let _ = SPARE_JOINTS.try_with(|spare| {
+        let buffers = (std::mem::take(&mut self.joints), std::mem::take(&mut self.coordinates));
+        // keep the larger buffers; nothing to do while the thread is being torn down
+        let _ = SPARE.try_with(|spare| {
             if let Ok(mut spare) = spare.try_borrow_mut() {
-                if joints.capacity() > spare.capacity() {
-                    *spare = joints;
+                if buffers.1.capacity() >= spare.1.capacity() {
+                    *spare = buffers;
                 }
             }
         });
     }
 }
 
-/// A joint-factor buffer with room for `n`: the thread's spare one if there is, else a new one.
-fn joint_buffer(n: usize) -> Vec<JointFactor> {
-    let mut joints = SPARE_JOINTS
+/// Factor buffers with room for `joints` joints and `coordinates` coordinates: the thread's spare
+/// ones if there are, else new ones.
+fn factor_buffers(joints: usize, coordinates: usize) -> (Vec<JointFactor>, Vec<CoordinateFactor>) {
+    let (mut j, mut c) = SPARE
         .try_with(|spare| spare.try_borrow_mut().map(|mut s| std::mem::take(&mut *s)).unwrap_or_default())
         .unwrap_or_default();
-    joints.clear();
-    joints.reserve(n);
-    joints
+    j.clear();
+    c.clear();
+    j.reserve(joints);
+    c.reserve(coordinates);
+    (j, c)
 }
 
 /// Inverse of a symmetric positive definite matrix: Cholesky, LU as fall-back.
@@ -259,66 +236,25 @@ fn spd_inverse<const N: usize>(d: &SMatrix<f64, N, N>) -> Option<SMatrix<f64, N,
     inv.iter().all(|v| v.is_finite()).then_some(inv)
 }
 
-/// D⁻¹ of the k × k block of `d` (padded with the identity); `None` unless positive definite.
-fn joint_inverse(d: &Matrix3<f64>, k: usize) -> Option<Matrix3<f64>> {
-    let mut inv = Matrix3::identity();
-    match k {
-        1 => {
-            if d[(0, 0)].partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
-                return None;
-            }
-            inv[(0, 0)] = 1.0 / d[(0, 0)];
-        }
-        _ => inv = spd_inverse(d)?,
-    }
-    inv.iter().all(|v| v.is_finite()).then_some(inv)
-}
-
-/// One joint of the backward pass: its factor, and `articulated` (R^A outboard of it) replaced
-/// by the part the parent sees, R^A − U D⁻¹ Uᵀ (symmetric); `None` when D is singular.
+/// One joint of the backward pass: its coordinates' rank-one factors into `out`, outboard
+/// coordinate first, and `articulated` (R^A outboard of it) replaced by the part the parent sees,
+/// R^A − U D⁻¹ Uᵀ; `None` unless D is positive definite.
 fn factor_joint(
-    subspace: &MotionSubspace,
+    subspace: &[Twist],
     articulated: &mut Resistance,
     offset: usize,
-    out: &mut Vec<JointFactor>,
+    out: &mut Vec<CoordinateFactor>,
 ) -> Option<()> {
-    let k = subspace.dim();
-    if k == 1 {
-        // revolute: u = R^A s, d = s·u, and a rank-one update R^A − u uᵀ/d
-        let s = subspace.columns.fixed_view::<6, 1>(0, 0);
-        let col = *articulated * s;
-        let d = s.dot(&col);
-        if d.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) || !(1.0 / d).is_finite() {
+    for (c, &s) in subspace.iter().enumerate().rev() {
+        let u = *articulated * s;
+        let d = s.dot(&u);
+        let d_inv = 1.0 / d;
+        if d.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) || !d_inv.is_finite() {
             return None;
         }
-        let d_inv = 1.0 / d;
-        articulated.ger(-d_inv, &col, &col, 1.0);
-        let mut u = SMatrix::<f64, 6, 3>::zeros();
-        u.set_column(0, &col);
-        let mut di = Matrix3::identity();
-        di[(0, 0)] = d_inv;
-        out.push(JointFactor { subspace: *subspace, u, d_inv: di, offset });
-        return Some(());
+        articulated.ger(-d_inv, &u, &u, 1.0);
+        out.push(CoordinateFactor { s, u, d_inv, slot: offset + c });
     }
-    // the subspace's columns beyond k are zero, so are U's: the fixed-size products below need
-    // no case per joint kind (and D is padded with the identity there)
-    let mut u = SMatrix::<f64, 6, 3>::zeros();
-    if k > 1 {
-        u = *articulated * subspace.columns;
-    }
-    let mut d = Matrix3::identity();
-    for i in 0..k {
-        for j in 0..k {
-            d[(i, j)] = subspace.columns.column(i).dot(&u.column(j));
-        }
-    }
-    let d_inv = joint_inverse(&d, k)?;
-    if k > 0 {
-        // R^A − U D⁻¹ Uᵀ, symmetrized against round-off
-        let p = *articulated - u * d_inv * u.transpose();
-        *articulated = (p + p.transpose()) * 0.5;
-    }
-    out.push(JointFactor { subspace: *subspace, u, d_inv, offset });
     Some(())
 }
 
@@ -326,15 +262,20 @@ impl Articulated {
     /// The backward pass over `chain`; `None` when a joint or the body block is singular.
     pub fn new(chain: &Chain) -> Option<Articulated> {
         let n_levels = chain.levels.len();
-        assert_eq!(chain.joints.len() + 1, n_levels, "one joint between consecutive levels");
+        assert_eq!(chain.joint_dims.len() + 1, n_levels, "one joint between consecutive levels");
         assert!(chain.body_free.len() <= 6, "a body has at most six free directions");
-        let n_coords: usize = chain.joints.iter().map(MotionSubspace::dim).sum();
-        let mut joints = joint_buffer(chain.joints.len());
+        assert!(chain.joint_dims.iter().all(|&k| k <= 3), "a joint has at most three coordinates");
+        let n_coords = chain.coordinates.len();
+        assert_eq!(chain.joint_dims.iter().sum::<usize>(), n_coords, "a twist for every joint coordinate");
+        let (mut joints, mut coordinates) = factor_buffers(chain.joint_dims.len(), n_coords);
         let mut articulated = chain.levels[n_levels - 1];
         let mut offset = n_coords;
-        for j in (0..chain.joints.len()).rev() {
-            offset -= chain.joints[j].dim();
-            factor_joint(&chain.joints[j], &mut articulated, offset, &mut joints)?;
+        for j in (0..chain.joint_dims.len()).rev() {
+            offset -= chain.joint_dims[j];
+            let start = coordinates.len();
+            let subspace = &chain.coordinates[offset..offset + chain.joint_dims[j]];
+            factor_joint(subspace, &mut articulated, offset, &mut coordinates)?;
+            joints.push(JointFactor { start, count: coordinates.len() - start });
             articulated += chain.levels[j];
         }
         let nb = chain.body_free.len();
@@ -356,6 +297,7 @@ impl Articulated {
         };
         Some(Articulated {
             joints,
+            coordinates,
             root: articulated,
             body_factor,
             body_free,
@@ -371,32 +313,19 @@ impl Articulated {
         self.n_coords
     }
 
-    /// The bias pass, backward: z_j = D⁻¹ (τ_j − S_jᵀ p_{j+1}) into the joint's slots of `z`,
-    /// and p_0.
+    /// The bias pass, backward: z_c = (τ_c − s_c·p)/d_c into the coordinates' slots of `z` and
+    /// p += u_c z_c, coordinate by coordinate, the level's bias after each joint; returns p_0.
     fn bias_pass(&self, loads: &Loads, z: &mut [f64]) -> Wrench {
         let bias = |l: usize| loads.bias.map_or(Wrench::zeros(), |b| b[l]);
         let mut p = bias(self.n_levels - 1);
         let n_joints = self.joints.len();
         for (idx, jf) in self.joints.iter().enumerate() {
-            let j = n_joints - 1 - idx;
-            let k = jf.subspace.dim();
-            if k == 1 {
-                let (s, u) = (jf.subspace.columns.fixed_view::<6, 1>(0, 0), jf.u.fixed_view::<6, 1>(0, 0));
-                let zi = jf.d_inv[(0, 0)] * (loads.joint[jf.offset] - s.dot(&p));
-                z[jf.offset] = zi;
-                p += u * zi;
-            } else if k > 0 {
-                let mut r = SVector::<f64, 3>::zeros();
-                for i in 0..k {
-                    r[i] = loads.joint[jf.offset + i] - jf.subspace.columns.column(i).dot(&p);
-                }
-                for i in 0..k {
-                    let zi: f64 = (0..k).map(|m| jf.d_inv[(i, m)] * r[m]).sum();
-                    z[jf.offset + i] = zi;
-                    p += jf.u.column(i) * zi;
-                }
+            for cf in &self.coordinates[jf.start..jf.start + jf.count] {
+                let zc = cf.d_inv * (loads.joint[cf.slot] - cf.s.dot(&p));
+                z[cf.slot] = zc;
+                p += cf.u * zc;
             }
-            p += bias(j);
+            p += bias(n_joints - 1 - idx);
         }
         p
     }
@@ -440,25 +369,11 @@ impl Articulated {
         } else {
             self.motor.dot(&(self.root * t + p0))
         };
-        for jf in self.joints.iter().rev() {
-            let k = jf.subspace.dim();
-            if k == 1 {
-                let (s, u) = (jf.subspace.columns.fixed_view::<6, 1>(0, 0), jf.u.fixed_view::<6, 1>(0, 0));
-                let rate = joint_rates[jf.offset] - jf.d_inv[(0, 0)] * u.dot(&t);
-                joint_rates[jf.offset] = rate;
-                t += s * rate;
-            } else if k > 0 {
-                let mut rhs = SVector::<f64, 3>::zeros();
-                for i in 0..k {
-                    rhs[i] = jf.u.column(i).dot(&t);
-                }
-                for i in 0..k {
-                    let correction: f64 = (0..k).map(|m| jf.d_inv[(i, m)] * rhs[m]).sum();
-                    let rate = joint_rates[jf.offset + i] - correction;
-                    joint_rates[jf.offset + i] = rate;
-                    t += jf.subspace.columns.column(i) * rate;
-                }
-            }
+        // root to tip, the coordinates of a joint inboard first: q̇_c = z_c − u_c·T/d_c
+        for cf in self.coordinates.iter().rev() {
+            let rate = joint_rates[cf.slot] - cf.d_inv * cf.u.dot(&t);
+            joint_rates[cf.slot] = rate;
+            t += cf.s * rate;
         }
         motor_torque
     }
@@ -479,16 +394,18 @@ mod tests {
     fn the_recursion_solves_the_dense_balance() {
         // a revolute, a universal, a locked and a spherical joint under a free body
         let twists: Vec<Twist> = (0..6).map(|i| Twist::from_fn(|r, _| ((r * 3 + i * 5) % 7) as f64 - 3.0)).collect();
-        let joints = [
-            MotionSubspace::revolute(&twists[0]),
-            MotionSubspace::universal(&twists[1], &twists[2]),
-            MotionSubspace::locked(),
-            MotionSubspace::spherical(&twists[3], &twists[4], &twists[5]),
-        ];
+        let joint_dims = [1, 2, 0, 3];
         let levels: Vec<Resistance> = (0..5).map(resistance).collect();
         let motor = Twist::new(0.0, 0.0, 0.0, 0.0, 0.0, 1.0);
         let body_free = [0usize, 2, 3, 5];
-        let chain = Chain { levels: &levels, joints: &joints, body: resistance(9), body_free: &body_free, motor };
+        let chain = Chain {
+            levels: &levels,
+            joint_dims: &joint_dims,
+            coordinates: &twists,
+            body: resistance(9),
+            body_free: &body_free,
+            motor,
+        };
         let bias: Vec<Wrench> = (0..5).map(|l| Wrench::from_fn(|r, _| (r + l) as f64 * 0.1 - 0.2)).collect();
         let tau = [0.3, -0.2, 0.5, 0.1, -0.4, 0.7];
         let fb = [0.05, 0.0, -0.1, 0.2];
@@ -497,9 +414,10 @@ mod tests {
         // dense: columns (body, motor, joints) with their levels, M = Σ_levels Jᵀ R J
         let mut cols: Vec<(Twist, usize)> = body_free.iter().map(|&c| (Twist::ith(c, 1.0), 0)).collect();
         cols.push((motor, 0));
-        for (j, s) in joints.iter().enumerate() {
-            for i in 0..s.dim() {
-                cols.push((s.columns.column(i).into_owned(), j + 1));
+        let mut next = twists.iter();
+        for (j, &k) in joint_dims.iter().enumerate() {
+            for s in next.by_ref().take(k) {
+                cols.push((*s, j + 1));
             }
         }
         let n = cols.len();
