@@ -45,14 +45,14 @@
 use crate::drag::{sphere_resistance, Boundary, DragGradient, LinkResistance, PieceDrag};
 use crate::elastic::{spring_laws, SpringLaw};
 use crate::error::{CoreError, Result};
-use crate::geometry::{quaternion_matrix, rot_z, Chain, JointAxis};
+use crate::geometry::{quaternion_matrix, rot_z, Chain, ChainPose, JointAxis};
 use crate::integrate::{OdeSystem, Status, Stop};
 use crate::model::{
     Application, BodySpec, Dof, DriveLaw, DriveSpec, Hydrodynamics, IntegratorMethod, JointKind, Model,
 };
 use crate::multibody::{
-    add_piece_resistance_about, force_wrench, twist, Articulated, Chain as MultibodyChain, Loads, Resistance, Twist,
-    Wrench,
+    add_piece_resistance_about, force_wrench, set_piece_resistance_about, twist, Articulated, Chain as MultibodyChain,
+    Loads, Resistance, Twist, Wrench,
 };
 use crate::state::StateLayout;
 use crate::stokeslet::{
@@ -152,6 +152,8 @@ pub struct Assembly {
     /// Chain geometry.
     pub chain: Chain,
     pieces: Vec<Piece>,
+    /// The resistance of every piece without boundaries (the same at every state).
+    free_resistance: Vec<LinkResistance>,
     boundaries: Vec<Boundary>,
     body_resistance: SMatrix<f64, 6, 6>,
     springs: Vec<SpringLaw>,
@@ -340,6 +342,57 @@ struct Kinematics {
     states: Vec<PieceState>,
 }
 
+/// The vectors of a [`Kinematics`], kept per thread for the next evaluation (their contents
+/// are not used).
+#[derive(Default)]
+struct KinematicsBuffers {
+    points: Vec<Vector3<f64>>,
+    tangents: Vec<Vector3<f64>>,
+    frames: Vec<Matrix3<f64>>,
+    axes: Vec<JointAxis>,
+    cols: Vec<Column>,
+    xi: Vec<Twist>,
+    states: Vec<PieceState>,
+}
+
+thread_local! {
+    static SPARE_KINEMATICS: std::cell::RefCell<Vec<KinematicsBuffers>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+impl KinematicsBuffers {
+    /// The thread's spare vectors if there are, else new ones.
+    fn spare() -> Self {
+        SPARE_KINEMATICS
+            .try_with(|spare| spare.try_borrow_mut().ok().and_then(|mut s| s.pop()))
+            .ok()
+            .flatten()
+            .unwrap_or_default()
+    }
+}
+
+impl Drop for Kinematics {
+    fn drop(&mut self) {
+        let buffers = KinematicsBuffers {
+            points: std::mem::take(&mut self.wp.points),
+            tangents: std::mem::take(&mut self.wp.tangents),
+            frames: std::mem::take(&mut self.wp.frames),
+            axes: std::mem::take(&mut self.wp.axes),
+            cols: std::mem::take(&mut self.cols),
+            xi: std::mem::take(&mut self.xi),
+            states: std::mem::take(&mut self.states),
+        };
+        // a few are enough (an evaluation holds at most three at once); nothing to do while the
+        // thread is being torn down
+        let _ = SPARE_KINEMATICS.try_with(|spare| {
+            if let Ok(mut spare) = spare.try_borrow_mut() {
+                if spare.len() < 4 {
+                    spare.push(buffers);
+                }
+            }
+        });
+    }
+}
+
 /// Per level: local resistance and net weight wrench about the body centre.
 struct LevelTerms {
     resistance: Vec<Resistance>,
@@ -354,17 +407,18 @@ thread_local! {
 }
 
 impl LevelTerms {
-    /// Zero terms for `levels` levels, in a spare buffer of this thread if there is one.
-    fn zeros(levels: usize) -> LevelTerms {
+    /// Terms for `levels` levels, in a spare buffer of this thread if there is one: the contents
+    /// are those of its last use (zero in a new buffer), for the caller to write.
+    fn buffers(levels: usize) -> LevelTerms {
         let (mut resistance, mut weight) = SPARE_LEVELS
             .try_with(|spare| spare.try_borrow_mut().ok().and_then(|mut s| s.pop()))
             .ok()
             .flatten()
             .unwrap_or_default();
-        resistance.clear();
         resistance.resize(levels, Resistance::zeros());
-        weight.clear();
+        resistance.truncate(levels);
         weight.resize(levels, Wrench::zeros());
+        weight.truncate(levels);
         LevelTerms { resistance, weight }
     }
 }
@@ -393,7 +447,54 @@ enum FreeFactor {
     /// LU (the Cholesky factorization failed).
     Lu(nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>),
     /// The articulated chain.
-    Recursive(Box<Articulated>),
+    Recursive(RecycledFactor),
+}
+
+thread_local! {
+    /// The articulated factor of the last dropped solution of this thread, with its buffers.
+    static SPARE_FACTOR: std::cell::RefCell<Option<Box<Articulated>>> = const { std::cell::RefCell::new(None) };
+}
+
+/// An articulated factor that goes back to its thread when dropped: the next balance refactors
+/// it in place ([`Articulated::refactor`]) instead of allocating and moving a new one.
+struct RecycledFactor(Option<Box<Articulated>>);
+
+impl RecycledFactor {
+    /// The thread's spare factor, or a new one, refactored for `chain`; `None` when singular.
+    fn new(chain: &MultibodyChain) -> Option<RecycledFactor> {
+        let spare = SPARE_FACTOR.try_with(|s| s.try_borrow_mut().ok().and_then(|mut s| s.take())).ok().flatten();
+        let factor = match spare {
+            Some(mut f) => {
+                let ok = f.refactor(chain).is_some();
+                let factor = RecycledFactor(Some(f));
+                // a failed factor goes back too (dropped here), to be refactored next time
+                ok.then_some(factor)?
+            }
+            None => RecycledFactor(Some(Box::new(Articulated::new(chain)?))),
+        };
+        Some(factor)
+    }
+}
+
+impl std::ops::Deref for RecycledFactor {
+    type Target = Articulated;
+    fn deref(&self) -> &Articulated {
+        self.0.as_deref().expect("a factor until dropped")
+    }
+}
+
+impl Drop for RecycledFactor {
+    fn drop(&mut self) {
+        let Some(factor) = self.0.take() else { return };
+        // nothing to do while the thread is being torn down
+        let _ = SPARE_FACTOR.try_with(|s| {
+            if let Ok(mut s) = s.try_borrow_mut() {
+                if s.is_none() {
+                    *s = Some(factor);
+                }
+            }
+        });
+    }
 }
 
 /// The free motor of a torque or motor drive: the balance is linear in θ̇ at a fixed
@@ -479,6 +580,44 @@ impl Solution {
             x[i] += rate * motor.unit[free(i)];
         }
         rate.is_finite().then_some(rate)
+    }
+
+    /// [`Solution::solve_with_motor`] for every column of `rhs` (n_free × m) with the motor's
+    /// rows `rhs_motor` (m): the solutions into the columns of `x`, the motor rates returned;
+    /// `None` when singular. The recursive factor solves all columns in one pass
+    /// ([`Articulated::solve_many`]).
+    fn solve_many_with_motor(
+        &self,
+        rhs: &DMatrix<f64>,
+        rhs_motor: &[f64],
+        nb: usize,
+        x: &mut DMatrix<f64>,
+    ) -> Option<Vec<f64>> {
+        let m = rhs.ncols();
+        let FreeFactor::Recursive(chain) = &self.factor else {
+            let (mut col, mut out) = (DVector::<f64>::zeros(rhs.nrows()), Vec::with_capacity(m));
+            for c in 0..m {
+                out.push(self.solve_with_motor(&rhs.column(c).into_owned(), rhs_motor[c], nb, &mut col)?);
+                x.set_column(c, &col);
+            }
+            return Some(out);
+        };
+        let mut held = vec![0.0; m];
+        chain.solve_many(m, rhs.as_slice(), x.as_mut_slice(), &mut held);
+        let free = |i: usize| if i < nb { i } else { i + 1 };
+        let mut rates = vec![0.0; m];
+        for c in 0..m {
+            if let Some(motor) = &self.motor {
+                rates[c] = (rhs_motor[c] - held[c]) / (motor.resistance + motor.damping);
+                for i in 0..x.nrows() {
+                    x[(i, c)] += rates[c] * motor.unit[free(i)];
+                }
+            }
+            if !(held[c].is_finite() && rates[c].is_finite()) {
+                return None;
+            }
+        }
+        x.iter().all(|v| v.is_finite()).then_some(rates)
     }
 }
 
@@ -609,16 +748,23 @@ impl Assembly {
             Dof::Axial => vec![2, 5],
             Dof::Free => (0..6).collect(),
         };
+        let application = model.drag.resolved().1;
+        let free_resistance = pieces
+            .iter()
+            .map(|p| p.drag.local(&Vector3::zeros(), &[]).map(|local| p.drag.resistance(&local, application)))
+            .collect::<std::result::Result<Vec<_>, _>>()
+            .expect("no wall without boundaries");
         let assembly = Assembly {
             model: model.clone(),
             chain: Chain::new(model),
             pieces,
+            free_resistance,
             boundaries,
             body_resistance,
             springs: spring_laws(model),
             link_weights,
             body_free,
-            application: model.drag.resolved().1,
+            application,
             drive: model.drive,
             n_joint: model.joint_coordinates(),
             joint_dims: vec![model.tail.joint.coordinates(); model.tail.n_links],
@@ -887,6 +1033,11 @@ impl Assembly {
     }
 
     fn world_pose(&self, y: &[f64]) -> WorldPose {
+        self.world_pose_in(y, KinematicsBuffers::default())
+    }
+
+    /// [`Assembly::world_pose`] in the vectors of `buffers`.
+    fn world_pose_in(&self, y: &[f64], buffers: KinematicsBuffers) -> WorldPose {
         let l = &self.layout;
         let p = &y[l.position()];
         let x = Vector3::new(p[0], p[1], p[2]);
@@ -896,14 +1047,18 @@ impl Assembly {
         let b = quaternion_matrix(&qn);
         let h = self.chain.hand;
         let g = b * rot_z(-h * y[l.motor()]);
-        let pose = self.chain.pose_in(&y[l.joints()], &g, &x);
+        let KinematicsBuffers { points, frames, axes, mut tangents, .. } = buffers;
+        let mut pose = ChainPose { points, frames, axes };
+        self.chain.pose_into(&y[l.joints()], &g, &x, &mut pose);
+        tangents.clear();
+        tangents.extend(pose.frames.iter().map(|f| f.column(2).into_owned()));
         WorldPose {
             body_centre: x,
             body_axis: b.column(2).into_owned(),
             body_rotation: b,
             motor_axis: -h * b.column(2).into_owned(),
             points: pose.points,
-            tangents: pose.frames.iter().map(|f| f.column(2).into_owned()).collect(),
+            tangents,
             frames: pose.frames,
             axes: pose.axes,
             crank_base: x + g * self.chain.attachment,
@@ -1303,10 +1458,15 @@ impl Assembly {
     /// Kinematics of one evaluation: the world pose, the generalized coordinates' twists and
     /// levels, and every drag piece with its local resistance (walls included).
     fn kinematics(&self, y: &[f64]) -> std::result::Result<Kinematics, Stop> {
-        let wp = self.world_pose(y);
+        let mut buffers = KinematicsBuffers::spare();
+        let (mut cols, mut xi, mut states) =
+            (std::mem::take(&mut buffers.cols), std::mem::take(&mut buffers.xi), std::mem::take(&mut buffers.states));
+        cols.clear();
+        xi.clear();
+        states.clear();
+        let wp = self.world_pose_in(y, buffers);
         self.check_body_contact(&wp)?;
         let x = wp.body_centre;
-        let mut cols: Vec<Column> = Vec::with_capacity(self.body_free.len() + 1 + self.n_joint);
         for &c in &self.body_free {
             cols.push(if c < 3 {
                 Column { v: Vector3::ith(c, 1.0), w: Vector3::zeros(), level: 0 }
@@ -1318,16 +1478,17 @@ impl Assembly {
         for JointAxis { axis, joint } in &wp.axes {
             cols.push(Column { v: axis.cross(&(x - wp.points[*joint])), w: *axis, level: joint + 1 });
         }
-        let xi: Vec<Twist> = cols.iter().map(Column::spatial).collect();
+        xi.extend(cols.iter().map(Column::spatial));
         let stokeslet = self.hydrodynamics == Hydrodynamics::Stokeslet;
-        let mut states: Vec<PieceState> = Vec::with_capacity(self.pieces.len());
-        for piece in &self.pieces {
+        for (piece, free) in self.pieces.iter().zip(&self.free_resistance) {
             let (centre, tangent, lv) = match piece.link {
                 None => (0.5 * (wp.crank_base + wp.points[0]), (wp.points[0] - wp.crank_base).normalize(), 0),
                 Some(i) => (0.5 * (wp.points[i] + wp.points[i + 1]), wp.tangents[i], i + 1),
             };
             let r = if stokeslet {
                 LinkResistance { force_isotropic: 0.0, force_axial: 0.0, moment_isotropic: 0.0, moment_axial: 0.0 }
+            } else if self.boundaries.is_empty() {
+                *free
             } else {
                 let local = piece.drag.local(&centre, &self.boundaries).map_err(|c| Stop {
                     status: Status::WallContact,
@@ -1347,17 +1508,34 @@ impl Assembly {
     /// Per level (crank, then link by link) the local resistance about X (zero with Stokeslets)
     /// and the net weight wrench about X.
     fn level_terms(&self, kin: &Kinematics) -> LevelTerms {
-        let mut terms = LevelTerms::zeros(self.chain.n_links() + 1);
+        let levels = self.chain.n_links() + 1;
+        let mut terms = LevelTerms::buffers(levels);
         let LevelTerms { resistance, weight } = &mut terms;
         let local = self.hydrodynamics == Hydrodynamics::Local;
+        // every level is written: by its piece (at most one: the crank on level 0, link i on
+        // level i + 1), else zero
+        let mut next = 0;
         for (k, s) in kin.states.iter().enumerate() {
+            for l in next..s.level {
+                resistance[l].fill(0.0);
+                weight[l].fill(0.0);
+            }
+            debug_assert!(s.level >= next, "one piece per level, in level order");
+            next = s.level + 1;
             let rel = s.centre - kin.wp.body_centre;
             if local {
-                add_piece_resistance_about(&mut resistance[s.level], &s.resistance, &s.tangent, &rel);
+                set_piece_resistance_about(&mut resistance[s.level], &s.resistance, &s.tangent, &rel);
+            } else {
+                resistance[s.level].fill(0.0);
             }
-            if let (Some(weights), Some(i)) = (&self.link_weights, self.pieces[k].link) {
-                weight[s.level] += force_wrench(&weights[i], &rel);
-            }
+            weight[s.level] = match (&self.link_weights, self.pieces[k].link) {
+                (Some(weights), Some(i)) => force_wrench(&weights[i], &rel),
+                _ => Wrench::zeros(),
+            };
+        }
+        for l in next..levels {
+            resistance[l].fill(0.0);
+            weight[l].fill(0.0);
         }
         terms
     }
@@ -1449,7 +1627,7 @@ impl Assembly {
         };
         let singular =
             || Stop { status: Status::NonFinite, message: format!("singular resistance matrix at t = {time}") };
-        let factor = Articulated::new(&chain);
+        let factor = RecycledFactor::new(&chain);
         let q = &y[self.layout.joints()];
         springs.clear();
         springs.extend(self.springs.iter().enumerate().map(|(j, law)| law.torque(q[j])));
@@ -1478,7 +1656,7 @@ impl Assembly {
             motor_column: None,
             motor: None,
             coupled: None,
-            factor: FreeFactor::Recursive(Box::new(factor)),
+            factor: FreeFactor::Recursive(factor),
             inertial: None,
         })
     }
@@ -1660,7 +1838,10 @@ impl Assembly {
         let (qw, qv) = (quat[0], Vector3::new(quat[1], quat[2], quat[3]));
         let mut prefix = Twist::zeros();
         let mut rhs = DVector::<f64>::zeros(n_act - 1);
-        let mut col = DVector::<f64>::zeros(n_act - 1);
+        // every joint column's right-hand side and motor row, solved together below
+        let n_cols = n_act - theta_col - 1;
+        let mut rhs_all = DMatrix::<f64>::zeros(n_act - 1, n_cols);
+        let mut rhs_motor_all = vec![0.0; n_cols];
         let mut cm: Vec<Option<Wrench>> = vec![None; levels + 1];
         let free_motor = solution.motor.is_some();
         let mut moved = if self.boundaries.is_empty() && self.link_weights.is_none() {
@@ -1699,12 +1880,18 @@ impl Assembly {
             if let Some(moved) = moved.as_mut() {
                 moved.add_to(self, kin, c, &mut rhs, &mut rhs_motor);
             }
-            let Some(motor_rate) = solution.solve_with_motor(&rhs, rhs_motor, nb, &mut col) else {
-                return Err(Stop {
-                    status: Status::NonFinite,
-                    message: format!("singular resistance matrix at t = {time}"),
-                });
-            };
+            rhs_all.set_column(jj, &rhs);
+            rhs_motor_all[jj] = rhs_motor;
+        }
+        let mut cols_all = DMatrix::<f64>::zeros(n_act - 1, n_cols);
+        let Some(motor_rates) = solution.solve_many_with_motor(&rhs_all, &rhs_motor_all, nb, &mut cols_all) else {
+            return Err(Stop {
+                status: Status::NonFinite,
+                message: format!("singular resistance matrix at t = {time}"),
+            });
+        };
+        for (jj, &motor_rate) in motor_rates.iter().enumerate() {
+            let col = cols_all.column(jj);
             let layout = &self.layout;
             let sc = layout.joints().start + jj;
             jac[(layout.motor(), sc)] = motor_rate;
@@ -1885,18 +2072,26 @@ impl Assembly {
             status: Status::BodyContact,
             message: format!("{what} is inside the body: {d:.4e} m from its centre, radius {radius:.4e} m"),
         };
-        let d0 = (wp.points[0] - c).norm();
-        if d0 < limit {
-            return Err(inside(d0, "the crank's end".to_string()));
+        // squared distances; a root and a division only where needed
+        let limit2 = limit * limit;
+        let d0 = (wp.points[0] - c).norm_squared();
+        if d0 < limit2 {
+            return Err(inside(d0.sqrt(), "the crank's end".to_string()));
         }
         for i in 0..wp.points.len() - 1 {
             let (a, b) = (wp.points[i] - c, wp.points[i + 1] - c);
             let ab = b - a;
-            let len2 = ab.norm_squared();
-            let s = if len2 > 0.0 { (-a.dot(&ab) / len2).clamp(0.0, 1.0) } else { 0.0 };
-            let d = (a + s * ab).norm();
-            if d < limit {
-                return Err(inside(d, format!("link {i}")));
+            let (len2, along) = (ab.norm_squared(), -a.dot(&ab));
+            // the nearest point of the segment: its start, its end, or between them
+            let d2 = if along <= 0.0 || len2 <= 0.0 {
+                a.norm_squared()
+            } else if along >= len2 {
+                b.norm_squared()
+            } else {
+                (a + (along / len2) * ab).norm_squared()
+            };
+            if d2 < limit2 {
+                return Err(inside(d2.sqrt(), format!("link {i}")));
             }
         }
         Ok(())

@@ -131,10 +131,23 @@ impl Chain {
     /// and axes in those (world) axes, without a second pass over them.
     pub fn pose_in(&self, q: &[f64], rotation: &Matrix3<f64>, origin: &Vector3<f64>) -> ChainPose {
         let n = self.n_links();
+        let mut pose = ChainPose {
+            points: Vec::with_capacity(n + 1),
+            frames: Vec::with_capacity(n),
+            axes: Vec::with_capacity(q.len()),
+        };
+        self.pose_into(q, rotation, origin, &mut pose);
+        pose
+    }
+
+    /// [`Chain::pose_in`] into the buffers of `pose` (cleared first).
+    pub fn pose_into(&self, q: &[f64], rotation: &Matrix3<f64>, origin: &Vector3<f64>, pose: &mut ChainPose) {
+        let n = self.n_links();
         let h = self.hand;
-        let mut points = Vec::with_capacity(n + 1);
-        let mut frames = Vec::with_capacity(n);
-        let mut axes = Vec::with_capacity(q.len());
+        let ChainPose { points, frames, axes } = pose;
+        points.clear();
+        frames.clear();
+        axes.clear();
         let mut p = origin + rotation * (self.attachment + self.crank);
         let mut parent = rotation * self.base_frame;
         for i in 0..n {
@@ -167,7 +180,6 @@ impl Chain {
             frames.push(frame);
         }
         points.push(p);
-        ChainPose { points, frames, axes }
     }
 
     /// Bending magnitude of each joint [rad]: |φ| (revolute), the angle between the link axis and

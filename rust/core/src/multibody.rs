@@ -70,6 +70,28 @@ pub fn piece_resistance_about(r: &LinkResistance, t: &Vector3<f64>, rel: &Vector
 
 /// Adds [`piece_resistance_about`] to `out` (a level's sum of its pieces, without the temporary).
 pub fn add_piece_resistance_about(out: &mut Resistance, r: &LinkResistance, t: &Vector3<f64>, rel: &Vector3<f64>) {
+    piece_resistance_into::<true>(out, r, t, rel);
+}
+
+/// Writes [`piece_resistance_about`] into `out` (every entry; `out` is not read).
+pub fn set_piece_resistance_about(out: &mut Resistance, r: &LinkResistance, t: &Vector3<f64>, rel: &Vector3<f64>) {
+    piece_resistance_into::<false>(out, r, t, rel);
+}
+
+/// [`piece_resistance_about`] added to `out` (`ADD`) or written into it.
+fn piece_resistance_into<const ADD: bool>(
+    out: &mut Resistance,
+    r: &LinkResistance,
+    t: &Vector3<f64>,
+    rel: &Vector3<f64>,
+) {
+    let mut put = |i: usize, j: usize, v: f64| {
+        if ADD {
+            out[(i, j)] += v;
+        } else {
+            out[(i, j)] = v;
+        }
+    };
     let (a, b, g, d) = (r.force_isotropic, r.force_axial, r.moment_isotropic, r.moment_axial);
     let tr = t.cross(rel);
     let w = -tr;
@@ -80,11 +102,11 @@ pub fn add_piece_resistance_about(out: &mut Resistance, r: &LinkResistance, t: &
             let ff = b * t[i] * t[j];
             let mm = d * t[i] * t[j] - a * rel[i] * rel[j] + b * w[i] * w[j];
             let (ff, mm) = if i == j { (ff + a, mm + diag) } else { (ff, mm) };
-            out[(i, j)] += ff;
-            out[(i + 3, j + 3)] += mm;
+            put(i, j, ff);
+            put(i + 3, j + 3, mm);
             if i != j {
-                out[(j, i)] += ff;
-                out[(j + 3, i + 3)] += mm;
+                put(j, i, ff);
+                put(j + 3, i + 3, mm);
             }
         }
     }
@@ -93,8 +115,8 @@ pub fn add_piece_resistance_about(out: &mut Resistance, r: &LinkResistance, t: &
     for i in 0..3 {
         for j in 0..3 {
             let off = -a * cross[i][j] - b * t[i] * tr[j];
-            out[(i, j + 3)] += off;
-            out[(j + 3, i)] += off;
+            put(i, j + 3, off);
+            put(j + 3, i, off);
         }
     }
 }
@@ -261,28 +283,52 @@ fn factor_joint(
 impl Articulated {
     /// The backward pass over `chain`; `None` when a joint or the body block is singular.
     pub fn new(chain: &Chain) -> Option<Articulated> {
+        let (joints, coordinates) = factor_buffers(chain.joint_dims.len(), chain.coordinates.len());
+        let mut factor = Articulated {
+            joints,
+            coordinates,
+            root: Resistance::zeros(),
+            body_factor: None,
+            body_free: [0; 6],
+            n_body: 0,
+            motor: Twist::zeros(),
+            n_levels: 0,
+            n_coords: 0,
+        };
+        factor.refactor(chain)?;
+        Some(factor)
+    }
+
+    /// [`Articulated::new`] in place: the backward pass over `chain` into this factor's own
+    /// buffers (a factor kept from an earlier solve allocates nothing); `None` when a joint or the
+    /// body block is singular (the factor is then unusable until refactored).
+    pub fn refactor(&mut self, chain: &Chain) -> Option<()> {
         let n_levels = chain.levels.len();
         assert_eq!(chain.joint_dims.len() + 1, n_levels, "one joint between consecutive levels");
         assert!(chain.body_free.len() <= 6, "a body has at most six free directions");
         assert!(chain.joint_dims.iter().all(|&k| k <= 3), "a joint has at most three coordinates");
         let n_coords = chain.coordinates.len();
         assert_eq!(chain.joint_dims.iter().sum::<usize>(), n_coords, "a twist for every joint coordinate");
-        let (mut joints, mut coordinates) = factor_buffers(chain.joint_dims.len(), n_coords);
-        let mut articulated = chain.levels[n_levels - 1];
+        self.joints.clear();
+        self.coordinates.clear();
+        // marked unusable until the pass completes
+        self.n_levels = 0;
+        self.root = chain.levels[n_levels - 1];
         let mut offset = n_coords;
         for j in (0..chain.joint_dims.len()).rev() {
             offset -= chain.joint_dims[j];
-            let start = coordinates.len();
+            let start = self.coordinates.len();
             let subspace = &chain.coordinates[offset..offset + chain.joint_dims[j]];
-            factor_joint(subspace, &mut articulated, offset, &mut coordinates)?;
-            joints.push(JointFactor { start, count: coordinates.len() - start });
-            articulated += chain.levels[j];
+            factor_joint(subspace, &mut self.root, offset, &mut self.coordinates)?;
+            self.joints.push(JointFactor { start, count: self.coordinates.len() - start });
+            self.root += chain.levels[j];
         }
         let nb = chain.body_free.len();
-        let mut body_free = [0usize; 6];
-        body_free[..nb].copy_from_slice(chain.body_free);
-        let body_factor = if nb > 0 {
-            let total = chain.body + articulated;
+        self.body_free = [0; 6];
+        self.body_free[..nb].copy_from_slice(chain.body_free);
+        self.body_factor = if nb > 0 {
+            let total = chain.body + self.root;
+            let body_free = self.body_free;
             // the free block, padded with the identity
             let block = Resistance::from_fn(|a, b| {
                 if a < nb && b < nb {
@@ -295,17 +341,11 @@ impl Articulated {
         } else {
             None
         };
-        Some(Articulated {
-            joints,
-            coordinates,
-            root: articulated,
-            body_factor,
-            body_free,
-            n_body: nb,
-            motor: chain.motor,
-            n_levels,
-            n_coords,
-        })
+        self.n_body = nb;
+        self.motor = chain.motor;
+        self.n_coords = n_coords;
+        self.n_levels = n_levels;
+        Some(())
     }
 
     /// Number of joint coordinates.
@@ -376,6 +416,49 @@ impl Articulated {
             t += cf.s * rate;
         }
         motor_torque
+    }
+
+    /// [`Articulated::solve_into`] for `m` loads at once, with the motor held (rate 0) and no
+    /// bias: load r is `rhs[r·n .. (r+1)·n]`, n = body directions + joint coordinates (body
+    /// first), its rates go to the same slots of `x` and its motor torque to `torques[r]`. Each
+    /// sweep takes the coordinates in turn with every load inside, so the m recursions, each a
+    /// chain of dependent steps, overlap instead of running one after the other.
+    pub fn solve_many(&self, m: usize, rhs: &[f64], x: &mut [f64], torques: &mut [f64]) {
+        let (nb, nc) = (self.n_body, self.n_coords);
+        let n = nb + nc;
+        assert!(rhs.len() == n * m && x.len() == n * m && torques.len() == m, "m loads of n each");
+        let mut p = vec![Wrench::zeros(); m];
+        for cf in &self.coordinates {
+            for (r, pr) in p.iter_mut().enumerate() {
+                let zc = cf.d_inv * (rhs[r * n + nb + cf.slot] - cf.s.dot(pr));
+                x[r * n + nb + cf.slot] = zc;
+                *pr += cf.u * zc;
+            }
+        }
+        let mut t = vec![Twist::zeros(); m];
+        for r in 0..m {
+            let p0 = p[r];
+            if let Some(inv) = &self.body_factor {
+                let mut body = Twist::zeros();
+                for a in 0..nb {
+                    let v: f64 = (0..nb).map(|b| inv[(a, b)] * (rhs[r * n + b] - p0[self.body_free[b]])).sum();
+                    x[r * n + a] = v;
+                    body[self.body_free[a]] = v;
+                }
+                t[r] = body;
+                torques[r] = self.motor.dot(&(self.root * body + p0));
+            } else {
+                torques[r] = self.motor.dot(&p0);
+            }
+        }
+        for cf in self.coordinates.iter().rev() {
+            for (r, tr) in t.iter_mut().enumerate() {
+                let slot = r * n + nb + cf.slot;
+                let rate = x[slot] - cf.d_inv * cf.u.dot(tr);
+                x[slot] = rate;
+                *tr += cf.s * rate;
+            }
+        }
     }
 }
 
@@ -457,5 +540,41 @@ mod tests {
         u[th] = 1.7;
         let torque = (0..n).map(|b| m[(th, b)] * u[b]).sum::<f64>() - q[th];
         assert!((motion.motor_torque - torque).abs() < 1e-12 * torque.abs().max(1.0));
+    }
+
+    #[test]
+    fn many_loads_at_once_equal_one_at_a_time() {
+        // the joints of the dense test under a free body, with and without it
+        let twists: Vec<Twist> = (0..6).map(|i| Twist::from_fn(|r, _| ((r * 5 + i * 3) % 7) as f64 - 3.0)).collect();
+        let joint_dims = [1, 2, 0, 3];
+        let levels: Vec<Resistance> = (0..5).map(|l| resistance(l + 2)).collect();
+        let motor = Twist::new(0.0, 0.0, 0.0, 0.0, 0.0, 1.0);
+        for body_free in [&[][..], &[1usize, 2, 4][..]] {
+            let chain = Chain {
+                levels: &levels,
+                joint_dims: &joint_dims,
+                coordinates: &twists,
+                body: resistance(7),
+                body_free,
+                motor,
+            };
+            let factor = Articulated::new(&chain).unwrap();
+            let (nb, n, m) = (body_free.len(), body_free.len() + 6, 4);
+            let rhs: Vec<f64> = (0..n * m).map(|k| ((k * 7 % 13) as f64 - 6.0) / 3.0).collect();
+            let (mut x, mut torques) = (vec![0.0; n * m], vec![0.0; m]);
+            factor.solve_many(m, &rhs, &mut x, &mut torques);
+            for r in 0..m {
+                let load = &rhs[r * n..(r + 1) * n];
+                let loads = Loads { motor_rate: 0.0, joint: &load[nb..], body: &load[..nb], bias: None };
+                let one = factor.solve(&loads);
+                let got = &x[r * n..(r + 1) * n];
+                let want: Vec<f64> = one.body_rates.iter().chain(&one.joint_rates).copied().collect();
+                let scale = want.iter().fold(0.0f64, |s, v| s.max(v.abs()));
+                for (g, w) in got.iter().zip(&want) {
+                    assert!((g - w).abs() <= 1e-14 * scale, "load {r}: {g} vs {w}");
+                }
+                assert!((torques[r] - one.motor_torque).abs() <= 1e-14 * one.motor_torque.abs().max(scale));
+            }
+        }
     }
 }

@@ -52,7 +52,6 @@ pub(super) fn rosenbrock_step<S: OdeSystem>(
     st: &mut Stages,
     rhs_evals: &mut usize,
 ) -> Result<bool, Stop> {
-    let n = y.len();
     let u = &mut st.u;
     for i in 0..tab.stages {
         let rate: &[f64] = if i == 0 {
@@ -73,30 +72,37 @@ pub(super) fn rosenbrock_step<S: OdeSystem>(
         let (done, rest) = u.split_at_mut(i);
         let coupling = &tab.c_coupling[i][..i];
         let hhd = h * h * tab.d[i];
-        for k in 0..n {
-            let mut c = 0.0;
-            for (cij, uj) in coupling.iter().zip(done.iter()) {
-                c += cij * uj[k];
-            }
-            st.rhs[k] = tab.gamma * (h * rate[k] + c + hhd * dfdt[k]);
+        // γ (h f + Σ_j C_ij u_j + h² d_i T), stage vector by stage vector
+        for ((r, f), t) in st.rhs.iter_mut().zip(rate).zip(dfdt) {
+            *r = h * f + hhd * t;
         }
+        for (&cij, uj) in coupling.iter().zip(done.iter()) {
+            if cij != 0.0 {
+                for (r, x) in st.rhs.iter_mut().zip(uj) {
+                    *r += cij * x;
+                }
+            }
+        }
+        st.rhs.iter_mut().for_each(|r| *r *= tab.gamma);
         if solve(&st.rhs, &mut rest[0]).is_none() {
             return Ok(false);
         }
     }
     let s = tab.stages;
-    for k in 0..n {
-        let (mut y_new, mut e) = (y[k], 0.0);
-        for j in 0..s {
-            if tab.m[j] != 0.0 {
-                y_new += tab.m[j] * u[j][k];
-            }
-            if tab.m_error[j] != 0.0 {
-                e += tab.m_error[j] * u[j][k];
+    st.y_new.copy_from_slice(y);
+    st.error.fill(0.0);
+    for j in 0..s {
+        let (m, e) = (tab.m[j], tab.m_error[j]);
+        if m != 0.0 {
+            for (yk, x) in st.y_new.iter_mut().zip(&u[j]) {
+                *yk += m * x;
             }
         }
-        st.y_new[k] = y_new;
-        st.error[k] = e;
+        if e != 0.0 {
+            for (ek, x) in st.error.iter_mut().zip(&u[j]) {
+                *ek += e * x;
+            }
+        }
     }
     Ok(true)
 }
