@@ -1395,6 +1395,23 @@ impl Assembly {
         readout: bool,
         solver: Solver,
     ) -> std::result::Result<Option<Evaluation>, Stop> {
+        self.balance_keeping(time, y, jacobian, reuse, dydt, readout, solver, false)
+    }
+
+    /// [`Assembly::balance`]; with `keep` (the integrator's rates at a point where it takes its
+    /// next Jacobian) its parts are kept for that Jacobian ([`Assembly::joint_jacobian`]).
+    #[allow(clippy::too_many_arguments)]
+    fn balance_keeping(
+        &self,
+        time: f64,
+        y: &[f64],
+        jacobian: Option<&mut DMatrix<f64>>,
+        reuse: Reuse,
+        dydt: &mut [f64],
+        readout: bool,
+        solver: Solver,
+        keep: bool,
+    ) -> std::result::Result<Option<Evaluation>, Stop> {
         if self.masses.is_some() {
             return self.balance_inertial(time, y, dydt, readout);
         }
@@ -1403,8 +1420,8 @@ impl Assembly {
         }
         let kin = self.kinematics(y)?;
         let terms = self.level_terms(&kin);
-        // the integrator's rates: its next Jacobian is usually taken at their state
-        let keep = jacobian.is_none()
+        let keep = keep
+            && jacobian.is_none()
             && !readout
             && reuse == Reuse::Step
             && solver == Solver::Recursive
@@ -2114,6 +2131,9 @@ impl OdeSystem for Assembly {
     }
     fn rates(&self, time: f64, state: &[f64], dydt: &mut [f64]) -> std::result::Result<(), Stop> {
         self.balance(time, state, None, Reuse::Step, dydt, false, Solver::Recursive).map(|_| ())
+    }
+    fn rates_before_jacobian(&self, time: f64, state: &[f64], dydt: &mut [f64]) -> std::result::Result<(), Stop> {
+        self.balance_keeping(time, state, None, Reuse::Step, dydt, false, Solver::Recursive, true).map(|_| ())
     }
     fn step_accepted(&self, time: f64, state: &[f64]) -> bool {
         if self.hydrodynamics != Hydrodynamics::Stokeslet || self.resistance_tolerance <= 0.0 {

@@ -214,6 +214,38 @@ pub(super) struct Dynamics {
     pub(super) body_bias: Twist,
 }
 
+thread_local! {
+    /// Level-inertia buffers of dropped [`Dynamics`] of this thread (a chain's levels are larger
+    /// than the allocator's per-thread cache keeps).
+    static SPARE_INERTIA: std::cell::RefCell<Vec<Vec<Resistance>>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// Zero level inertias for `levels` levels, in a spare buffer of this thread if there is one.
+fn zero_inertias(levels: usize) -> Vec<Resistance> {
+    let mut inertia = SPARE_INERTIA
+        .try_with(|spare| spare.try_borrow_mut().ok().and_then(|mut s| s.pop()))
+        .ok()
+        .flatten()
+        .unwrap_or_default();
+    inertia.clear();
+    inertia.resize(levels, Resistance::zeros());
+    inertia
+}
+
+impl Drop for Dynamics {
+    fn drop(&mut self) {
+        let inertia = std::mem::take(&mut self.inertia);
+        // a few are enough; nothing to do while the thread is being torn down
+        let _ = SPARE_INERTIA.try_with(|spare| {
+            if let Ok(mut spare) = spare.try_borrow_mut() {
+                if spare.len() < 4 {
+                    spare.push(inertia);
+                }
+            }
+        });
+    }
+}
+
 /// One solve of the equations of motion: the terms at the state and the accelerations.
 pub(super) struct InertialSolve {
     pub(super) kin: Kinematics,
@@ -267,7 +299,7 @@ impl Assembly {
         let (wp, cols, xi) = (&kin.wp, &kin.cols, &kin.xi);
         let nb = self.body_free.len();
         let levels = self.chain.n_links() + 1;
-        let mut inertia = vec![Resistance::zeros(); levels];
+        let mut inertia = zero_inertias(levels);
         let x = wp.body_centre;
         for p in &masses.pieces {
             let (centre, frame, level) = match p.link {
@@ -347,10 +379,8 @@ impl Assembly {
         let levels = dy.inertia.len();
         let bias: Vec<Wrench> = (0..levels)
             .map(|l| {
-                // M_ℓ times the bias acceleration and the twist at once
                 let (t, m) = (&dy.twist[l], &dy.inertia[l]);
-                let pair = m * SMatrix::<f64, 6, 2>::from_columns(&[dy.bias[l], *t]);
-                pair.column(0) + force_cross(t, &pair.column(1).into()) + terms.resistance[l] * t - terms.weight[l]
+                m * dy.bias[l] + force_cross(t, &(m * t)) + terms.resistance[l] * t - terms.weight[l]
             })
             .collect();
         let mb = &dy.body_inertia;

@@ -104,6 +104,13 @@ pub trait OdeSystem {
     fn dimension(&self) -> usize;
     /// Evaluate f(t, y) into `dydt`.
     fn rates(&self, time: f64, state: &[f64], dydt: &mut [f64]) -> Result<(), Stop>;
+    /// [`OdeSystem::rates`] at a point where the integrator takes its next Jacobian (the start,
+    /// and the new point of an accepted step): a system may keep what the evaluation computed
+    /// for that Jacobian ([`OdeSystem::jacobian`] at exactly this time and state). Default: the
+    /// rates.
+    fn rates_before_jacobian(&self, time: f64, state: &[f64], dydt: &mut [f64]) -> Result<(), Stop> {
+        self.rates(time, state, dydt)
+    }
     /// State components whose Jacobian columns are computed by finite differences; the other
     /// columns are taken as zero (allowed by the W-method). Default: all.
     fn jacobian_columns(&self) -> Vec<usize> {
@@ -366,7 +373,7 @@ impl<'a, S: OdeSystem> Stepper<'a, S> {
         let err = controller::error_norm(self.options, y, &st.y_new, &st.error, &self.weights, &self.references);
         system.project(&mut st.y_new);
         if control.accepts(err) {
-            system.rates(t + h, &st.y_new, f_new)?;
+            system.rates_before_jacobian(t + h, &st.y_new, f_new)?;
             stats.rhs_evals += 1;
         } else {
             f_new.iter_mut().for_each(|x| *x = 0.0);
@@ -413,7 +420,7 @@ pub fn integrate<S: OdeSystem, F: FnMut(f64, &[f64])>(
     }
     // f at the current point, and at the new point of a step
     let (mut f0, mut f_new) = (vec![0.0; n], vec![0.0; n]);
-    if let Err(stop) = system.rates(t, &y, &mut f0) {
+    if let Err(stop) = system.rates_before_jacobian(t, &y, &mut f0) {
         return finish(stop.status, stop.message, stats, t, y);
     }
     stats.rhs_evals += 1;
@@ -514,7 +521,7 @@ pub fn integrate<S: OdeSystem, F: FnMut(f64, &[f64])>(
             }
         }
         if system.step_accepted(t, &y) {
-            if let Err(stop) = system.rates(t, &y, &mut f0) {
+            if let Err(stop) = system.rates_before_jacobian(t, &y, &mut f0) {
                 return finish(stop.status, stop.message, stats, t, y);
             }
             stats.rhs_evals += 1;
