@@ -1529,26 +1529,34 @@ impl Assembly {
         let mut terms = LevelTerms::buffers(levels);
         let LevelTerms { resistance, weight } = &mut terms;
         let local = self.hydrodynamics == Hydrodynamics::Local;
-        // every level is written: by its piece (at most one: the crank on level 0, link i on
-        // level i + 1), else zero
+        // every level is written before anything is added to it: the levels below `next` are
+        // (the pieces come in level order, one a level: the crank on level 0, link i on i + 1)
         let mut next = 0;
         for (k, s) in kin.states.iter().enumerate() {
+            let rel = s.centre - kin.wp.body_centre;
+            let weight_wrench = match (&self.link_weights, self.pieces[k].link) {
+                (Some(weights), Some(i)) => force_wrench(&weights[i], &rel),
+                _ => Wrench::zeros(),
+            };
+            if s.level < next {
+                // a level written already: add to it
+                if local {
+                    add_piece_resistance_about(&mut resistance[s.level], &s.resistance, &s.tangent, &rel);
+                }
+                weight[s.level] += weight_wrench;
+                continue;
+            }
             for l in next..s.level {
                 resistance[l].fill(0.0);
                 weight[l].fill(0.0);
             }
-            debug_assert!(s.level >= next, "one piece per level, in level order");
             next = s.level + 1;
-            let rel = s.centre - kin.wp.body_centre;
             if local {
                 set_piece_resistance_about(&mut resistance[s.level], &s.resistance, &s.tangent, &rel);
             } else {
                 resistance[s.level].fill(0.0);
             }
-            weight[s.level] = match (&self.link_weights, self.pieces[k].link) {
-                (Some(weights), Some(i)) => force_wrench(&weights[i], &rel),
-                _ => Wrench::zeros(),
-            };
+            weight[s.level] = weight_wrench;
         }
         for l in next..levels {
             resistance[l].fill(0.0);
