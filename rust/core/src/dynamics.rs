@@ -355,18 +355,35 @@ struct KinematicsBuffers {
     states: Vec<PieceState>,
 }
 
+/// A thread's spare values of one kind: the buffers of dropped parts of an evaluation, for the
+/// next one (an evaluation holds at most three of a kind at once; [`SPARES`] are kept).
+type Spares<T> = std::cell::RefCell<Vec<T>>;
+const SPARES: usize = 4;
+
+/// A spare value from `pool`, if this thread has one.
+fn take_spare<T: 'static>(pool: &'static std::thread::LocalKey<Spares<T>>) -> Option<T> {
+    pool.try_with(|spare| spare.try_borrow_mut().ok().and_then(|mut s| s.pop())).ok().flatten()
+}
+
+/// Keep `value` in `pool`, unless it holds enough already (or the thread is being torn down).
+fn keep_spare<T: 'static>(pool: &'static std::thread::LocalKey<Spares<T>>, value: T) {
+    let _ = pool.try_with(|spare| {
+        if let Ok(mut spare) = spare.try_borrow_mut() {
+            if spare.len() < SPARES {
+                spare.push(value);
+            }
+        }
+    });
+}
+
 thread_local! {
-    static SPARE_KINEMATICS: std::cell::RefCell<Vec<KinematicsBuffers>> = const { std::cell::RefCell::new(Vec::new()) };
+    static SPARE_KINEMATICS: Spares<KinematicsBuffers> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
 impl KinematicsBuffers {
     /// The thread's spare vectors if there are, else new ones.
     fn spare() -> Self {
-        SPARE_KINEMATICS
-            .try_with(|spare| spare.try_borrow_mut().ok().and_then(|mut s| s.pop()))
-            .ok()
-            .flatten()
-            .unwrap_or_default()
+        take_spare(&SPARE_KINEMATICS).unwrap_or_default()
     }
 }
 
@@ -381,15 +398,7 @@ impl Drop for Kinematics {
             xi: std::mem::take(&mut self.xi),
             states: std::mem::take(&mut self.states),
         };
-        // a few are enough (an evaluation holds at most three at once); nothing to do while the
-        // thread is being torn down
-        let _ = SPARE_KINEMATICS.try_with(|spare| {
-            if let Ok(mut spare) = spare.try_borrow_mut() {
-                if spare.len() < 4 {
-                    spare.push(buffers);
-                }
-            }
-        });
+        keep_spare(&SPARE_KINEMATICS, buffers);
     }
 }
 
@@ -402,19 +411,14 @@ struct LevelTerms {
 thread_local! {
     /// Level buffers of dropped [`LevelTerms`] of this thread, for the next ones: a chain's levels
     /// are larger than the allocator's per-thread cache keeps, and an evaluation needs them anew.
-    static SPARE_LEVELS: std::cell::RefCell<Vec<(Vec<Resistance>, Vec<Wrench>)>> =
-        const { std::cell::RefCell::new(Vec::new()) };
+    static SPARE_LEVELS: Spares<(Vec<Resistance>, Vec<Wrench>)> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
 impl LevelTerms {
     /// Terms for `levels` levels, in a spare buffer of this thread if there is one: the contents
     /// are those of its last use (zero in a new buffer), for the caller to write.
     fn buffers(levels: usize) -> LevelTerms {
-        let (mut resistance, mut weight) = SPARE_LEVELS
-            .try_with(|spare| spare.try_borrow_mut().ok().and_then(|mut s| s.pop()))
-            .ok()
-            .flatten()
-            .unwrap_or_default();
+        let (mut resistance, mut weight) = take_spare(&SPARE_LEVELS).unwrap_or_default();
         resistance.resize(levels, Resistance::zeros());
         resistance.truncate(levels);
         weight.resize(levels, Wrench::zeros());
@@ -425,16 +429,7 @@ impl LevelTerms {
 
 impl Drop for LevelTerms {
     fn drop(&mut self) {
-        let buffers = (std::mem::take(&mut self.resistance), std::mem::take(&mut self.weight));
-        // a few are enough (an evaluation holds at most three at once); nothing to do while the
-        // thread is being torn down
-        let _ = SPARE_LEVELS.try_with(|spare| {
-            if let Ok(mut spare) = spare.try_borrow_mut() {
-                if spare.len() < 4 {
-                    spare.push(buffers);
-                }
-            }
-        });
+        keep_spare(&SPARE_LEVELS, (std::mem::take(&mut self.resistance), std::mem::take(&mut self.weight)));
     }
 }
 
@@ -451,8 +446,8 @@ enum FreeFactor {
 }
 
 thread_local! {
-    /// The articulated factor of the last dropped solution of this thread, with its buffers.
-    static SPARE_FACTOR: std::cell::RefCell<Option<Box<Articulated>>> = const { std::cell::RefCell::new(None) };
+    /// The articulated factors of dropped solutions of this thread, with their buffers.
+    static SPARE_FACTOR: Spares<Box<Articulated>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
 /// An articulated factor that goes back to its thread when dropped: the next balance refactors
@@ -462,8 +457,7 @@ struct RecycledFactor(Option<Box<Articulated>>);
 impl RecycledFactor {
     /// The thread's spare factor, or a new one, refactored for `chain`; `None` when singular.
     fn new(chain: &MultibodyChain) -> Option<RecycledFactor> {
-        let spare = SPARE_FACTOR.try_with(|s| s.try_borrow_mut().ok().and_then(|mut s| s.take())).ok().flatten();
-        let factor = match spare {
+        let factor = match take_spare(&SPARE_FACTOR) {
             Some(mut f) => {
                 let ok = f.refactor(chain).is_some();
                 let factor = RecycledFactor(Some(f));
@@ -485,15 +479,9 @@ impl std::ops::Deref for RecycledFactor {
 
 impl Drop for RecycledFactor {
     fn drop(&mut self) {
-        let Some(factor) = self.0.take() else { return };
-        // nothing to do while the thread is being torn down
-        let _ = SPARE_FACTOR.try_with(|s| {
-            if let Ok(mut s) = s.try_borrow_mut() {
-                if s.is_none() {
-                    *s = Some(factor);
-                }
-            }
-        });
+        if let Some(factor) = self.0.take() {
+            keep_spare(&SPARE_FACTOR, factor);
+        }
     }
 }
 

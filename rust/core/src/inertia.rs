@@ -217,16 +217,12 @@ pub(super) struct Dynamics {
 thread_local! {
     /// Level-inertia buffers of dropped [`Dynamics`] of this thread (a chain's levels are larger
     /// than the allocator's per-thread cache keeps).
-    static SPARE_INERTIA: std::cell::RefCell<Vec<Vec<Resistance>>> = const { std::cell::RefCell::new(Vec::new()) };
+    static SPARE_INERTIA: Spares<Vec<Resistance>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
 /// Zero level inertias for `levels` levels, in a spare buffer of this thread if there is one.
 fn zero_inertias(levels: usize) -> Vec<Resistance> {
-    let mut inertia = SPARE_INERTIA
-        .try_with(|spare| spare.try_borrow_mut().ok().and_then(|mut s| s.pop()))
-        .ok()
-        .flatten()
-        .unwrap_or_default();
+    let mut inertia = take_spare(&SPARE_INERTIA).unwrap_or_default();
     inertia.clear();
     inertia.resize(levels, Resistance::zeros());
     inertia
@@ -234,15 +230,7 @@ fn zero_inertias(levels: usize) -> Vec<Resistance> {
 
 impl Drop for Dynamics {
     fn drop(&mut self) {
-        let inertia = std::mem::take(&mut self.inertia);
-        // a few are enough; nothing to do while the thread is being torn down
-        let _ = SPARE_INERTIA.try_with(|spare| {
-            if let Ok(mut spare) = spare.try_borrow_mut() {
-                if spare.len() < 4 {
-                    spare.push(inertia);
-                }
-            }
-        });
+        keep_spare(&SPARE_INERTIA, std::mem::take(&mut self.inertia));
     }
 }
 
