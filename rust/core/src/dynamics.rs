@@ -452,11 +452,11 @@ thread_local! {
 
 /// An articulated factor that goes back to its thread when dropped: the next balance refactors
 /// it in place ([`Articulated::refactor`]) instead of allocating and moving a new one.
-struct RecycledFactor(Option<Box<Articulated>>);
+pub(super) struct RecycledFactor(Option<Box<Articulated>>);
 
 impl RecycledFactor {
     /// The thread's spare factor, or a new one, refactored for `chain`; `None` when singular.
-    fn new(chain: &MultibodyChain) -> Option<RecycledFactor> {
+    pub(super) fn new(chain: &MultibodyChain) -> Option<RecycledFactor> {
         let factor = match take_spare(&SPARE_FACTOR) {
             Some(mut f) => {
                 let ok = f.refactor(chain).is_some();
@@ -630,7 +630,15 @@ fn level_twists(
     u: &DVector<f64>,
     levels: usize,
 ) -> Vec<SMatrix<f64, 6, 1>> {
-    let mut t = vec![SMatrix::<f64, 6, 1>::zeros(); levels];
+    let mut t = Vec::new();
+    level_twists_into(cols, xi, u, levels, &mut t);
+    t
+}
+
+/// [`level_twists`] into `t` (its contents replaced).
+fn level_twists_into(cols: &[Column], xi: &[Twist], u: &DVector<f64>, levels: usize, t: &mut Vec<Twist>) {
+    t.clear();
+    t.resize(levels, Twist::zeros());
     for (a, c) in cols.iter().enumerate() {
         t[c.level] += xi[a] * u[a];
     }
@@ -638,7 +646,6 @@ fn level_twists(
         let previous = t[l - 1];
         t[l] += previous;
     }
-    t
 }
 
 /// The spatial cross product of motions (v, ω): m₁ × m₂ = (ω₁ × v₂ + v₁ × ω₂, ω₁ × ω₂), the
@@ -1510,6 +1517,28 @@ impl Assembly {
         Ok(Kinematics { wp, cols, xi, states })
     }
 
+    /// Adds to `wrench` every level's local drag wrench about X, its pieces moving with the
+    /// level's twist in `twists`: Σ R_k V_ℓ without forming the level resistances (local drag).
+    fn add_level_drag(&self, kin: &Kinematics, twists: &[Twist], wrench: &mut [Wrench]) {
+        debug_assert_eq!(self.hydrodynamics, Hydrodynamics::Local);
+        for s in &kin.states {
+            let rel = s.centre - kin.wp.body_centre;
+            wrench[s.level] += piece_wrench(&s.resistance, &s.tangent, &rel, &twists[s.level]);
+        }
+    }
+
+    /// Subtracts from `wrench` every level's net weight wrench about X (nothing without
+    /// gravity): [`Assembly::level_terms`]' weights without the resistances.
+    fn subtract_level_weights(&self, kin: &Kinematics, wrench: &mut [Wrench]) {
+        if let Some(weights) = &self.link_weights {
+            for (k, s) in kin.states.iter().enumerate() {
+                if let Some(i) = self.pieces[k].link {
+                    wrench[s.level] -= force_wrench(&weights[i], &(s.centre - kin.wp.body_centre));
+                }
+            }
+        }
+    }
+
     /// Per level (crank, then link by link) the local resistance about X (zero with Stokeslets)
     /// and the net weight wrench about X.
     fn level_terms(&self, kin: &Kinematics) -> LevelTerms {
@@ -2372,10 +2401,12 @@ fn piece_wrench(r: &LinkResistance, t: &Vector3<f64>, rel: &Vector3<f64>, motion
 }
 
 /// C_L = Σ_{ℓ ≥ L} v_ℓ for every level, one backward sweep (one more entry, zero, at the end).
-fn suffix_sums<T: Copy + Default + std::ops::Add<Output = T>>(v: &[T]) -> Vec<T> {
+fn suffix_sums<T: Copy + Default + for<'a> std::ops::AddAssign<&'a T>>(v: &[T]) -> Vec<T> {
     let mut out = vec![T::default(); v.len() + 1];
     for l in (0..v.len()).rev() {
-        out[l] = v[l] + out[l + 1];
+        let (head, tail) = out.split_at_mut(l + 1);
+        head[l] = tail[0];
+        head[l] += &v[l];
     }
     out
 }

@@ -198,6 +198,23 @@ pub fn force_cross(m: &Twist, f: &Wrench) -> Wrench {
     twist(&w.cross(&ff), &(v.cross(&ff) + w.cross(&n)))
 }
 
+/// The inertial bias wrench of one level, M B + V ×* (M V) (M its inertia, V its twist, B its
+/// bias acceleration): both products in one sweep over the columns of M.
+fn level_bias(m: &Resistance, v: &Twist, b: &Twist) -> Wrench {
+    // the columns of M, and the twists, as arrays
+    let ms = &m.data.0;
+    let (bs, vs) = (&b.data.0[0], &v.data.0[0]);
+    let (mut mb, mut mv) = ([0.0; 6], [0.0; 6]);
+    for j in 0..6 {
+        for i in 0..6 {
+            mb[i] += ms[j][i] * bs[j];
+            mv[i] += ms[j][i] * vs[j];
+        }
+    }
+    let (mb, mv) = (Wrench::from(mb), Wrench::from(mv));
+    mb + force_cross(v, &mv)
+}
+
 /// The velocity-product terms of one inertial evaluation.
 pub(super) struct Dynamics {
     /// Spatial inertia of every level about X.
@@ -208,36 +225,48 @@ pub(super) struct Dynamics {
     pub(super) bias: Vec<Twist>,
     /// ξ̇_a of every column (body free directions, motor, joint coordinates).
     pub(super) xidot: Vec<Twist>,
+    /// The bias wrench of every level, the load of the solve: inertial, drag, minus weight
+    /// ([`Assembly::inertial_solve`] fills it; empty until then).
+    pub(super) wrench: Vec<Wrench>,
     /// The body's inertia (world, about X), twist and bias acceleration.
     pub(super) body_inertia: Resistance,
     pub(super) body_twist: Twist,
     pub(super) body_bias: Twist,
 }
 
-thread_local! {
-    /// Level-inertia buffers of dropped [`Dynamics`] of this thread (a chain's levels are larger
-    /// than the allocator's per-thread cache keeps).
-    static SPARE_INERTIA: Spares<Vec<Resistance>> = const { std::cell::RefCell::new(Vec::new()) };
+/// The vectors of a [`Dynamics`], kept per thread for the next evaluation (their contents are
+/// not used).
+#[derive(Default)]
+struct DynamicsBuffers {
+    inertia: Vec<Resistance>,
+    twist: Vec<Twist>,
+    bias: Vec<Twist>,
+    xidot: Vec<Twist>,
+    wrench: Vec<Wrench>,
 }
 
-/// Zero level inertias for `levels` levels, in a spare buffer of this thread if there is one.
-fn zero_inertias(levels: usize) -> Vec<Resistance> {
-    let mut inertia = take_spare(&SPARE_INERTIA).unwrap_or_default();
-    inertia.clear();
-    inertia.resize(levels, Resistance::zeros());
-    inertia
+thread_local! {
+    /// The buffers of dropped [`Dynamics`] of this thread (a chain's levels are larger than the
+    /// allocator's per-thread cache keeps).
+    static SPARE_DYNAMICS: Spares<DynamicsBuffers> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
 impl Drop for Dynamics {
     fn drop(&mut self) {
-        keep_spare(&SPARE_INERTIA, std::mem::take(&mut self.inertia));
+        let buffers = DynamicsBuffers {
+            inertia: std::mem::take(&mut self.inertia),
+            twist: std::mem::take(&mut self.twist),
+            bias: std::mem::take(&mut self.bias),
+            xidot: std::mem::take(&mut self.xidot),
+            wrench: std::mem::take(&mut self.wrench),
+        };
+        keep_spare(&SPARE_DYNAMICS, buffers);
     }
 }
 
 /// One solve of the equations of motion: the terms at the state and the accelerations.
 pub(super) struct InertialSolve {
     pub(super) kin: Kinematics,
-    pub(super) terms: LevelTerms,
     /// Motor rate θ̇ [rad/s].
     pub(super) omega: f64,
     /// Generalized velocities (body free, θ̇, joints), physical units.
@@ -249,6 +278,8 @@ pub(super) struct InertialSolve {
     pub(super) motion: Motion,
     /// Motor acceleration θ̈ [rad/s²].
     pub(super) omega_dot: f64,
+    /// The articulated factor of the mass matrix (motor held), for the Jacobian's columns.
+    pub(super) factor: RecycledFactor,
 }
 
 impl Assembly {
@@ -287,8 +318,16 @@ impl Assembly {
         let (wp, cols, xi) = (&kin.wp, &kin.cols, &kin.xi);
         let nb = self.body_free.len();
         let levels = self.chain.n_links() + 1;
-        let mut inertia = zero_inertias(levels);
+        let DynamicsBuffers { mut inertia, twist: mut twist_l, mut bias, mut xidot, mut wrench } =
+            take_spare(&SPARE_DYNAMICS).unwrap_or_default();
+        // every level is written below
+        inertia.resize_with(levels, Resistance::zeros);
+        inertia.truncate(levels);
+        wrench.clear();
         let x = wp.body_centre;
+        // every level is written before anything is added to it: the levels below `next` are
+        // (the pieces come in level order: the crank on level 0, link i on i + 1)
+        let mut next = 0;
         for p in &masses.pieces {
             let (centre, frame, level) = match p.link {
                 None => {
@@ -301,6 +340,11 @@ impl Assembly {
                 }
                 Some(i) => (0.5 * (wp.points[i] + wp.points[i + 1]), wp.frames[i], i + 1),
             };
+            let written = level < next;
+            if !written {
+                inertia[next..level].iter_mut().for_each(|m| m.fill(0.0));
+                next = level + 1;
+            }
             if p.linear[0] == p.linear[1] && p.rotary[0] == p.rotary[1] {
                 // axisymmetric about the piece (a circular section): A = a₀ I + (a₂ − a₀) ttᵀ and
                 // B = b₀ I + (b₂ − b₀) ttᵀ, the form of a local drag resistance
@@ -311,17 +355,27 @@ impl Assembly {
                     moment_axial: p.rotary[2] - p.rotary[0],
                 };
                 let t: Vector3<f64> = frame.column(2).into();
-                add_piece_resistance_about(&mut inertia[level], &form, &t, &(centre - x));
+                if written {
+                    add_piece_resistance_about(&mut inertia[level], &form, &t, &(centre - x));
+                } else {
+                    set_piece_resistance_about(&mut inertia[level], &form, &t, &(centre - x));
+                }
             } else {
                 let a = frame * Matrix3::from_diagonal(&Vector3::from(p.linear)) * frame.transpose();
                 let b = frame * Matrix3::from_diagonal(&Vector3::from(p.rotary)) * frame.transpose();
-                inertia[level] += spatial_inertia_about(&a, &b, &(centre - x));
+                let piece = spatial_inertia_about(&a, &b, &(centre - x));
+                if written {
+                    inertia[level] += piece;
+                } else {
+                    inertia[level] = piece;
+                }
             }
         }
-        let twist_l = level_twists(cols, xi, u, levels);
+        inertia[next..].iter_mut().for_each(|m| m.fill(0.0));
+        level_twists_into(cols, xi, u, levels, &mut twist_l);
         let (body_u, body_w) = self.body_twist(u);
         let translation = twist(&body_u, &Vector3::zeros());
-        let mut xidot = Vec::with_capacity(cols.len());
+        xidot.clear();
         let mut prefix = Twist::zeros();
         for a in 0..cols.len() {
             let d = if a < nb {
@@ -336,7 +390,7 @@ impl Assembly {
             xidot.push(d);
             prefix += xi[a] * u[a];
         }
-        let bias = level_twists(cols, &xidot, u, levels);
+        level_twists_into(cols, &xidot, u, levels, &mut bias);
         let body_bias = (0..nb).fold(Twist::zeros(), |s, a| s + xidot[a] * u[a]);
         // a held body (0 DOF) never moves: its inertia never enters
         let body_inertia = if nb == 0 {
@@ -348,7 +402,8 @@ impl Assembly {
             rot6.fixed_view_mut::<3, 3>(3, 3).copy_from(&b);
             rot6 * masses.body * rot6.transpose()
         };
-        Dynamics { inertia, twist: twist_l, bias, xidot, body_inertia, body_twist: twist(&body_u, &body_w), body_bias }
+        let body_twist = twist(&body_u, &body_w);
+        Dynamics { inertia, twist: twist_l, bias, xidot, wrench, body_inertia, body_twist, body_bias }
     }
 
     /// The terms of the equations of motion at (t, y) and the accelerations they give.
@@ -358,19 +413,16 @@ impl Assembly {
             return Err(Stop { status: Status::NonFinite, message: format!("non-finite state at t = {time}") });
         }
         let kin = self.kinematics(y)?;
-        let terms = self.level_terms(&kin);
         let omega = self.motor_rate_of(time, y);
         let law = self.drive.law_at(time);
         let u = self.state_velocities(y, omega);
-        let dy = self.dynamics_terms(masses, &kin, &u);
+        let mut dy = self.dynamics_terms(masses, &kin, &u);
         let body_resistance = self.body_world(&kin.wp);
-        let levels = dy.inertia.len();
-        let bias: Vec<Wrench> = (0..levels)
-            .map(|l| {
-                let (t, m) = (&dy.twist[l], &dy.inertia[l]);
-                m * dy.bias[l] + force_cross(t, &(m * t)) + terms.resistance[l] * t - terms.weight[l]
-            })
-            .collect();
+        // the drag wrenches piece by piece: the level resistances are formed for the Jacobian only
+        let mut bias = std::mem::take(&mut dy.wrench);
+        bias.extend((0..dy.inertia.len()).map(|l| level_bias(&dy.inertia[l], &dy.twist[l], &dy.bias[l])));
+        self.add_level_drag(&kin, &dy.twist, &mut bias);
+        self.subtract_level_weights(&kin, &mut bias);
         let mb = &dy.body_inertia;
         let mut body_load = [0.0; 6];
         if !self.body_free.is_empty() {
@@ -395,13 +447,15 @@ impl Assembly {
             motor: kin.xi[nb],
         };
         let singular = || Stop { status: Status::NonFinite, message: format!("singular inertia matrix at t = {time}") };
-        let factor = Articulated::new(&chain).ok_or_else(singular)?;
+        let factor = RecycledFactor::new(&chain).ok_or_else(singular)?;
         let held = match law {
             DriveLaw::Rate(_) => self.drive.omega_rate_at(time),
             DriveLaw::Torque { .. } => 0.0,
         };
         let loads = Loads { motor_rate: held, joint: &springs, body: body_load, bias: Some(&bias) };
         let mut motion = factor.solve(&loads);
+        // the wrenches' buffer goes back with the terms
+        dy.wrench = bias;
         let omega_dot = match law {
             DriveLaw::Rate(_) => held,
             DriveLaw::Torque { torque, damping } => {
@@ -417,7 +471,7 @@ impl Assembly {
                 accel
             }
         };
-        Ok(InertialSolve { kin, terms, omega, u, dy, body_resistance, motion, omega_dot })
+        Ok(InertialSolve { kin, omega, u, dy, body_resistance, motion, omega_dot, factor })
     }
 
     /// The equations of motion at (t, y): q̇ and u̇ into `dydt`, the read-out when asked.

@@ -11,7 +11,8 @@
 //! (plus the body's own wrench in its free rows), with A_ℓ = Σ_{level b ≤ ℓ} (ξ_b u̇_b + ξ̇_b u_b)
 //! the spatial acceleration of level ℓ and Q the springs. With M̃ the mass matrix (factored by
 //! the articulated-body recursion of the solve itself), ∂u̇/∂x = M̃⁻¹ (∂Q/∂x − ∂ID/∂x) at the
-//! accelerations u̇ of the state: one O(N) back-substitution per column.
+//! accelerations u̇ of the state: one O(N) back-substitution per column, all columns at once
+//! ([`crate::multibody::Articulated::solve_many`]).
 //!
 //! **Joint coordinate q_c** (level ℓ_c). It turns every level ℓ ≥ ℓ_c rigidly about ξ_c (the
 //! product-of-exponentials order of the chain): a quantity of those levels that turns with them
@@ -64,8 +65,8 @@ impl Assembly {
     /// has (x, z) = (−g, −m), a velocity u_j has (ξ̇_j − ξ_j × P_j, ξ_j) (a body translation
     /// (0, ξ_j), a body rotation (T × ξ_j − ξ_j × V_b, ξ_j)). With the suffix sums CM and CK of M
     /// and K, a row a outboard of the column's level reads (CM_ℓa ξ_a)·x + (CK_ℓaᵀ ξ_a)·z, so a
-    /// column costs O(N) dot products; the mass matrix of the free coordinates, assembled from
-    /// the same CM ξ_a, is factored once for all columns.
+    /// column costs O(N) dot products; M̃⁻¹ of all columns is one batched O(N) pass each through
+    /// the articulated factor the solve made ([`Articulated::solve_many`]).
     pub fn inertial_jacobian(&self, time: f64, y: &[f64], jac: &mut DMatrix<f64>) -> std::result::Result<(), Stop> {
         debug_assert!(self.inertial_jacobian_available());
         let s = match self.solve_cache.take(time, y) {
@@ -73,7 +74,8 @@ impl Assembly {
             None => self.inertial_solve(time, y)?,
         };
         let (cols, xi, dy, u) = (&s.kin.cols, &s.kin.xi, &s.dy, &s.u);
-        let (m, r, v) = (&dy.inertia, &s.terms.resistance, &dy.twist);
+        let terms = self.level_terms(&s.kin);
+        let (m, r, v) = (&dy.inertia, &terms.resistance, &dy.twist);
         let nb = self.body_free.len();
         let n_act = cols.len();
         let levels = m.len();
@@ -88,28 +90,17 @@ impl Assembly {
         let mut f = Vec::with_capacity(levels);
         for l in 0..levels {
             let mv = m[l] * v[l];
-            f.push(m[l] * (acc[l] + dy.bias[l]) + force_cross(&v[l], &mv) + r[l] * v[l]);
-            k.push(r[l] + velocity_product_matrix(&m[l], &v[l], &mv));
+            // the solve's bias wrench is M B + V ×* (M V) + R V (no weight here)
+            f.push(m[l] * acc[l] + dy.wrench[l]);
+            k.push(velocity_product_matrix(&m[l], &v[l], &mv) + r[l]);
         }
         let (big_f, cm, ck) = (suffix_sums(&f), suffix_sums(m), suffix_sums(&k));
         let alpha: Vec<Twist> = (0..n_act).map(|a| cm[cols[a].level] * xi[a]).collect();
         let beta: Vec<Twist> = (0..n_act).map(|a| ck[cols[a].level].tr_mul(&xi[a])).collect();
-        // the mass matrix of the free coordinates (the motor's rate is prescribed)
+        // the free coordinates (the motor's rate is prescribed), in the factor's order
         let free: Vec<usize> = (0..n_act).filter(|&a| a != nb).collect();
         let nf = free.len();
         let mb = &dy.body_inertia;
-        let mut mass = DMatrix::<f64>::zeros(nf, nf);
-        for (i, &a) in free.iter().enumerate() {
-            for (j, &b) in free.iter().enumerate().skip(i) {
-                let mut value =
-                    if cols[a].level >= cols[b].level { alpha[a].dot(&xi[b]) } else { xi[a].dot(&alpha[b]) };
-                if b < nb {
-                    value += mb[(self.body_free[a], self.body_free[b])];
-                }
-                mass[(i, j)] = value;
-                mass[(j, i)] = value;
-            }
-        }
         let joints = &y[layout.joints()];
         let mut rhs = DMatrix::<f64>::zeros(nf, self.n_joint + nf);
         // joint columns
@@ -124,13 +115,10 @@ impl Assembly {
             let lc = cols[col].level;
             let mm = motion_cross(&xi[col], &prefix);
             let g = motion_cross(&xi[col], &prefix_acc) - motion_cross(&mm, &prefix);
-            let at_lc = -(cm[lc] * g + ck[lc] * mm);
+            // −(ξ_c × ξ_a)·F = ξ_a·(ξ_c ×* F): one wrench for every row inboard of c
+            let at_lc = force_cross(&xi[col], &big_f[lc]) - (cm[lc] * g + ck[lc] * mm);
             for (i, &a) in free.iter().enumerate() {
-                let did = if a <= col {
-                    -motion_cross(&xi[col], &xi[a]).dot(&big_f[lc]) + xi[a].dot(&at_lc)
-                } else {
-                    -(alpha[a].dot(&g) + beta[a].dot(&mm))
-                };
+                let did = if a <= col { xi[a].dot(&at_lc) } else { -(alpha[a].dot(&g) + beta[a].dot(&mm)) };
                 let dq = if a == col { self.springs[jj].torque_derivative(joints[jj]) } else { 0.0 };
                 rhs[(i, jj)] = dq - did;
             }
@@ -184,22 +172,14 @@ impl Assembly {
                 rhs[(i, self.n_joint + jc)] = -did;
             }
         }
-        let singular = || Stop { status: Status::NonFinite, message: format!("singular inertia matrix at t = {time}") };
-        // one inverse for every column (cheaper than 2 (N + nf) triangular solves)
-        // symmetric: its column-major storage is the row-major matrix the factor takes
-        let mut factor: Vec<f64> = mass.as_slice().to_vec();
-        let inverse = if cholesky_in_place(&mut factor, nf) {
-            let mut inverse = DMatrix::<f64>::identity(nf, nf);
-            for column in inverse.as_mut_slice().chunks_mut(nf.max(1)) {
-                cholesky_solve_in_place(&factor, nf, column);
-            }
-            inverse
-        } else {
-            mass.try_inverse().ok_or_else(singular)?
-        };
-        let rhs = inverse * rhs;
+        // M̃⁻¹ of every column at once through the solve's articulated factor (motor held)
+        let columns = self.n_joint + nf;
+        let mut solved = DMatrix::<f64>::zeros(nf, columns);
+        let mut torques = vec![0.0; columns];
+        s.factor.solve_many(columns, rhs.as_slice(), solved.as_mut_slice(), &mut torques);
+        let rhs = solved;
         if !rhs.iter().all(|x| x.is_finite()) {
-            return Err(singular());
+            return Err(Stop { status: Status::NonFinite, message: format!("singular inertia matrix at t = {time}") });
         }
         let row_slot = |i: usize| {
             let a = free[i];
@@ -231,9 +211,11 @@ impl Assembly {
 }
 
 /// The 6×6 matrix of z ↦ M (z × V) + z ×* (M V) + V ×* (M z) (the velocity-product part of
-/// K_ℓ), in 3×3 blocks: with M = [A B; Bᵀ C], V = (v, ω), M V = (F, τ) and [x] the cross-product
-/// matrix, z × V = −[V×] z with [V×] = [[ω] [v]; 0 [ω]], z ×* (F, τ) = [0 −[F]; −[F] −[τ]] z and
-/// V ×* = [[ω] 0; [v] [ω]].
+/// K_ℓ). With [V×] the motion cross-product matrix ([[ω] [v]; 0 [ω]] in 3×3 blocks, [x] the
+/// cross-product matrix), z × V = −[V×] z and V ×* = −[V×]ᵀ, so with P = M [V×] and M
+/// symmetric the first and last terms are −P z and −Pᵀ z; z ×* (F, τ) = [0 −[F]; −[F] −[τ]] z
+/// with M V = (F, τ). P takes six 3×3 products: with M = [A B; Bᵀ C],
+/// P = [A[ω]  A[v] + B[ω]; Bᵀ[ω]  Bᵀ[v] + C[ω]].
 fn velocity_product_matrix(m: &Resistance, v: &Twist, mv: &Wrench) -> Resistance {
     let skew = |x: Vector3<f64>| x.cross_matrix();
     let (vx, wx) = (skew(Vector3::new(v[0], v[1], v[2])), skew(Vector3::new(v[3], v[4], v[5])));
@@ -242,10 +224,34 @@ fn velocity_product_matrix(m: &Resistance, v: &Twist, mv: &Wrench) -> Resistance
     let b: Matrix3<f64> = m.fixed_view::<3, 3>(0, 3).into();
     let c: Matrix3<f64> = m.fixed_view::<3, 3>(3, 3).into();
     let bt = b.transpose();
+    let p00 = a * wx;
+    let p01 = a * vx + b * wx;
+    let p10 = bt * wx;
+    let p11 = bt * vx + c * wx;
     let mut k = Resistance::zeros();
-    k.fixed_view_mut::<3, 3>(0, 0).copy_from(&(wx * a - a * wx));
-    k.fixed_view_mut::<3, 3>(0, 3).copy_from(&(wx * b - a * vx - b * wx - fx));
-    k.fixed_view_mut::<3, 3>(3, 0).copy_from(&(vx * a + wx * bt - bt * wx - fx));
-    k.fixed_view_mut::<3, 3>(3, 3).copy_from(&(vx * b + wx * c - bt * vx - c * wx - tx));
+    k.fixed_view_mut::<3, 3>(0, 0).copy_from(&(-p00 - p00.transpose()));
+    k.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-p01 - p10.transpose() - fx));
+    k.fixed_view_mut::<3, 3>(3, 0).copy_from(&(-p10 - p01.transpose() - fx));
+    k.fixed_view_mut::<3, 3>(3, 3).copy_from(&(-p11 - p11.transpose() - tx));
     k
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_velocity_product_matrix_is_its_three_products() {
+        // a symmetric positive definite M, a twist V and a direction z, nothing aligned
+        let g = Resistance::from_fn(|i, j| (((i * 5 + j * 7 + 3) % 13) as f64 - 6.0) / 4.0);
+        let m = g.transpose() * g + Resistance::identity();
+        let v = Twist::new(0.3, -1.1, 0.7, 2.0, -0.4, 0.9);
+        let mv = m * v;
+        let k = velocity_product_matrix(&m, &v, &mv);
+        for s in 0..6 {
+            let z = Twist::from_fn(|r, _| ((r * 3 + s * 5) % 7) as f64 - 3.0);
+            let direct = m * motion_cross(&z, &v) + force_cross(&z, &mv) + force_cross(&v, &(m * z));
+            assert!((k * z - direct).norm() <= 1e-12 * direct.norm().max(1.0), "{}", (k * z - direct).norm());
+        }
+    }
 }

@@ -268,7 +268,8 @@ fn factor_joint(
     out: &mut Vec<CoordinateFactor>,
 ) -> Option<()> {
     for (c, &s) in subspace.iter().enumerate().rev() {
-        let u = *articulated * s;
+        let mut u = Twist::zeros();
+        u.gemv(1.0, articulated, &s, 0.0);
         let d = s.dot(&u);
         let d_inv = 1.0 / d;
         if d.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) || !d_inv.is_finite() {
@@ -321,7 +322,7 @@ impl Articulated {
             let subspace = &chain.coordinates[offset..offset + chain.joint_dims[j]];
             factor_joint(subspace, &mut self.root, offset, &mut self.coordinates)?;
             self.joints.push(JointFactor { start, count: self.coordinates.len() - start });
-            self.root += chain.levels[j];
+            self.root += &chain.levels[j];
         }
         let nb = chain.body_free.len();
         self.body_free = [0; 6];
