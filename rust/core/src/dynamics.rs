@@ -630,15 +630,7 @@ fn level_twists(
     u: &DVector<f64>,
     levels: usize,
 ) -> Vec<SMatrix<f64, 6, 1>> {
-    let mut t = Vec::new();
-    level_twists_into(cols, xi, u, levels, &mut t);
-    t
-}
-
-/// [`level_twists`] into `t` (its contents replaced).
-fn level_twists_into(cols: &[Column], xi: &[Twist], u: &DVector<f64>, levels: usize, t: &mut Vec<Twist>) {
-    t.clear();
-    t.resize(levels, Twist::zeros());
+    let mut t = vec![SMatrix::<f64, 6, 1>::zeros(); levels];
     for (a, c) in cols.iter().enumerate() {
         t[c.level] += xi[a] * u[a];
     }
@@ -646,6 +638,7 @@ fn level_twists_into(cols: &[Column], xi: &[Twist], u: &DVector<f64>, levels: us
         let previous = t[l - 1];
         t[l] += previous;
     }
+    t
 }
 
 /// The spatial cross product of motions (v, ω): m₁ × m₂ = (ω₁ × v₂ + v₁ × ω₂, ω₁ × ω₂), the
@@ -1408,7 +1401,7 @@ impl Assembly {
         keep: bool,
     ) -> std::result::Result<Option<Evaluation>, Stop> {
         if self.masses.is_some() {
-            return self.balance_inertial(time, y, dydt, readout);
+            return self.balance_inertial(time, y, dydt, readout, keep);
         }
         if !y.iter().all(|v| v.is_finite()) {
             return Err(Stop { status: Status::NonFinite, message: format!("non-finite state at t = {time}") });

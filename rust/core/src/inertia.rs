@@ -372,11 +372,15 @@ impl Assembly {
             }
         }
         inertia[next..].iter_mut().for_each(|m| m.fill(0.0));
-        level_twists_into(cols, xi, u, levels, &mut twist_l);
         let (body_u, body_w) = self.body_twist(u);
         let translation = twist(&body_u, &Vector3::zeros());
+        // one sweep over the columns, which come in level order: the level twists Σ ξ_a u_a and
+        // bias accelerations Σ ξ̇_a u_a are the running sums after a level's last column (a level
+        // without a column of its own, behind a locked joint, moves with the one before it)
         xidot.clear();
-        let mut prefix = Twist::zeros();
+        twist_l.clear();
+        bias.clear();
+        let (mut prefix, mut prefix_bias, mut body_bias) = (Twist::zeros(), Twist::zeros(), Twist::zeros());
         for a in 0..cols.len() {
             let d = if a < nb {
                 if self.body_free[a] < 3 {
@@ -387,11 +391,28 @@ impl Assembly {
             } else {
                 motion_cross(&prefix, &xi[a])
             };
-            xidot.push(d);
+            let level = cols[a].level;
+            debug_assert!(level + 1 >= twist_l.len(), "columns in level order");
+            while twist_l.len() < level {
+                twist_l.push(prefix);
+                bias.push(prefix_bias);
+            }
             prefix += xi[a] * u[a];
+            prefix_bias += d * u[a];
+            if a + 1 == nb {
+                body_bias = prefix_bias;
+            }
+            xidot.push(d);
+            if twist_l.len() == level {
+                twist_l.push(prefix);
+                bias.push(prefix_bias);
+            } else {
+                twist_l[level] = prefix;
+                bias[level] = prefix_bias;
+            }
         }
-        level_twists_into(cols, &xidot, u, levels, &mut bias);
-        let body_bias = (0..nb).fold(Twist::zeros(), |s, a| s + xidot[a] * u[a]);
+        twist_l.resize(levels, prefix);
+        bias.resize(levels, prefix_bias);
         // a held body (0 DOF) never moves: its inertia never enters
         let body_inertia = if nb == 0 {
             Resistance::zeros()
@@ -481,6 +502,7 @@ impl Assembly {
         y: &[f64],
         dydt: &mut [f64],
         readout: bool,
+        keep: bool,
     ) -> std::result::Result<Option<Evaluation>, Stop> {
         let solve = self.inertial_solve(time, y)?;
         let c = self.velocity_scale;
@@ -496,8 +518,9 @@ impl Assembly {
         // the configuration's rates, and every rate checked finite
         self.state_rates(time, y, &solve.u, solve.omega, dydt)?;
         if !readout {
-            // the integrator's next Jacobian is usually taken at the state of its last rates
-            if self.inertial_jacobian_available() {
+            // the rates before a Jacobian ([`OdeSystem::rates_before_jacobian`]) keep their terms
+            // for it; the Jacobian recomputes them for any other state
+            if keep && self.inertial_jacobian_available() {
                 self.solve_cache.store(time, y, solve);
             }
             return Ok(None);
@@ -737,7 +760,7 @@ impl Assembly {
     /// units, divided by the velocity scale).
     pub fn turning_frame_rates(&self, time: f64, y: &[f64]) -> std::result::Result<Vec<f64>, Stop> {
         let mut dydt = vec![0.0; y.len()];
-        self.balance_inertial(time, y, &mut dydt, false)?;
+        self.balance_inertial(time, y, &mut dydt, false, false)?;
         let kin = self.kinematics(y)?;
         let omega = self.motor_rate_of(time, y);
         let u = self.state_velocities(y, omega);
@@ -772,5 +795,43 @@ mod tests {
         let l = rel.cross(&p);
         assert!((Vector3::new(h[0], h[1], h[2]) - p).norm() < 1e-14);
         assert!((Vector3::new(h[3], h[4], h[5]) - l).norm() < 1e-14);
+    }
+
+    #[test]
+    fn the_level_sweep_gives_the_level_sums_also_behind_locked_joints() {
+        // the running sums of `dynamics_terms` against the per-level sums of `level_twists`, for
+        // a chain of revolute joints and a rigid (locked) tail whose levels have no columns
+        for joint in ["revolute", "locked"] {
+            for dof in [0, 2, 6] {
+                let mut v = serde_json::to_value(crate::preset("thesis-flex").unwrap()).unwrap();
+                v["tail"]["n_links"] = serde_json::json!(4);
+                v["tail"]["joint"] = serde_json::json!(joint);
+                if joint == "locked" {
+                    v["tail"]["stiffness"] = serde_json::Value::Null;
+                } else {
+                    v["tail"]["stiffness"]["m"] = serde_json::json!([0.7, 1.7, 1.5, 1.3]);
+                }
+                v["inertia"] = serde_json::json!(true);
+                v["dof"] = serde_json::json!(dof);
+                let model: Model = serde_json::from_value(v).unwrap();
+                let (assembly, _) = Assembly::new(&model).unwrap();
+                let kin = assembly.kinematics(&assembly.initial_state()).unwrap();
+                let n = kin.cols.len();
+                let u = DVector::<f64>::from_fn(n, |a, _| 0.3 + 0.17 * a as f64 - 0.05 * (a * a) as f64);
+                let dy = assembly.dynamics_terms(assembly.masses.as_ref().unwrap(), &kin, &u);
+                let levels = assembly.chain.n_links() + 1;
+                let twists = level_twists(&kin.cols, &kin.xi, &u, levels);
+                let bias = level_twists(&kin.cols, &dy.xidot, &u, levels);
+                let scale = twists.iter().chain(&bias).map(|t| t.norm()).fold(0.0, f64::max);
+                assert!(scale > 0.0 && dy.twist.len() == levels && dy.bias.len() == levels);
+                for l in 0..levels {
+                    let (et, eb) = ((dy.twist[l] - twists[l]).norm(), (dy.bias[l] - bias[l]).norm());
+                    assert!(et <= 1e-14 * scale && eb <= 1e-14 * scale, "{joint}, dof {dof}, level {l}: {et:e} {eb:e}");
+                }
+                let nb = assembly.body_free.len();
+                let body_bias = (0..nb).fold(Twist::zeros(), |s, a| s + dy.xidot[a] * u[a]);
+                assert!((dy.body_bias - body_bias).norm() <= 1e-14 * scale, "{joint}, dof {dof}");
+            }
+        }
     }
 }
