@@ -268,8 +268,10 @@ struct Stepper<'a, S: OdeSystem> {
     in_block: Vec<bool>,
     /// The rows outside the block that the Jacobian couples to it.
     coupled: Vec<usize>,
-    /// The coordinates eliminated from W's block before it is factored.
+    /// The coordinates eliminated from W's block before it is factored, and their coupling into
+    /// the kept rows at the current Jacobian.
     elim: step::Elimination,
+    coupling: DMatrix<f64>,
     /// The error weights of the system (empty: all 1) and the references of its error scales.
     weights: Vec<f64>,
     references: Vec<Option<usize>>,
@@ -303,6 +305,7 @@ impl<'a, S: OdeSystem> Stepper<'a, S> {
             columns,
             in_block,
             coupled: Vec::new(),
+            coupling: DMatrix::zeros(elim.kept.len(), elim.pairs.len()),
             elim,
             weights: system.error_weights(),
             references: system.error_references(),
@@ -339,6 +342,7 @@ impl<'a, S: OdeSystem> Stepper<'a, S> {
             step::jacobian(system, self.options, t, y, f0, columns, weights, &mut self.jac, scratch, f_scratch, evals)?;
             stats.jacobian_evals += 1;
             self.coupled = step::coupled_rows(&self.jac, &self.columns, &self.in_block);
+            self.coupling = self.elim.coupling(&self.jac);
             self.jac_age.evaluated();
             self.lu = None;
         }
@@ -363,6 +367,7 @@ impl<'a, S: OdeSystem> Stepper<'a, S> {
             jac: &self.jac,
             hg: h * tab.gamma,
             elim: &self.elim,
+            coupling: &self.coupling,
         };
         let bc = &mut self.bc;
         let solve = |rhs: &[f64], out: &mut [f64]| block.solve(rhs, out, bc);

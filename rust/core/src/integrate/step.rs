@@ -181,6 +181,12 @@ impl Elimination {
         }
         Elimination { pairs, kept, index }
     }
+
+    /// J_{r q} for every kept row r and pair (q, v, c), kept × pairs (column p: pair p's q): what
+    /// the eliminated coordinates bring into the kept rows of W's block; taken once per Jacobian.
+    pub fn coupling(&self, jac: &DMatrix<f64>) -> DMatrix<f64> {
+        DMatrix::from_fn(self.kept.len(), self.pairs.len(), |a, p| jac[(self.kept[a], self.pairs[p].0)])
+    }
 }
 
 /// The LU factors of W_CC = I − hγ J_CC, the block of W in the Jacobian's nonzero `columns`, with
@@ -222,6 +228,8 @@ pub(super) struct BlockSolve<'a> {
     pub jac: &'a DMatrix<f64>,
     pub hg: f64,
     pub elim: &'a Elimination,
+    /// [`Elimination::coupling`] of `jac`.
+    pub coupling: &'a DMatrix<f64>,
 }
 
 /// The rows outside the block (`in_block` false) with a nonzero entry of `jac` in its `columns`.
@@ -243,8 +251,12 @@ impl BlockSolve<'_> {
                 bc[a] = rhs[j];
             }
         } else {
+            // b_K + hγ J_KQ b_Q, a column of J_KQ at a time
             for (a, &r) in self.elim.kept.iter().enumerate() {
-                bc[a] = rhs[r] + hg * self.elim.pairs.iter().map(|&(q, _, _)| self.jac[(r, q)] * rhs[q]).sum::<f64>();
+                bc[a] = rhs[r];
+            }
+            for (p, &(q, _, _)) in self.elim.pairs.iter().enumerate() {
+                bc.axpy(hg * rhs[q], &self.coupling.column(p), 1.0);
             }
         }
         if !self.lu?.solve_mut(bc) {
@@ -350,6 +362,7 @@ mod tests {
                     jac: &jac,
                     hg: h * tab.gamma,
                     elim: &elim,
+                    coupling: &elim.coupling(&jac),
                 };
                 let mut bc = DVector::zeros(3);
                 let mut st = Stages::new(3);
@@ -405,6 +418,7 @@ mod tests {
             jac: &jac,
             hg,
             elim: &elim,
+            coupling: &elim.coupling(&jac),
         };
         let rhs = [1.0, -2.0, 0.5, 3.0];
         let mut out = [0.0; 4];
@@ -450,6 +464,7 @@ mod tests {
                 jac: &jac,
                 hg,
                 elim: &elim,
+                coupling: &elim.coupling(&jac),
             };
             let mut out = [0.0; 6];
             block.solve(&rhs, &mut out, &mut DVector::zeros(3)).unwrap();
