@@ -268,6 +268,7 @@ fn factor_joint(
     out: &mut Vec<CoordinateFactor>,
 ) -> Option<()> {
     for (c, &s) in subspace.iter().enumerate().rev() {
+        // R^A s by reference (`*articulated * s` would copy the 6 × 6 first)
         let mut u = Twist::zeros();
         u.gemv(1.0, articulated, &s, 0.0);
         let d = s.dot(&u);
