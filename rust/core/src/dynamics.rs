@@ -1387,7 +1387,8 @@ impl Assembly {
     }
 
     /// [`Assembly::balance`]; with `keep` (the integrator's rates at a point where it takes its
-    /// next Jacobian) its parts are kept for that Jacobian ([`Assembly::joint_jacobian`]).
+    /// next Jacobian) its parts are kept for that Jacobian ([`Assembly::joint_jacobian`], with
+    /// inertia [`Assembly::inertial_jacobian`]).
     #[allow(clippy::too_many_arguments)]
     fn balance_keeping(
         &self,

@@ -440,10 +440,10 @@ impl Assembly {
         let mut dy = self.dynamics_terms(masses, &kin, &u);
         let body_resistance = self.body_world(&kin.wp);
         // the drag wrenches piece by piece: the level resistances are formed for the Jacobian only
-        let mut bias = std::mem::take(&mut dy.wrench);
-        bias.extend((0..dy.inertia.len()).map(|l| level_bias(&dy.inertia[l], &dy.twist[l], &dy.bias[l])));
-        self.add_level_drag(&kin, &dy.twist, &mut bias);
-        self.subtract_level_weights(&kin, &mut bias);
+        let levels = dy.inertia.len();
+        dy.wrench.extend((0..levels).map(|l| level_bias(&dy.inertia[l], &dy.twist[l], &dy.bias[l])));
+        self.add_level_drag(&kin, &dy.twist, &mut dy.wrench);
+        self.subtract_level_weights(&kin, &mut dy.wrench);
         let mb = &dy.body_inertia;
         let mut body_load = [0.0; 6];
         if !self.body_free.is_empty() {
@@ -473,10 +473,8 @@ impl Assembly {
             DriveLaw::Rate(_) => self.drive.omega_rate_at(time),
             DriveLaw::Torque { .. } => 0.0,
         };
-        let loads = Loads { motor_rate: held, joint: &springs, body: body_load, bias: Some(&bias) };
+        let loads = Loads { motor_rate: held, joint: &springs, body: body_load, bias: Some(&dy.wrench) };
         let mut motion = factor.solve(&loads);
-        // the wrenches' buffer goes back with the terms
-        dy.wrench = bias;
         let omega_dot = match law {
             DriveLaw::Rate(_) => held,
             DriveLaw::Torque { torque, damping } => {
