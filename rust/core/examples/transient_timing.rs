@@ -1,12 +1,14 @@
-//! Time the 10-revolution `thesis-flex` transient (0 DOF), best of `count` runs:
-//! `cargo run -r -p flagellum-core --example transient_timing -- [count] [inertia] [rodas4|rodas5|ros34pw2] [reuse=K] [rtol=R] [atol=A]`
+//! Time the 10-revolution `thesis-flex` transient (0 DOF), or another preset's own run, best of
+//! `count` runs:
+//! `cargo run -r -p flagellum-core --example transient_timing -- [count] [inertia] [preset=NAME] [rodas4|rodas5|ros34pw2] [reuse=K] [rtol=R] [atol=A]`
 //! (`inertia`: the same run with `inertia = true`; the formula defaults to `auto`).
 use std::time::Instant;
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let count: usize = args.first().map_or(20, |a| a.parse().unwrap());
-    let mut model = flagellum_core::preset("thesis-flex").unwrap();
+    let name = args.iter().find_map(|a| a.strip_prefix("preset=")).unwrap_or("thesis-flex");
+    let mut model = flagellum_core::preset(name).unwrap();
     model.inertia = args.iter().any(|a| a == "inertia");
     if args.iter().any(|a| a == "rodas4") {
         model.solver.method = flagellum_core::model::IntegratorMethod::Rodas4;
@@ -37,7 +39,8 @@ fn main() {
         thrust = sim.summary.propulsive_force;
     }
     println!(
-        "thesis-flex 10 rev (inertia {}, {:?}): best {:.2} ms of {count}; thrust {thrust:.9e} N; {:?}",
+        "{name} {} rev (inertia {}, {:?}): best {:.2} ms of {count}; thrust {thrust:.9e} N; {:?}",
+        model.solver.revolutions,
         model.inertia,
         model.solver.method,
         best * 1e3,

@@ -1914,7 +1914,7 @@ impl Assembly {
                 rhs[if a < theta_col { a } else { a - 1 }] = dq - dg;
             }
             if let Some(moved) = moved.as_mut() {
-                moved.add_to(self, kin, c, &mut rhs, &mut rhs_motor);
+                moved.add_to(self, kin, c, rhs.as_mut_slice(), &mut rhs_motor);
             }
             rhs_all.set_column(jj, &rhs);
             rhs_motor_all[jj] = rhs_motor;
@@ -2344,7 +2344,7 @@ impl MovedPieces {
 
     /// Adds ∂Q_a/∂q_c − ∂G_a/∂q_c of the walls and gravity for joint coordinate `c` to `rhs`
     /// (free rows: the motor's left out) and the motor's row to `motor`.
-    fn add_to(&mut self, assembly: &Assembly, kin: &Kinematics, c: usize, rhs: &mut DVector<f64>, motor: &mut f64) {
+    fn add_to(&mut self, assembly: &Assembly, kin: &Kinematics, c: usize, rhs: &mut [f64], motor: &mut f64) {
         let (cols, xi) = (&kin.cols, &kin.xi);
         let lc = cols[c].level;
         let theta_col = assembly.body_free.len();

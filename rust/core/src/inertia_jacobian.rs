@@ -46,14 +46,10 @@ use super::inertia::force_cross;
 use super::*;
 
 impl Assembly {
-    /// Whether [`Assembly::inertial_jacobian`] applies: inertia on, local drag in free space
-    /// (no walls, no container), no weight, and a rate drive.
+    /// Whether [`Assembly::inertial_jacobian`] applies: inertia on with local drag (walls, the
+    /// container, gravity and every drive included).
     pub fn inertial_jacobian_available(&self) -> bool {
-        self.masses.is_some()
-            && self.hydrodynamics == Hydrodynamics::Local
-            && self.boundaries.is_empty()
-            && self.link_weights.is_none()
-            && self.layout.motor_rate().is_none()
+        self.masses.is_some() && self.hydrodynamics == Hydrodynamics::Local
     }
 
     /// The exact Jacobian of the state rates in the joint and velocity columns (every row), written
@@ -66,7 +62,10 @@ impl Assembly {
     /// (0, ξ_j), a body rotation (T × ξ_j − ξ_j × V_b, ξ_j)). With the suffix sums CM and CK of M
     /// and K, a row a outboard of the column's level reads (CM_ℓa ξ_a)·x + (CK_ℓaᵀ ξ_a)·z, so a
     /// column costs O(N) dot products; M̃⁻¹ of all columns is one batched O(N) pass each through
-    /// the articulated factor the solve made ([`Articulated::solve_many`]).
+    /// the articulated factor the solve made ([`Articulated::solve_many`]), with the motor held;
+    /// a free motor (torque or motor drive) then takes the unit-motor solution times
+    /// (r_θ − T_c)/T₁, as the solve does. Walls, the container and gravity add the terms of the
+    /// pieces moving against them to the joint columns ([`MovedPieces`], as without inertia).
     pub fn inertial_jacobian(&self, time: f64, y: &[f64], jac: &mut DMatrix<f64>) -> std::result::Result<(), Stop> {
         debug_assert!(self.inertial_jacobian_available());
         let s = match self.solve_cache.take(time, y) {
@@ -81,6 +80,11 @@ impl Assembly {
         let levels = m.len();
         let layout = self.layout;
         let c = self.velocity_scale;
+        // the motor's damping ∂Q_θ/∂θ̇ when it is free (a torque or motor drive)
+        let motor_damping = match (layout.motor_rate(), self.drive.law_at(time)) {
+            (Some(_), DriveLaw::Torque { damping, .. }) => Some(damping),
+            _ => None,
+        };
         let mut udot = DVector::<f64>::zeros(n_act);
         udot.rows_mut(0, nb).copy_from_slice(&s.motion.body_rates);
         udot[nb] = s.omega_dot;
@@ -90,19 +94,31 @@ impl Assembly {
         let mut f = Vec::with_capacity(levels);
         for l in 0..levels {
             let mv = m[l] * v[l];
-            // the solve's bias wrench is M B + V ×* (M V) + R V (no weight here)
-            f.push(m[l] * acc[l] + dy.wrench[l]);
+            // the solve's bias wrench is M B + V ×* (M V) + R V − weight; the wrench that turns
+            // with the levels leaves the weight out (it stays fixed in the world: the Γ term of
+            // [`MovedPieces`])
+            f.push(m[l] * acc[l] + dy.wrench[l] + terms.weight[l]);
             k.push(velocity_product_matrix(&m[l], &v[l], &mv) + r[l]);
         }
         let (big_f, cm, ck) = (suffix_sums(&f), suffix_sums(m), suffix_sums(&k));
         let alpha: Vec<Twist> = (0..n_act).map(|a| cm[cols[a].level] * xi[a]).collect();
         let beta: Vec<Twist> = (0..n_act).map(|a| ck[cols[a].level].tr_mul(&xi[a])).collect();
-        // the free coordinates (the motor's rate is prescribed), in the factor's order
+        // the factor's coordinates (the motor held), in its order; the velocity columns (the
+        // motor's too when it is free)
         let free: Vec<usize> = (0..n_act).filter(|&a| a != nb).collect();
+        let velocity_columns: Vec<usize> = (0..n_act).filter(|&a| a != nb || motor_damping.is_some()).collect();
         let nf = free.len();
+        let columns = self.n_joint + velocity_columns.len();
         let mb = &dy.body_inertia;
         let joints = &y[layout.joints()];
-        let mut rhs = DMatrix::<f64>::zeros(nf, self.n_joint + nf);
+        let mut rhs = DMatrix::<f64>::zeros(nf, columns);
+        // the motor's row of every column (used when it is free)
+        let mut rhs_motor = vec![0.0; columns];
+        let mut moved = if self.boundaries.is_empty() && self.link_weights.is_none() {
+            None
+        } else {
+            Some(MovedPieces::new(self, &s.kin, &terms, v.clone())?)
+        };
         // joint columns
         let (mut prefix, mut prefix_acc) = (Twist::zeros(), Twist::zeros());
         for col in 0..n_act {
@@ -117,10 +133,15 @@ impl Assembly {
             let g = motion_cross(&xi[col], &prefix_acc) - motion_cross(&mm, &prefix);
             // −(ξ_c × ξ_a)·F = ξ_a·(ξ_c ×* F): one wrench for every row inboard of c
             let at_lc = force_cross(&xi[col], &big_f[lc]) - (cm[lc] * g + ck[lc] * mm);
+            let column = &mut rhs.as_mut_slice()[jj * nf..(jj + 1) * nf];
             for (i, &a) in free.iter().enumerate() {
                 let did = if a <= col { xi[a].dot(&at_lc) } else { -(alpha[a].dot(&g) + beta[a].dot(&mm)) };
                 let dq = if a == col { self.springs[jj].torque_derivative(joints[jj]) } else { 0.0 };
-                rhs[(i, jj)] = dq - did;
+                column[i] = dq - did;
+            }
+            rhs_motor[jj] = -xi[nb].dot(&at_lc);
+            if let Some(moved) = moved.as_mut() {
+                moved.add_to(self, &s.kin, col, column, &mut rhs_motor[jj]);
             }
         }
         // velocity columns
@@ -134,11 +155,12 @@ impl Assembly {
         }
         let vb = &dy.body_twist;
         let mut prefix = Twist::zeros();
-        for (jc, &j) in free.iter().enumerate() {
+        let mut vc = self.n_joint;
+        for j in 0..n_act {
+            // P_j: every coordinate up to j, the motor's (prescribed or free) rate included
             prefix += xi[j] * u[j];
-            if j == nb + 1 {
-                // the motor's (prescribed) rate is part of every later prefix
-                prefix += xi[nb] * u[nb];
+            if !velocity_columns.contains(&j) {
+                continue;
             }
             let lj = cols[j].level;
             let body = (j < nb).then(|| self.body_free[j] < 3);
@@ -163,48 +185,72 @@ impl Assembly {
                     w
                 }
             };
-            for (i, &a) in free.iter().enumerate() {
-                let mut did =
-                    if cols[a].level > lj { alpha[a].dot(&x) + beta[a].dot(&xi[j]) } else { xi[a].dot(&at_lj) };
+            let did = |a: usize| {
+                let mut d = if cols[a].level > lj { alpha[a].dot(&x) + beta[a].dot(&xi[j]) } else { xi[a].dot(&at_lj) };
                 if a < nb {
-                    did += body_wrench[self.body_free[a]];
+                    d += body_wrench[self.body_free[a]];
                 }
-                rhs[(i, self.n_joint + jc)] = -did;
+                d
+            };
+            for (i, &a) in free.iter().enumerate() {
+                rhs[(i, vc)] = -did(a);
             }
+            rhs_motor[vc] = -did(nb) - if j == nb { motor_damping.unwrap_or(0.0) } else { 0.0 };
+            vc += 1;
         }
         // M̃⁻¹ of every column at once through the solve's articulated factor (motor held)
-        let columns = self.n_joint + nf;
         let mut solved = DMatrix::<f64>::zeros(nf, columns);
         let mut torques = vec![0.0; columns];
         s.factor.solve_many(columns, rhs.as_slice(), solved.as_mut_slice(), &mut torques);
-        let rhs = solved;
-        if !rhs.iter().all(|x| x.is_finite()) {
-            return Err(Stop { status: Status::NonFinite, message: format!("singular inertia matrix at t = {time}") });
+        let singular = || Stop { status: Status::NonFinite, message: format!("singular inertia matrix at t = {time}") };
+        // a free motor: its acceleration (r_θ − T)/T₁ with the unit-motor rates
+        let mut motor_acc = vec![0.0; columns];
+        if motor_damping.is_some() {
+            let unit = s.factor.unit_motor();
+            if unit.motor_torque <= 0.0 || !unit.motor_torque.is_finite() {
+                return Err(singular());
+            }
+            let unit_rates: Vec<f64> = unit.body_rates.iter().chain(&unit.joint_rates).copied().collect();
+            for col in 0..columns {
+                let a = (rhs_motor[col] - torques[col]) / unit.motor_torque;
+                motor_acc[col] = a;
+                solved.column_mut(col).iter_mut().zip(&unit_rates).for_each(|(x, e)| *x += a * e);
+            }
         }
-        let row_slot = |i: usize| {
-            let a = free[i];
-            if a < nb {
-                layout.body_rates().start + a
-            } else {
-                layout.joint_rates().start + (a - nb - 1)
+        let rhs = solved;
+        if !(rhs.iter().all(|x| x.is_finite()) && motor_acc.iter().all(|x| x.is_finite())) {
+            return Err(singular());
+        }
+        // the state slot of generalized velocity a
+        let velocity_slot = |a: usize| match a.cmp(&nb) {
+            std::cmp::Ordering::Less => layout.body_rates().start + a,
+            std::cmp::Ordering::Equal => layout.motor_rate().expect("a free motor"),
+            std::cmp::Ordering::Greater => layout.joint_rates().start + (a - nb - 1),
+        };
+        let write = |jac: &mut DMatrix<f64>, col: usize, slot: usize, scale: f64| {
+            for i in 0..nf {
+                jac[(velocity_slot(free[i]), slot)] = rhs[(i, col)] / scale;
+            }
+            if motor_damping.is_some() {
+                jac[(velocity_slot(nb), slot)] = motor_acc[col] / scale;
             }
         };
         for jj in 0..self.n_joint {
-            let slot = layout.joints().start + jj;
-            for i in 0..nf {
-                jac[(row_slot(i), slot)] = rhs[(i, jj)] / c;
-            }
+            write(jac, jj, layout.joints().start + jj, c);
         }
         let mut col_rates = DVector::<f64>::zeros(nf);
-        for jc in 0..nf {
-            let slot = row_slot(jc);
-            for i in 0..nf {
-                jac[(row_slot(i), slot)] = rhs[(i, self.n_joint + jc)];
-            }
-            // the configuration's rates: q̇ = c v
+        for (k, &j) in velocity_columns.iter().enumerate() {
+            let slot = velocity_slot(j);
+            write(jac, self.n_joint + k, slot, 1.0);
+            // the configuration's rates: q̇ = c v (θ̇ = c v_θ)
             col_rates.fill(0.0);
-            col_rates[jc] = c;
-            self.add_rate_column(y, slot, &col_rates, 0.0, jac);
+            let motor_rate = if j == nb {
+                c
+            } else {
+                col_rates[if j < nb { j } else { j - 1 }] = c;
+                0.0
+            };
+            self.add_rate_column(y, slot, &col_rates, motor_rate, jac);
         }
         Ok(())
     }

@@ -554,8 +554,48 @@ fn jacobian_cases() -> Vec<(String, Value)> {
         ribbon["inertia"] = json!(true);
         ribbon["dof"] = json!(dof);
         out.push((format!("rectangular section, dof {dof}"), ribbon));
+        // walls, gravity and a free motor: the terms of pieces moving against the walls and
+        // gravity, and the motor's row and column
+        let mut bench = serde_json::to_value(preset("bench-flex-cyl").unwrap()).unwrap();
+        bench["tail"]["n_links"] = json!(4);
+        bench["inertia"] = json!(true);
+        bench["added_mass"] = json!(true);
+        bench["dof"] = json!(dof);
+        out.push((format!("bench-flex-cyl with walls and gravity, 4 links, dof {dof}"), bench.clone()));
+        let torque = rate_driven_torque(&bench);
+        out.push((format!("bench-flex-cyl with walls and gravity on a motor, dof {dof}"), on_motor(&bench, torque)));
+        let mut ribbon = serde_json::to_value(preset("bench-flex-rec").unwrap()).unwrap();
+        ribbon["tail"]["n_links"] = json!(3);
+        ribbon["inertia"] = json!(true);
+        ribbon["dof"] = json!(dof);
+        out.push((format!("bench-flex-rec with walls and gravity, dof {dof}"), ribbon));
+        let mut torque_driven = small(true);
+        torque_driven["tail"]["density"] = json!(5.0e4);
+        torque_driven["dof"] = json!(dof);
+        let torque = rate_driven_torque(&torque_driven);
+        torque_driven["drive"] = json!({"mode": "torque", "torque": torque});
+        out.push((format!("torque drive, dof {dof}"), torque_driven));
     }
     out
+}
+
+/// The motor torque of `v` (rate-driven) at its initial state [N·m].
+fn rate_driven_torque(v: &Value) -> f64 {
+    let (assembly, _) = Assembly::new(&model(v)).unwrap();
+    let torque = assembly.evaluate_output(0.5, &assembly.initial_state()).unwrap().motor_torque;
+    assert!(torque > 0.0, "{torque}");
+    torque
+}
+
+/// `v` on a DC motor whose output line (4:1 gearhead, efficiency 0.7) passes through its rate
+/// and `torque`: stall torque 2T and no-load speed 2ω at the output, a damping T/ω.
+fn on_motor(v: &Value, torque: f64) -> Value {
+    let omega = v["drive"]["omega"].as_f64().unwrap();
+    let (g, eta) = (4.0, 0.7);
+    let mut m = v.clone();
+    m["drive"] = json!({"mode": "motor", "stall_torque": 2.0 * torque / (g * eta),
+        "no_load_speed": 2.0 * omega * g, "gear_ratio": g, "gear_efficiency": eta});
+    m
 }
 
 #[test]
@@ -603,17 +643,12 @@ fn the_inertial_jacobian_equals_central_differences() {
 
 #[test]
 fn the_inertial_jacobian_is_refused_where_it_does_not_apply() {
-    // walls, gravity, a torque drive: the integrator's finite differences instead
-    let mut bench = serde_json::to_value(preset("bench-flex-cyl").unwrap()).unwrap();
-    bench["inertia"] = json!(true);
-    let (a, _) = Assembly::new(&model(&bench)).unwrap();
-    assert!(!a.inertial_jacobian_available());
-    let mut torque = small(true);
-    torque["drive"]["mode"] = json!("torque");
-    torque["drive"].as_object_mut().unwrap().remove("omega");
-    torque["drive"]["torque"] = json!(1e-12);
-    let (a, _) = Assembly::new(&model(&torque)).unwrap();
-    assert!(!a.inertial_jacobian_available());
+    // without inertia (the inertialess joint Jacobian instead) and with Stokeslets
     let (a, _) = Assembly::new(&model(&small(false))).unwrap();
     assert!(!a.inertial_jacobian_available());
+    let mut stokeslet = small(true);
+    stokeslet["hydrodynamics"] = json!("stokeslet");
+    if let Ok((a, _)) = Assembly::new(&model(&stokeslet)) {
+        assert!(!a.inertial_jacobian_available());
+    }
 }
