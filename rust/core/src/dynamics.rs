@@ -771,12 +771,14 @@ impl Assembly {
         if assembly.masses.is_some() {
             assembly.velocity_weight = assembly.velocity_error_weight();
         }
-        // a rigid tail has no stiff joint block: the cheaper steps of ROS34PW2 win there; with
-        // walls, the container or gravity `auto` keeps ROS34PW2 (the formula those set-ups have
-        // been run with), although the exact joint block is available there too
+        // a rigid tail has no stiff joint block: the cheaper steps of ROS34PW2 win there; without
+        // inertia, with walls, the container or gravity `auto` keeps ROS34PW2 (the formula those
+        // set-ups have been run with), although the exact joint block is available there too;
+        // with inertia RODAS5 wherever the Jacobian is exact (its lightly damped elastic–inertial
+        // modes take a W-method with a reused Jacobian 5–8× the steps, docs/simulator.md)
         let free_space = assembly.boundaries.is_empty() && assembly.link_weights.is_none();
-        let exact = assembly.analytic_jacobian_available() || assembly.inertial_jacobian_available();
-        assembly.method = model.solver.method.resolved(assembly.n_joint > 0 && exact && free_space);
+        let exact = (assembly.analytic_jacobian_available() && free_space) || assembly.inertial_jacobian_available();
+        assembly.method = model.solver.method.resolved(assembly.n_joint > 0 && exact);
         // Refuse a start pose inside the body, and a wall that is too close already at the start.
         if let Err(stop) = assembly.check_start() {
             if stop.status == Status::BodyContact {

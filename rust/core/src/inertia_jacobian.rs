@@ -1,5 +1,5 @@
 //! The exact Jacobian of the equations of motion (`inertia = true`) in the joint and velocity
-//! columns, for local drag in free space without weight and a rate drive.
+//! columns, for local drag (walls, the container, gravity and every drive included).
 //!
 //! The equations of motion of [`super::inertia`] are ID(q, u, u̇) = Q(q): the generalized force
 //! of the inertial, velocity-product and drag wrenches of every level,
@@ -37,6 +37,18 @@
 //! coordinate, ξ_j × V_ℓ for a body translation and T × ξ_j + ξ_j × (V_ℓ − V_b) for a body
 //! rotation (V_b the body's twist), so ∂f_ℓ/∂u_j = M_ℓ ∂B_ℓ + ξ_j ×* (M_ℓ V_ℓ) + V_ℓ ×* (M_ℓ ξ_j)
 //! + R_ℓ ξ_j.
+//!
+//! **Walls, the container and gravity.** A piece outboard of q_c moves by δc = v_c + ω_c × r per
+//! unit q_c: its wall-dependent resistance changes by ∇K·δc and its weight wrench about X by
+//! (0, δc × F), and a weight does not turn with the levels, so the turned wrench F_ℓ above leaves
+//! the weights out and the rows outboard of c gain (ξ_c × ξ_a)·Γ_ℓa (Γ the weight of the levels
+//! ≥ ℓ): the terms of the inertialess joint Jacobian (`MovedPieces`), with the twists V_ℓ.
+//!
+//! **A free motor** (torque or motor drive): θ̇ is a velocity and θ̈ an unknown. Its row
+//! r_θ = ∂Q_θ − ∂ID_θ (∂Q_θ/∂θ̇ = −c, the drive line's slope) and its column (the joint formula
+//! with ξ_θ) are formed like the others; with the motor held the factor gives x₀ and the torque
+//! T₀ that holding it takes, and θ̈ = (r_θ − T₀)/T₁, u̇ = x₀ + θ̈ u₁ with the unit-motor solution
+//! (u₁, T₁), as the solve itself does.
 //!
 //! The state's velocity slots hold u/c (c = [`Assembly::velocity_scale`]): ∂(u̇/c)/∂q_c is the
 //! column above over c, ∂(u̇/c)/∂(u_j/c) the column itself, and q̇ = c v gives the configuration
