@@ -208,7 +208,7 @@ def simulate(
       flagellum simulate bench-flex-rec --set solver.method=rodas4 --set solver.rtol=1e-6
 
     The integration formula is solver.method: auto (default: rodas5 for a flexible tail in free
-    space without gravity, with inertia also on a rate drive; ros34pw2 otherwise), ros34pw2,
+    space without gravity, and with inertia also with walls or gravity; ros34pw2 otherwise), ros34pw2,
     rodas4 or rodas5; each has its own default solver.rtol (1e-6, 1e-5, 1e-5)
     (docs/simulator.md). solver.method=rodas4 gives the results of the default before rodas5.
     """

@@ -12,7 +12,8 @@
 //!   (`auto` keeps ROS34PW2 there).
 //! - `inertia`: thesis-flex, 10 revolutions, `inertia = true` (`auto`: RODAS5 with the exact
 //!   Jacobian of the equations of motion, joint-rate errors weighted as the displacement they
-//!   cause), against the same run without inertia.
+//!   cause), against the same run without inertia; the same pair for bench-flex-cyl (walls and
+//!   gravity; `auto`: RODAS5 with inertia, ROS34PW2 without).
 //! - `walls jacobian`: one exact joint Jacobian of bench-flex-cyl (walls and gravity) at its start
 //!   state, against the one of the same filament in free space without weight.
 //! - `flex lighthill N`: flexible tail (odd-power springs with m = 1.3·8/N, j = 11), 2 revolutions,
@@ -138,6 +139,10 @@ fn benches(c: &mut Criterion) {
     let mut heavy = flex.clone();
     heavy.inertia = true;
     group.bench_function("thesis-flex on", |b| b.iter(|| simulate(black_box(&heavy)).unwrap()));
+    group.bench_function("bench-flex-cyl off", |b| b.iter(|| simulate(black_box(&cyl)).unwrap()));
+    let mut heavy_cyl = cyl.clone();
+    heavy_cyl.inertia = true;
+    group.bench_function("bench-flex-cyl on", |b| b.iter(|| simulate(black_box(&heavy_cyl)).unwrap()));
     group.finish();
     let mut group = c.benchmark_group("walls jacobian");
     let mut free = cyl.clone();
