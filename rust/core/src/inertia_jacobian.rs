@@ -171,7 +171,7 @@ impl Assembly {
         for j in 0..n_act {
             // P_j: every coordinate up to j, the motor's (prescribed or free) rate included
             prefix += xi[j] * u[j];
-            if !velocity_columns.contains(&j) {
+            if j == nb && motor_damping.is_none() {
                 continue;
             }
             let lj = cols[j].level;
@@ -197,17 +197,21 @@ impl Assembly {
                     w
                 }
             };
-            let did = |a: usize| {
-                let mut d = if cols[a].level > lj { alpha[a].dot(&x) + beta[a].dot(&xi[j]) } else { xi[a].dot(&at_lj) };
-                if a < nb {
-                    d += body_wrench[self.body_free[a]];
-                }
-                d
-            };
+            let column = &mut rhs.as_mut_slice()[vc * nf..(vc + 1) * nf];
             for (i, &a) in free.iter().enumerate() {
-                rhs[(i, vc)] = -did(a);
+                let mut did =
+                    if cols[a].level > lj { alpha[a].dot(&x) + beta[a].dot(&xi[j]) } else { xi[a].dot(&at_lj) };
+                if a < nb {
+                    did += body_wrench[self.body_free[a]];
+                }
+                column[i] = -did;
             }
-            rhs_motor[vc] = -did(nb) - if j == nb { motor_damping.unwrap_or(0.0) } else { 0.0 };
+            if let Some(damping) = motor_damping {
+                // the motor's row (θ ≤ every joint; its level is the crank's)
+                let did =
+                    if cols[nb].level > lj { alpha[nb].dot(&x) + beta[nb].dot(&xi[j]) } else { xi[nb].dot(&at_lj) };
+                rhs_motor[vc] = -did - if j == nb { damping } else { 0.0 };
+            }
             vc += 1;
         }
         // M̃⁻¹ of every column at once through the solve's articulated factor (motor held)
@@ -215,8 +219,8 @@ impl Assembly {
         let mut torques = vec![0.0; columns];
         s.factor.solve_many(columns, rhs.as_slice(), solved.as_mut_slice(), &mut torques);
         let singular = || Stop { status: Status::NonFinite, message: format!("singular inertia matrix at t = {time}") };
-        // a free motor: its acceleration (r_θ − T)/T₁ with the unit-motor rates
-        let mut motor_acc = vec![0.0; columns];
+        // a free motor: its acceleration (r_θ − T)/T₁ with the unit-motor rates, in place of r_θ
+        let motor_acc = &mut rhs_motor;
         if motor_damping.is_some() {
             let unit = s.factor.unit_motor();
             if unit.motor_torque <= 0.0 || !unit.motor_torque.is_finite() {
@@ -224,12 +228,12 @@ impl Assembly {
             }
             let unit_rates: Vec<f64> = unit.body_rates.iter().chain(&unit.joint_rates).copied().collect();
             for col in 0..columns {
-                let a = (rhs_motor[col] - torques[col]) / unit.motor_torque;
+                let a = (motor_acc[col] - torques[col]) / unit.motor_torque;
                 motor_acc[col] = a;
                 solved.column_mut(col).iter_mut().zip(&unit_rates).for_each(|(x, e)| *x += a * e);
             }
         }
-        let rhs = solved;
+        let (rhs, motor_acc) = (solved, &rhs_motor);
         if !(rhs.iter().all(|x| x.is_finite()) && motor_acc.iter().all(|x| x.is_finite())) {
             return Err(singular());
         }
@@ -239,12 +243,14 @@ impl Assembly {
             std::cmp::Ordering::Equal => layout.motor_rate().expect("a free motor"),
             std::cmp::Ordering::Greater => layout.joint_rates().start + (a - nb - 1),
         };
+        let rows: Vec<usize> = free.iter().map(|&a| velocity_slot(a)).collect();
         let write = |jac: &mut DMatrix<f64>, col: usize, slot: usize, scale: f64| {
-            for i in 0..nf {
-                jac[(velocity_slot(free[i]), slot)] = rhs[(i, col)] / scale;
+            let mut target = jac.column_mut(slot);
+            for (&row, x) in rows.iter().zip(rhs.column(col).iter()) {
+                target[row] = x / scale;
             }
             if motor_damping.is_some() {
-                jac[(velocity_slot(nb), slot)] = motor_acc[col] / scale;
+                target[velocity_slot(nb)] = motor_acc[col] / scale;
             }
         };
         for jj in 0..self.n_joint {
