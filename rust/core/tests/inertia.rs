@@ -643,12 +643,12 @@ fn the_inertial_jacobian_equals_central_differences() {
 
 #[test]
 fn the_inertial_jacobian_is_refused_where_it_does_not_apply() {
-    // without inertia (the inertialess joint Jacobian instead) and with Stokeslets
+    // without inertia the inertialess joint Jacobian applies instead; inertia with Stokeslets is
+    // refused at input
     let (a, _) = Assembly::new(&model(&small(false))).unwrap();
     assert!(!a.inertial_jacobian_available());
     let mut stokeslet = small(true);
     stokeslet["hydrodynamics"] = json!("stokeslet");
-    if let Ok((a, _)) = Assembly::new(&model(&stokeslet)) {
-        assert!(!a.inertial_jacobian_available());
-    }
+    let refused = Assembly::new(&model(&stokeslet)).err().expect("inertia with Stokeslets refused").to_string();
+    assert!(refused.contains("inertia"), "{refused}");
 }
