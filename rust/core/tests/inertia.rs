@@ -649,6 +649,6 @@ fn the_inertial_jacobian_is_refused_where_it_does_not_apply() {
     assert!(!a.inertial_jacobian_available());
     let mut stokeslet = small(true);
     stokeslet["hydrodynamics"] = json!("stokeslet");
-    let refused = Assembly::new(&model(&stokeslet)).err().expect("inertia with Stokeslets refused").to_string();
+    let refused = Assembly::new(&model(&stokeslet)).expect_err("inertia with Stokeslets refused").to_string();
     assert!(refused.contains("inertia"), "{refused}");
 }
