@@ -219,21 +219,20 @@ impl Assembly {
         let mut torques = vec![0.0; columns];
         s.factor.solve_many(columns, rhs.as_slice(), solved.as_mut_slice(), &mut torques);
         let singular = || Stop { status: Status::NonFinite, message: format!("singular inertia matrix at t = {time}") };
-        // a free motor: its acceleration (r_θ − T)/T₁ with the unit-motor rates, in place of r_θ
-        let motor_acc = &mut rhs_motor;
+        // a free motor: its acceleration θ̈ = (r_θ − T)/T₁ replaces its row, and every column
+        // takes θ̈ times the unit-motor rates
         if motor_damping.is_some() {
             let unit = s.factor.unit_motor();
             if unit.motor_torque <= 0.0 || !unit.motor_torque.is_finite() {
                 return Err(singular());
             }
             let unit_rates: Vec<f64> = unit.body_rates.iter().chain(&unit.joint_rates).copied().collect();
-            for col in 0..columns {
-                let a = (motor_acc[col] - torques[col]) / unit.motor_torque;
-                motor_acc[col] = a;
-                solved.column_mut(col).iter_mut().zip(&unit_rates).for_each(|(x, e)| *x += a * e);
+            for (col, motor) in rhs_motor.iter_mut().enumerate() {
+                *motor = (*motor - torques[col]) / unit.motor_torque;
+                solved.column_mut(col).iter_mut().zip(&unit_rates).for_each(|(x, e)| *x += *motor * e);
             }
         }
-        let (rhs, motor_acc) = (solved, &rhs_motor);
+        let (rhs, motor_acc) = (solved, rhs_motor);
         if !(rhs.iter().all(|x| x.is_finite()) && motor_acc.iter().all(|x| x.is_finite())) {
             return Err(singular());
         }
